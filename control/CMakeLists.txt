@@ -1,0 +1,11 @@
+# twinpick_control: URDF descriptions, kinematics, trajectories, the ArmDriver seam
+# (Eigen + urdfdom only, no MuJoCo)
+add_library(twinpick_control
+  robot_description.cc
+)
+target_include_directories(twinpick_control PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(twinpick_control
+  PUBLIC Eigen3::Eigen
+  PRIVATE twinpick_urdfdom twinpick_warnings)
+
+add_subdirectory(cell)

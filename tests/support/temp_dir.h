@@ -1,0 +1,25 @@
+// A fresh directory under the build tree, removed when the test ends.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace twinpick::testing {
+
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag);
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::string str() const { return path_.string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// Absolute path of a file in the source tree, e.g. source_path("scenarios/default.yaml").
+std::string source_path(const std::string& relative);
+
+}  // namespace twinpick::testing
