@@ -1,0 +1,5 @@
+cell:
+  bins:
+    - id: 1
+    - id: 2
+      reject: yes

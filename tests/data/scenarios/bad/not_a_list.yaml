@@ -1,0 +1,2 @@
+cameras:
+  name: top

@@ -1,0 +1,2 @@
+parcels:
+  count: 2.5

@@ -1,0 +1,3 @@
+cameras:
+  - name: top
+    fovy: 160

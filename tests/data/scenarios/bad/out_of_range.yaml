@@ -1,0 +1,4 @@
+cameras:
+  - name: top
+    width: 5000
+    height: 720

@@ -1,0 +1,3 @@
+parcels:
+  labels:
+    payload: "BIN:{bin};ID:{parcel}"

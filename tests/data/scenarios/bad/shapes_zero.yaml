@@ -1,0 +1,3 @@
+parcels:
+  shapes:
+    box: 0

@@ -1,0 +1,137 @@
+# Every field of a scenario, each at its default: must load equal to default_scenario().
+# Regenerate with to_yaml(default_scenario()) when a field is added (scenario_test checks it).
+name: "default"
+description: ""
+seed: 1
+cell:
+  table:
+    size: [0.8, 1.2]
+    center: [0.6, 0]
+    top_z: 0
+    height: 0.75
+  bins:
+    - id: 1
+      label: "BIN:1"
+      position: [0.05, 0.55, 0]
+      size: [0.3, 0.25, 0.12]
+      reject: false
+    - id: 2
+      label: "BIN:2"
+      position: [0.05, -0.55, 0]
+      size: [0.3, 0.25, 0.12]
+      reject: false
+    - id: 3
+      label: "BIN:3"
+      position: [-0.4, 0.4, 0]
+      size: [0.3, 0.25, 0.12]
+      reject: false
+    - id: 4
+      label: "BIN:4"
+      position: [-0.4, -0.4, 0]
+      size: [0.3, 0.25, 0.12]
+      reject: true
+parcels:
+  count: 20
+  size:
+    x: [0.1, 0.24]
+    y: [0.08, 0.18]
+    z: [0.04, 0.12]
+  density: [100, 400]
+  shapes:
+    box: 1
+    cylinder: 0
+  labels:
+    mode: qr
+    payload: "BIN:{bin};ID:{id}"
+    size: 0.05
+    unreadable_fraction: 0
+  appearance:
+    palette: cardboard
+    texture: true
+    tape: true
+  drop:
+    region:
+      x: [0.4, 0.8]
+      y: [-0.3, 0.3]
+    height: [0.02, 0.3]
+    tilt_max_deg: 20
+  settle:
+    max_time: 6
+    linear_tol: 0.005
+    angular_tol: 0.05
+    hold_time: 0.25
+    cache: true
+robot:
+  model: "ur5e"
+  base:
+    position: [0, 0, 0]
+    rpy: [0, 0, 0]
+  tool: suction
+  suction:
+    cup_diameter: 0.04
+    vacuum_kpa: 60
+  home: []
+cameras:
+  - name: "stereo"
+    kind: stereo
+    pose:
+      position: [0.6, 0.06, 1.15]
+      rpy: [0, 0, 0]
+      look_at: [0.6, 0.06, 0]
+      up: [1, 0, 0]
+    width: 1280
+    height: 720
+    fovy: 45
+    baseline: 0.12
+    noise_sigma: 0
+    distortion:
+      k1: 0
+      k2: 0
+  - name: "top"
+    kind: fixed
+    pose:
+      position: [0.6, 0, 1.25]
+      rpy: [0, 0, 0]
+      look_at: [0.6, 0, 0]
+      up: [1, 0, 0]
+    width: 1280
+    height: 720
+    fovy: 45
+    noise_sigma: 0
+    distortion:
+      k1: 0
+      k2: 0
+  - name: "wrist"
+    kind: wrist
+    pose:
+      position: [0, -0.075, 0.02]
+      rpy: [0, 0, 0]
+    parent: ""
+    width: 1280
+    height: 720
+    fovy: 60
+    noise_sigma: 0
+    distortion:
+      k1: 0
+      k2: 0
+lighting:
+  lights:
+    - position: [1, 0.6, 2.2]
+      target: [0.6, 0, 0]
+      directional: false
+      intensity: 0.55
+      cast_shadow: true
+    - position: [0.1, -0.7, 1.8]
+      target: [0.6, 0, 0]
+      directional: false
+      intensity: 0.3
+      cast_shadow: false
+  ambient: 0.25
+  randomize:
+    intensity: 0
+    position: 0
+render:
+  backend: osmesa
+  shadows: true
+  shadow_size: 2048
+  antialias: 4

@@ -1,0 +1,113 @@
+# Every option of the scenario schema used at least once, each at a non-default value
+# (cylinders, mass instead of density, no labels, mixed palette, jaw tool, every camera kind,
+# look_at and rpy together, a directional light, ...). scenario_test round-trips it.
+name: one_of_everything-v1.2
+description: "every option once: \"quoted\", back\\slash,\ttab, ünïcode"
+seed: 18446744073709551615
+cell:
+  table:
+    size: [1.0, 1.6]
+    center: [0.55, -0.05]
+    top_z: -0.02
+    height: 0.8
+  bins:
+    - id: 0
+      label: "zero bin"
+      position: [0.1, 0.6, -0.02]
+      size: [0.35, 0.3, 0.15]
+    - id: 7
+      position: [-0.3, -0.5, -0.02]
+    - id: 999
+      label: "REJECT"
+      position: [-0.45, 0.0, -0.02]
+      size: [0.2, 0.2, 0.1]
+      reject: true
+parcels:
+  count: 5
+  size:
+    x: [0.05, 0.05]
+    y: [0.06, 0.09]
+    z: [0.03, 0.2]
+  mass: [0.2, 1.5]
+  shapes:
+    box: 0.5
+    cylinder: 2
+  labels:
+    mode: none
+    payload: "{id}->{bin}"
+    size: 0.03
+    unreadable_fraction: 0.25
+  appearance:
+    palette: mixed
+    texture: false
+    tape: false
+  drop:
+    region:
+      x: [0.45, 0.75]
+      y: [-0.2, 0.25]
+    height: [0.0, 0.1]
+    tilt_max_deg: 45
+  settle:
+    max_time: 3.5
+    linear_tol: 0.01
+    angular_tol: 0.1
+    hold_time: 0.5
+    cache: false
+robot:
+  model: so101
+  base:
+    position: [0.0, 0.0, 0.01]
+    rpy: [0, 0, 1.5707963267948966]
+  tool: jaw
+  suction:
+    cup_diameter: 0.02
+    vacuum_kpa: 80
+  home: [0, -1.2, 1.5, 0.3, -1e-3]
+cameras:
+  - name: pair
+    kind: stereo
+    pose:
+      position: [0.65, 0.1, 1.0]
+      rpy: [3.14159, 0, 0]   # ignored: look_at wins
+      look_at: [0.6, 0.0, 0.0]
+      up: [1, 0, 0]
+    width: 640
+    height: 480
+    fovy: 50.5
+    baseline: 0.065
+    noise_sigma: 2.5
+    distortion:
+      k1: -0.12
+      k2: 0.03
+  - name: overhead
+    kind: fixed
+    pose:
+      position: [0.6, 0.0, 1.3]
+      rpy: [3.141592653589793, 0, 1.5707963267948966]
+    width: 4096
+    height: 16
+    fovy: 30
+  - name: hand
+    kind: wrist
+    parent: gripper_link
+    pose:
+      position: [0.0, -0.05, 0.03]
+      look_at: [0.0, -0.05, 0.5]
+      up: [0, -1, 0]
+    fovy: 75
+lighting:
+  lights:
+    - position: [0.5, 0.5, 3.0]
+      target: [0.6, 0.0, 0.0]
+      directional: true
+      intensity: 1
+      cast_shadow: false
+  ambient: 0.4
+  randomize:
+    intensity: 0.2
+    position: 0.05
+render:
+  backend: auto
+  shadows: false
+  shadow_size: 256
+  antialias: 0
