@@ -1,0 +1,119 @@
+#include "sim/suction.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace twinpick::sim {
+
+namespace {
+
+constexpr double kSealDistance = 0.001;       // m
+constexpr double kSealCosine = 0.9659;        // cos(15 deg)
+constexpr int kSealContacts = 3;
+constexpr int kOverloadSteps = 3;
+
+}  // namespace
+
+SuctionTool::SuctionTool(World& world) : world_(world) {
+  const mjModel* m = world.model();
+  actuator_ = mj_name2id(m, mjOBJ_ACTUATOR, "suction");
+  pad_geom_ = mj_name2id(m, mjOBJ_GEOM, "suction_pad");
+  cup_body_ = mj_name2id(m, mjOBJ_BODY, "suction_cup");
+  if (actuator_ < 0 || pad_geom_ < 0 || cup_body_ < 0) {
+    throw std::invalid_argument("the robot has no suction tool (robot.tool is not suction)");
+  }
+  for (const ParcelSpec& p : world.spec().parcels) {
+    const int eq = mj_name2id(m, mjOBJ_EQUALITY, ("suction_" + std::to_string(p.index)).c_str());
+    if (eq < 0) throw std::logic_error("scene lacks the suction weld of parcel " + p.id);
+    welds_.push_back(eq);
+  }
+  max_force_ = world.spec().robot.suction_force;
+  const double radius = std::sqrt(max_force_ / (world.spec().robot.suction_vacuum_pa * M_PI));
+  max_moment_ = max_force_ * radius;  // peeling about the rim
+}
+
+void SuctionTool::seal(int parcel) {
+  mjModel* m = world_.model();
+  const int eq = welds_[parcel];
+  // weld data: anchor (3), pose of body2 in body1 (pos 3, quat 4), torque scale
+  const Eigen::Isometry3d X_CP =
+      world_.X_WB(cup_body_).inverse() * world_.X_WB(world_.parcel_body(parcel));
+  const Eigen::Quaterniond q(X_CP.linear());
+  mjtNum* data = m->eq_data + eq * mjNEQDATA;
+  for (int k = 0; k < 3; ++k) data[k] = 0.0;
+  for (int k = 0; k < 3; ++k) data[3 + k] = X_CP.translation()[k];
+  data[6] = q.w();
+  data[7] = q.x();
+  data[8] = q.y();
+  data[9] = q.z();
+  m->eq_active[eq] = 1;
+  held_ = parcel;
+  overload_steps_ = 0;
+}
+
+void SuctionTool::release() {
+  if (held_ >= 0) world_.model()->eq_active[welds_[held_]] = 0;
+  held_ = -1;
+  overload_steps_ = 0;
+}
+
+void SuctionTool::update() {
+  mjModel* m = world_.model();
+  mjData* d = world_.data();
+  d->ctrl[actuator_] = vacuum_ ? 1.0 : 0.0;
+  if (!vacuum_) {
+    release();
+    broken_from_ = -1;
+    return;
+  }
+  if (held_ >= 0) {
+    // the weld's constraint rows: 3 force, 3 moment
+    double f2 = 0.0, t2 = 0.0;
+    int row = 0;
+    for (int i = 0; i < d->nefc; ++i) {
+      if (d->efc_type[i] != mjCNSTR_EQUALITY || d->efc_id[i] != welds_[held_]) continue;
+      (row < 3 ? f2 : t2) += d->efc_force[i] * d->efc_force[i];
+      ++row;
+    }
+    const bool overloaded = std::sqrt(f2) > max_force_ || std::sqrt(t2) > max_moment_;
+    overload_steps_ = overloaded ? overload_steps_ + 1 : 0;
+    if (overload_steps_ >= kOverloadSteps) {
+      broken_from_ = held_;
+      release();
+      ++breaks_;
+    }
+    return;
+  }
+  // seal on the parcel the pad lies flat on
+  const Eigen::Vector3d axis = world_.X_WB(cup_body_).linear().col(2);
+  std::vector<int> flat(welds_.size(), 0);
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    int other = -1;
+    if (c.geom1 == pad_geom_) other = c.geom2;
+    if (c.geom2 == pad_geom_) other = c.geom1;
+    if (other < 0 || c.dist > kSealDistance) continue;
+    const int parcel = world_.parcel_of_body(m->geom_bodyid[other]);
+    if (parcel < 0) continue;
+    const Eigen::Vector3d n(c.frame[0], c.frame[1], c.frame[2]);
+    if (std::abs(n.dot(axis)) >= kSealCosine) ++flat[parcel];
+  }
+  std::vector<int> touching(welds_.size(), 0);
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    const int other = c.geom1 == pad_geom_ ? c.geom2 : c.geom2 == pad_geom_ ? c.geom1 : -1;
+    const int parcel = other >= 0 ? world_.parcel_of_body(m->geom_bodyid[other]) : -1;
+    if (parcel >= 0) touching[parcel] = 1;
+  }
+  if (broken_from_ >= 0 && !touching[broken_from_]) broken_from_ = -1;
+  for (std::size_t p = 0; p < flat.size(); ++p) {
+    if (static_cast<int>(p) == broken_from_) continue;
+    if (flat[p] >= kSealContacts) {
+      seal(static_cast<int>(p));
+      return;
+    }
+  }
+}
+
+}  // namespace twinpick::sim

@@ -1,0 +1,126 @@
+#include "sim/world.h"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+namespace twinpick::sim {
+
+ModelPtr compile_mjcf(const std::string& mjcf, const std::map<std::string, std::string>& assets) {
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  auto add = [&](const std::string& name, const std::string& bytes) {
+    if (mj_makeEmptyFileVFS(vfs.get(), name.c_str(), static_cast<int>(bytes.size())) != 0) {
+      throw std::runtime_error("MuJoCo VFS: cannot add " + name + " (too many or too large assets)");
+    }
+    const int i = mj_findFileVFS(vfs.get(), name.c_str());
+    std::memcpy(vfs->filedata[i], bytes.data(), bytes.size());
+  };
+  add("scene.xml", mjcf);
+  for (const auto& [name, bytes] : assets) add(name, bytes);
+  char error[1024] = "";
+  mjModel* m = mj_loadXML("scene.xml", vfs.get(), error, sizeof(error));
+  mj_deleteVFS(vfs.get());
+  if (!m) throw std::runtime_error(std::string("MuJoCo could not compile the scene: ") + error);
+  return ModelPtr(m);
+}
+
+World::World(SceneSpec spec) : spec_(std::move(spec)) {
+  model_ = compile_mjcf(spec_.mjcf, spec_.assets);
+  data_ = DataPtr(mj_makeData(model_.get()));
+  const mjModel* m = model_.get();
+  body_to_parcel_.assign(m->nbody, -1);
+  for (const ParcelSpec& p : spec_.parcels) {
+    const std::string name = "parcel_" + std::to_string(p.index);
+    const int body = mj_name2id(m, mjOBJ_BODY, name.c_str());
+    const int geom = mj_name2id(m, mjOBJ_GEOM, name.c_str());
+    const int joint = mj_name2id(m, mjOBJ_JOINT, name.c_str());
+    if (body < 0 || geom < 0 || joint < 0) throw std::logic_error("scene lacks " + name);
+    parcel_bodies_.push_back(body);
+    parcel_geoms_.push_back(geom);
+    parcel_qpos_.push_back(m->jnt_qposadr[joint]);
+    body_to_parcel_[body] = p.index;
+  }
+  std::vector<std::string> joints = spec_.robot.joints;
+  if (!spec_.robot.gripper_joint.empty()) joints.push_back(spec_.robot.gripper_joint);
+  for (const auto& j : joints) {
+    const int id = mj_name2id(m, mjOBJ_JOINT, j.c_str());
+    const int act = mj_name2id(m, mjOBJ_ACTUATOR, j.c_str());
+    if (id < 0 || act < 0) throw std::logic_error("scene lacks robot joint/actuator " + j);
+    robot_qpos_.push_back(m->jnt_qposadr[id]);
+    robot_dofs_.push_back(m->jnt_dofadr[id]);
+    robot_actuators_.push_back(act);
+  }
+  set_robot_home();
+}
+
+int World::parcel_of_body(int body) const {
+  return body >= 0 && body < static_cast<int>(body_to_parcel_.size()) ? body_to_parcel_[body] : -1;
+}
+
+int World::camera_id(const std::string& name) const {
+  const int id = mj_name2id(model_.get(), mjOBJ_CAMERA, name.c_str());
+  if (id < 0) throw std::invalid_argument("no camera named '" + name + "' in the scene");
+  return id;
+}
+
+void World::set_robot_home() {
+  mjData* d = data_.get();
+  const auto& home = spec_.robot.home;
+  for (std::size_t i = 0; i < robot_qpos_.size(); ++i) {
+    double q = 0.0;
+    if (i < home.size()) {
+      q = home[i];
+    } else {
+      q = spec_.robot.gripper_open;  // the gripper starts open
+    }
+    d->qpos[robot_qpos_[i]] = q;
+    d->qvel[robot_dofs_[i]] = 0.0;
+    d->ctrl[robot_actuators_[i]] = q;
+  }
+  mj_forward(model_.get(), d);
+}
+
+Eigen::Isometry3d World::X_WB(int body) const {
+  const mjData* d = data_.get();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    X.translation()[r] = d->xpos[3 * body + r];
+    for (int c = 0; c < 3; ++c) X.linear()(r, c) = d->xmat[9 * body + 3 * r + c];
+  }
+  return X;
+}
+
+Eigen::Isometry3d World::X_WP(int index) const { return X_WB(parcel_bodies_[index]); }
+
+Eigen::Isometry3d World::X_WC(int camera) const {
+  const mjData* d = data_.get();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    X.translation()[r] = d->cam_xpos[3 * camera + r];
+    for (int c = 0; c < 3; ++c) X.linear()(r, c) = d->cam_xmat[9 * camera + 3 * r + c];
+  }
+  // MuJoCo camera (x right, y up, -z forward) -> OpenCV (x right, y down, z forward)
+  X.linear().col(1) *= -1.0;
+  X.linear().col(2) *= -1.0;
+  return X;
+}
+
+std::vector<double> World::qpos() const {
+  return std::vector<double>(data_->qpos, data_->qpos + model_->nq);
+}
+
+void World::set_state(const std::vector<double>& qpos) {
+  if (static_cast<int>(qpos.size()) != model_->nq) {
+    throw std::invalid_argument("state has " + std::to_string(qpos.size()) + " positions, model " +
+                                std::to_string(model_->nq));
+  }
+  mj_resetData(model_.get(), data_.get());
+  std::copy(qpos.begin(), qpos.end(), data_->qpos);
+  for (std::size_t i = 0; i < robot_qpos_.size(); ++i) {
+    data_->ctrl[robot_actuators_[i]] = qpos[robot_qpos_[i]];
+  }
+  mj_forward(model_.get(), data_.get());
+}
+
+}  // namespace twinpick::sim

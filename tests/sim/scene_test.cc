@@ -1,0 +1,153 @@
+// Scene generation and settling: determinism, real clutter, builder errors.
+#include "sim/scene.h"
+
+#include <catch2/catch.hpp>
+#include <cstring>
+#include <fstream>
+#include <functional>
+
+#include "sim/ground_truth.h"
+#include "sim/settle.h"
+#include "sim/world.h"
+#include "tests/support/sim_fixtures.h"
+#include "tests/support/temp_dir.h"
+
+namespace twinpick::sim {
+namespace {
+
+using testing::small_scenario;
+
+std::string first_message(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ScenarioError& e) {
+    return e.messages().empty() ? "" : e.messages().front();
+  }
+  return "<no error>";
+}
+
+TEST_CASE("the same scenario builds the same scene, another seed another", "[scene]") {
+  const Scenario a = small_scenario(12, 5);
+  const SceneSpec s1 = build_scene(a);
+  const SceneSpec s2 = build_scene(a);
+  CHECK(s1.mjcf == s2.mjcf);
+  CHECK(s1.assets == s2.assets);
+  const SceneSpec s3 = build_scene(small_scenario(12, 6));
+  CHECK(s1.mjcf != s3.mjcf);
+}
+
+TEST_CASE("parcels carry labels naming non-reject bins, ids P0001..", "[scene]") {
+  const SceneSpec spec = build_scene(small_scenario(10, 2));
+  REQUIRE(spec.parcels.size() == 10);
+  for (const auto& p : spec.parcels) {
+    CHECK(p.id == "P" + std::string(4 - std::to_string(p.index + 1).size(), '0') +
+                      std::to_string(p.index + 1));
+    CHECK(p.has_label);
+    CHECK((p.bin_id >= 1 && p.bin_id <= 3));  // bin 4 is the default reject bin
+    CHECK(p.payload == "BIN:" + std::to_string(p.bin_id) + ";ID:" + p.id);
+    CHECK(p.label_size > 0.0);
+    CHECK(p.label_size <= std::min(p.size.x(), p.size.y()));
+  }
+}
+
+TEST_CASE("the default scene settles into real clutter", "[scene]") {
+  const Scenario s = default_scenario();
+  REQUIRE(s.parcels.count == 20);
+  World world(build_scene(s));
+  const SettleReport report = settle(world, s.parcels.settle, "");
+  INFO("settle: " << report.sim_time << " s simulated, " << report.wall_time << " s wall");
+  CHECK(report.converged);
+  const GroundTruth truth = compute_ground_truth(world, s);
+  int stacked = 0;
+  for (const auto& p : truth.parcels) {
+    INFO(p.id << " at " << p.X_WP.translation().transpose());
+    CHECK(p.on_table);
+    stacked += !p.resting_on.empty();
+  }
+  CHECK(stacked >= 1);
+  CHECK(truth.max_penetration < 0.003);
+}
+
+TEST_CASE("settling is bitwise deterministic and the cache returns the same state", "[scene]") {
+  const Scenario s = small_scenario(8, 11);
+  testing::TempDir dir("settle_cache");
+  World a(build_scene(s));
+  World b(build_scene(s));
+  Settle cached = s.parcels.settle;
+  cached.cache = true;
+  const SettleReport ra = settle(a, cached, dir.str());
+  const SettleReport rb = settle(b, s.parcels.settle, "");
+  CHECK_FALSE(ra.from_cache);
+  CHECK_FALSE(rb.from_cache);
+  const auto qa = a.qpos(), qb = b.qpos();
+  REQUIRE(qa.size() == qb.size());
+  CHECK(std::memcmp(qa.data(), qb.data(), qa.size() * sizeof(double)) == 0);
+  World c(build_scene(s));
+  const SettleReport rc = settle(c, cached, dir.str());
+  CHECK(rc.from_cache);
+  CHECK(rc.sim_time == ra.sim_time);
+  const auto qc = c.qpos();
+  for (std::size_t i = 0; i < qa.size(); ++i) {
+    INFO("qpos[" << i << "] " << std::hexfloat << qa[i] << " " << qc[i]);
+    CHECK(std::memcmp(&qa[i], &qc[i], sizeof(double)) == 0);
+  }
+}
+
+TEST_CASE("a corrupt cache entry is recomputed, not trusted", "[scene]") {
+  const Scenario s = small_scenario(3, 4);
+  testing::TempDir dir("settle_corrupt");
+  Settle cached = s.parcels.settle;
+  cached.cache = true;
+  World a(build_scene(s));
+  const SettleReport ra = settle(a, cached, dir.str());
+  REQUIRE_FALSE(ra.cache_file.empty());
+  {
+    std::ofstream f(ra.cache_file, std::ios::binary | std::ios::trunc);
+    f << "garbage";
+  }
+  World b(build_scene(s));
+  const SettleReport rb = settle(b, cached, dir.str());
+  CHECK_FALSE(rb.from_cache);
+  CHECK(a.qpos() == b.qpos());
+}
+
+TEST_CASE("scene builder errors name the scenario field", "[scene]") {
+  Scenario s = small_scenario(1);
+  s.source.file = "cell.yaml";
+  s.source.line_of["robot.model"] = 7;
+  s.robot.model = "ur10";
+  CHECK(first_message([&] { build_scene(s); }) ==
+        "cell.yaml:7: robot.model: unknown robot model 'ur10' (known: so101, ur5e)");
+
+  s = small_scenario(1);
+  s.robot.tool = ToolKind::kJaw;
+  CHECK(first_message([&] { build_scene(s); }).find("robot.tool: jaw needs an arm with a gripper") !=
+        std::string::npos);
+
+  s = small_scenario(1);
+  s.robot.home = {0.0, 0.0};
+  CHECK(first_message([&] { build_scene(s); }).find("robot.home: needs 6 joint positions for ur5e, got 2") !=
+        std::string::npos);
+
+  s = small_scenario(1);
+  for (auto& c : s.cameras)
+    if (c.kind == CameraKind::kWrist) c.parent = "hand";
+  CHECK(first_message([&] { build_scene(s); }).find("cameras[2].parent: link 'hand' is not in") !=
+        std::string::npos);
+}
+
+TEST_CASE("stereo rigs become two cameras a baseline apart", "[scene]") {
+  const Scenario s = small_scenario(0);
+  World world(build_scene(s));
+  const Eigen::Isometry3d L = world.X_WC(world.camera_id("stereo_left"));
+  const Eigen::Isometry3d R = world.X_WC(world.camera_id("stereo_right"));
+  const Eigen::Isometry3d X_LR = L.inverse() * R;
+  CHECK(X_LR.translation().x() == Approx(0.12).margin(1e-12));
+  CHECK(X_LR.translation().tail<2>().norm() < 1e-12);
+  CHECK((X_LR.linear() - Eigen::Matrix3d::Identity()).norm() < 1e-12);
+  // looking down: the optical axis is -z in W
+  CHECK(L.linear().col(2).z() == Approx(-1.0));
+}
+
+}  // namespace
+}  // namespace twinpick::sim

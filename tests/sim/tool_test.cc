@@ -1,0 +1,229 @@
+// The tools hold what they pick: a 2 kg parcel under the suction cup and a 0.2 kg parcel in the
+// jaw stay within 2 mm of the tool through 5 s of brisk arm motion.
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include "sim/scene.h"
+#include "sim/suction.h"
+#include "sim/world.h"
+#include "tests/support/sim_fixtures.h"
+
+namespace twinpick::sim {
+namespace {
+
+using testing::small_scenario;
+using testing::with_world_xml;
+
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.10g", v);
+  return buf;
+}
+
+Eigen::Isometry3d body_pose(const World& w, const std::string& body) {
+  const int id = mj_name2id(w.model(), mjOBJ_BODY, body.c_str());
+  REQUIRE(id >= 0);
+  return w.X_WB(id);
+}
+
+Eigen::Isometry3d site_pose(const World& w, const std::string& site) {
+  const int id = mj_name2id(w.model(), mjOBJ_SITE, site.c_str());
+  REQUIRE(id >= 0);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    X.translation()[r] = w.data()->site_xpos[3 * id + r];
+    for (int c = 0; c < 3; ++c) X.linear()(r, c) = w.data()->site_xmat[9 * id + 3 * r + c];
+  }
+  return X;
+}
+
+// one parcel of exactly `size` and `mass`
+Scenario one_parcel(Scenario s, const Eigen::Vector3d& size, double mass) {
+  s.parcels.count = 1;
+  s.parcels.size.x = {size.x(), size.x()};
+  s.parcels.size.y = {size.y(), size.y()};
+  s.parcels.size.z = {size.z(), size.z()};
+  s.parcels.mass = Range{mass, mass};
+  s.parcels.labels.mode = LabelMode::kNone;
+  return s;
+}
+
+// the scene plus a support column whose top is at z_top under (x, y)
+SceneSpec with_support(const Scenario& s, double x, double y, double z_top) {
+  return with_world_xml(build_scene(s), "    <geom name=\"support\" type=\"box\" size=\"0.012 0.012 " +
+                                            num(z_top / 2) + "\" pos=\"" + num(x) + " " + num(y) +
+                                            " " + num(z_top / 2) + "\" rgba=\"0.3 0.3 0.3 1\"/>\n");
+}
+
+// puts parcel 0 at X_WP with zero velocity
+void place_parcel(World& w, const Eigen::Isometry3d& X_WP) {
+  std::vector<double> q = w.qpos();
+  const int a = w.parcel_qpos(0);
+  const Eigen::Quaterniond quat(X_WP.linear());
+  for (int k = 0; k < 3; ++k) q[a + k] = X_WP.translation()[k];
+  q[a + 3] = quat.w();
+  q[a + 4] = quat.x();
+  q[a + 5] = quat.y();
+  q[a + 6] = quat.z();
+  w.set_state(q);
+}
+
+double smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * x * (10 - 15 * x + 6 * x * x);
+}
+
+struct Hold {
+  double drift = 0.0;  // m, largest displacement of the parcel relative to the tool frame
+  double lifted = 0.0;  // m, highest rise of the parcel
+  double peak_speed = 0.0;  // m/s of the tool frame
+};
+
+// steps the world while the arm follows home + offsets(t) on its position servos (the arm's own
+// controller compensates gravity and Coriolis, as UR and servo controllers do)
+Hold follow(World& world, const std::string& tool_body, double duration,
+            const std::function<void(double, std::vector<double>&)>& offsets,
+            const std::function<void()>& before_step) {
+  mjModel* m = world.model();
+  mjData* d = world.data();
+  const std::vector<double> home = world.spec().robot.home;
+  std::vector<int> acts;
+  for (const auto& j : world.spec().robot.joints) acts.push_back(mj_name2id(m, mjOBJ_ACTUATOR, j.c_str()));
+  std::vector<double> q(home.size());
+  const double z0 = world.X_WP(0).translation().z();
+  const Eigen::Vector3d p_TP0 = (body_pose(world, tool_body).inverse() * world.X_WP(0)).translation();
+  Eigen::Vector3d last = body_pose(world, tool_body).translation();
+  Hold h;
+  const double t0 = d->time;
+  while (d->time - t0 < duration) {
+    offsets(d->time - t0, q);
+    for (std::size_t i = 0; i < home.size(); ++i) d->ctrl[acts[i]] = home[i] + q[i];
+    for (int dof : world.robot_dofs()) d->qfrc_applied[dof] = d->qfrc_bias[dof];
+    before_step();
+    mj_step(m, d);
+    const Eigen::Isometry3d X_WT = body_pose(world, tool_body);
+    const Eigen::Vector3d p_TP = (X_WT.inverse() * world.X_WP(0)).translation();
+    h.drift = std::max(h.drift, (p_TP - p_TP0).norm());
+    h.lifted = std::max(h.lifted, world.X_WP(0).translation().z() - z0);
+    h.peak_speed = std::max(h.peak_speed, (X_WT.translation() - last).norm() / m->opt.timestep);
+    last = X_WT.translation();
+  }
+  return h;
+}
+
+TEST_CASE("suction holds a 2 kg parcel within 2 mm through 5 s of motion", "[tool]") {
+  Scenario s = one_parcel(small_scenario(0), {0.20, 0.15, 0.10}, 2.0);
+  s.robot.home = {M_PI, -M_PI / 2, M_PI / 2, -M_PI / 2, -M_PI / 2, 0.0};  // cup pointing down
+  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
+  REQUIRE(X_WT.linear().col(2).z() < -0.999);
+  // the parcel's top face against the pad, on a column
+  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
+  X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, 0.05 + 0.0002);
+  World world(with_support(s, X_WP.translation().x(), X_WP.translation().y(),
+                           X_WP.translation().z() - 0.05));
+  place_parcel(world, X_WP);
+  SuctionTool cup(world);
+  // lift 0.2 m in the first second, then swing all joints (tool up to ~1 m/s)
+  auto motion = [](double t, std::vector<double>& q) {
+    const double lift = smoothstep(t);
+    const double swing = t < 1.0 ? 0.0 : smoothstep((t - 1.0) / 0.5) * std::sin(M_PI * (t - 1.0));
+    q = {0.8 * swing, -0.35 * lift, 0.2 * swing - 0.25 * lift, 0.6 * lift + 0.3 * swing,
+         0.3 * swing, 0.5 * swing};
+  };
+  // settle on the column, vacuum on, seal
+  follow(world, "suction_cup", 0.2, [](double, std::vector<double>& q) { std::fill(q.begin(), q.end(), 0.0); },
+         [&] { cup.update(); });
+  cup.set_vacuum(true);
+  follow(world, "suction_cup", 0.2, [](double, std::vector<double>& q) { std::fill(q.begin(), q.end(), 0.0); },
+         [&] { cup.update(); });
+  REQUIRE(cup.sealed());
+  CHECK(cup.held_parcel() == 0);
+  const Hold h = follow(world, "suction_cup", 5.0, motion, [&] { cup.update(); });
+  INFO("drift " << h.drift * 1000 << " mm, lifted " << h.lifted << " m, peak tool speed "
+                << h.peak_speed << " m/s");
+  CHECK(h.lifted > 0.15);
+  CHECK(h.peak_speed > 0.8);
+  CHECK(cup.sealed());
+  CHECK(h.drift <= 0.002);
+}
+
+TEST_CASE("without vacuum the parcel stays behind; too heavy a parcel breaks the seal", "[tool]") {
+  Scenario s = small_scenario(0);
+  s.robot.home = {M_PI, -M_PI / 2, M_PI / 2, -M_PI / 2, -M_PI / 2, 0.0};
+  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
+  auto lift = [](double t, std::vector<double>& q) {
+    q = {0.0, -0.35 * smoothstep(t), -0.25 * smoothstep(t), 0.6 * smoothstep(t), 0.0, 0.0};
+  };
+  for (double mass : {2.0, 12.0}) {
+    for (bool vacuum : {false, true}) {
+      if (mass > 2.0 && !vacuum) continue;
+      const Scenario sp = one_parcel(s, {0.20, 0.15, 0.10}, mass);
+      Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
+      X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, 0.05 + 0.0002);
+      World world(with_support(sp, X_WP.translation().x(), X_WP.translation().y(),
+                               X_WP.translation().z() - 0.05));
+      place_parcel(world, X_WP);
+      SuctionTool cup(world);
+      cup.set_vacuum(vacuum);
+      const Hold h = follow(world, "suction_cup", 1.5, lift, [&] { cup.update(); });
+      INFO("mass " << mass << " vacuum " << vacuum << " lifted " << h.lifted);
+      if (mass > 2.0) {
+        // 12 kg weighs 118 N > 75 N: the seal breaks and the parcel stays down
+        CHECK(cup.seal_breaks() == 1);
+        CHECK_FALSE(cup.sealed());
+        CHECK(h.lifted < 0.05);
+      } else {
+        CHECK(vacuum == (h.lifted > 0.15));
+      }
+    }
+  }
+}
+
+TEST_CASE("the jaw holds a 0.2 kg parcel within 2 mm through 5 s of motion", "[tool]") {
+  // a hobby servo arm moves slower than a UR: the motion peaks at about 0.5 m/s at the tool
+  Scenario s = small_scenario(0);
+  s.robot.model = "so101";
+  s.robot.tool = ToolKind::kJaw;
+  s.cameras.clear();
+  // forearm level, jaws closing horizontally (wrist rolled a quarter turn)
+  s.robot.home = {0.0, 0.0, 0.0, 0.0, M_PI / 2};
+  s = one_parcel(s, {0.03, 0.04, 0.04}, 0.2);
+  const World probe(build_scene(s));
+  const Eigen::Isometry3d X_WT = body_pose(probe, "tool0");
+  // box axes along the tool's, x along the closing direction, its face 0.3 mm off the fixed pad
+  // (the pad face is 20 mm from tool0 along x: models/README.md)
+  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
+  X_WP.linear() = X_WT.linear();
+  X_WP.translation() = X_WT.translation() + (0.020 - 0.015 - 0.0003) * X_WT.linear().col(0);
+  const double half_height = 0.5 * (X_WP.linear().cwiseAbs() * Eigen::Vector3d(0.03, 0.04, 0.04)).z();
+  World world(with_support(s, X_WP.translation().x(), X_WP.translation().y(),
+                           X_WP.translation().z() - half_height - 0.0002));
+  place_parcel(world, X_WP);
+  mjModel* m = world.model();
+  mjData* d = world.data();
+  const int gripper = mj_name2id(m, mjOBJ_ACTUATOR, world.spec().robot.gripper_joint.c_str());
+  REQUIRE(gripper >= 0);
+  const int gripper_joint = mj_name2id(m, mjOBJ_JOINT, world.spec().robot.gripper_joint.c_str());
+  const double closed = world.spec().robot.gripper_closed;
+  auto hold_still = [](double, std::vector<double>& q) { std::fill(q.begin(), q.end(), 0.0); };
+  auto close = [&] { d->ctrl[gripper] = closed; };
+  follow(world, "tool0", 0.5, hold_still, close);
+  // the jaw stops on the parcel (30 mm: 0.465 rad less the pads' give), not at the closed stop
+  CHECK(d->qpos[m->jnt_qposadr[gripper_joint]] > closed + 0.3);
+  auto motion = [](double t, std::vector<double>& q) {
+    const double lift = smoothstep(t);
+    const double swing = t < 1.0 ? 0.0 : smoothstep((t - 1.0) / 0.5) * std::sin(M_PI * (t - 1.0));
+    q = {0.45 * swing, -0.4 * lift, 0.15 * swing, 0.15 * swing, 0.2 * swing};
+  };
+  const Hold h = follow(world, "tool0", 5.0, motion, close);
+  INFO("drift " << h.drift * 1000 << " mm, lifted " << h.lifted << " m, peak tool speed "
+                << h.peak_speed << " m/s");
+  CHECK(h.lifted > 0.1);
+  CHECK(h.peak_speed > 0.4);
+  CHECK(h.drift <= 0.002);
+}
+
+}  // namespace
+}  // namespace twinpick::sim
