@@ -1011,8 +1011,8 @@ Scenario default_scenario() {
   Camera stereo;
   stereo.name = "stereo";
   stereo.kind = CameraKind::kStereo;
-  stereo.pose.position = {0.60, 0.06, 1.15};
-  stereo.pose.look_at = Vec3{0.60, 0.06, 0.0};
+  stereo.pose.position = {0.52, 0.06, 1.15};
+  stereo.pose.look_at = Vec3{0.52, 0.06, 0.0};
   stereo.pose.up = {1.0, 0.0, 0.0};
   stereo.fovy = 45.0;
   stereo.baseline = 0.12;
@@ -1020,8 +1020,8 @@ Scenario default_scenario() {
   Camera top;
   top.name = "top";
   top.kind = CameraKind::kFixed;
-  top.pose.position = {0.60, 0.0, 1.25};
-  top.pose.look_at = Vec3{0.60, 0.0, 0.0};
+  top.pose.position = {0.52, 0.0, 1.25};
+  top.pose.look_at = Vec3{0.52, 0.0, 0.0};
   top.pose.up = {1.0, 0.0, 0.0};
   top.fovy = 45.0;
 
@@ -1037,12 +1037,12 @@ Scenario default_scenario() {
 
   Light key;
   key.position = {1.0, 0.6, 2.2};
-  key.target = {0.6, 0.0, 0.0};
+  key.target = {0.52, 0.0, 0.0};
   key.intensity = 0.55;
   key.cast_shadow = true;
   Light fill;
   fill.position = {0.1, -0.7, 1.8};
-  fill.target = {0.6, 0.0, 0.0};
+  fill.target = {0.52, 0.0, 0.0};
   fill.intensity = 0.3;
   fill.cast_shadow = false;
   s.lighting.lights = {key, fill};

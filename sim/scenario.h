@@ -78,9 +78,9 @@ struct Cell {
 // ---- parcels -------------------------------------------------------------------------------
 
 struct ParcelSize {  // full edge lengths, m; cylinders take their diameter from x, height from z
-  Range x{0.10, 0.24};
-  Range y{0.08, 0.18};
-  Range z{0.04, 0.12};
+  Range x{0.08, 0.20};
+  Range y{0.06, 0.15};
+  Range z{0.04, 0.10};
   bool operator==(const ParcelSize& o) const { return x == o.x && y == o.y && z == o.z; }
 };
 
@@ -116,8 +116,8 @@ struct Appearance {
 };
 
 struct DropRegion {  // in W, m
-  Range x{0.40, 0.80};
-  Range y{-0.30, 0.30};
+  Range x{0.32, 0.72};
+  Range y{-0.32, 0.32};
   bool operator==(const DropRegion& o) const { return x == o.x && y == o.y; }
 };
 

@@ -69,7 +69,8 @@ const std::map<std::string, ArmInfo>& arm_registry() {
   static const std::map<std::string, ArmInfo> registry = {
       {"ur5e",
        {"tool0",
-        {kPi, -kPi / 2, 0.0, -kPi / 2, 0.0, 0.0},
+        // ready pose: behind the drop region, the wrist camera looking at the table centre
+        {kPi, -2.2, 1.6, -1.44, -kPi / 2, 0.0},
         "",
         0.0,
         0.0,

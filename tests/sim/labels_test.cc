@@ -5,6 +5,11 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/wechat_qrcode.hpp>
 
+#include "sim/renderer.h"
+#include "sim/scene.h"
+#include "sim/settle.h"
+#include "tests/support/sim_fixtures.h"
+
 namespace twinpick::sim {
 namespace {
 
@@ -43,6 +48,54 @@ TEST_CASE("labels are deterministic", "[labels]") {
   const cv::Mat a = make_qr_label("BIN:1;ID:P0001", 200, true, 5);
   const cv::Mat b = make_qr_label("BIN:1;ID:P0001", 200, true, 5);
   CHECK(cv::countNonZero(a.reshape(1) != b.reshape(1)) == 0);
+}
+
+}  // namespace
+}  // namespace twinpick::sim
+
+// ---- labels as the cameras see them -------------------------------------------------------------
+
+namespace twinpick::sim {
+namespace {
+
+// one flat parcel under a close camera (about 4.5 px per module, what decoders need)
+std::vector<std::string> read_rendered_label(bool damaged, std::string* payload) {
+  Scenario s = testing::small_scenario(1, 9);
+  s.parcels.size = {{0.12, 0.12}, {0.09, 0.09}, {0.06, 0.06}};
+  s.parcels.drop.region = {{0.5, 0.5}, {0.0, 0.0}};
+  s.parcels.drop.height = {0.0, 0.0};
+  s.parcels.drop.tilt_max_deg = 0.0;
+  s.parcels.appearance.tape = false;
+  s.parcels.labels.unreadable_fraction = damaged ? 1.0 : 0.0;
+  Camera close;
+  close.name = "close";
+  close.width = 640;
+  close.height = 480;
+  close.fovy = 45.0;
+  close.pose.position = {0.5, 0.0, 0.06 + 0.25};
+  close.pose.look_at = Vec3{0.5, 0.0, 0.0};
+  close.pose.up = {1.0, 0.0, 0.0};
+  s.cameras = {close};
+  World world(build_scene(s));
+  settle(world, s.parcels.settle, "");
+  *payload = world.spec().parcels[0].payload;
+  Renderer renderer(world, s.render);
+  const RenderedView view = renderer.render(world, world.spec().cameras[0], false, 0);
+  cv::wechat_qrcode::WeChatQRCode reader;
+  return reader.detectAndDecode(view.bgr);
+}
+
+TEST_CASE("a parcel's label, rendered, decodes to its payload (the texture is not mirrored)",
+          "[labels]") {
+  std::string payload;
+  const auto texts = read_rendered_label(false, &payload);
+  REQUIRE(texts.size() == 1);
+  CHECK(texts[0] == payload);
+}
+
+TEST_CASE("a damaged label, rendered, does not decode", "[labels]") {
+  std::string payload;
+  CHECK(read_rendered_label(true, &payload).empty());
 }
 
 }  // namespace

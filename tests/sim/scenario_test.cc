@@ -106,14 +106,14 @@ TEST_CASE("default_scenario holds the documented default cell", "[scenario_file]
   REQUIRE(s.cameras.size() == 3);
   CHECK(s.cameras[0].name == "stereo");
   CHECK(s.cameras[0].kind == CameraKind::kStereo);
-  CHECK(s.cameras[0].pose.position == Vec3{0.60, 0.06, 1.15});
-  CHECK(s.cameras[0].pose.look_at == Vec3{0.60, 0.06, 0.0});
+  CHECK(s.cameras[0].pose.position == Vec3{0.52, 0.06, 1.15});
+  CHECK(s.cameras[0].pose.look_at == Vec3{0.52, 0.06, 0.0});
   CHECK(s.cameras[0].pose.up == Vec3{1.0, 0.0, 0.0});
   CHECK(s.cameras[0].baseline == 0.12);
   CHECK(s.cameras[1].name == "top");
   CHECK(s.cameras[1].kind == CameraKind::kFixed);
-  CHECK(s.cameras[1].pose.position == Vec3{0.60, 0.0, 1.25});
-  CHECK(s.cameras[1].pose.look_at == Vec3{0.60, 0.0, 0.0});
+  CHECK(s.cameras[1].pose.position == Vec3{0.52, 0.0, 1.25});
+  CHECK(s.cameras[1].pose.look_at == Vec3{0.52, 0.0, 0.0});
   CHECK(s.cameras[2].name == "wrist");
   CHECK(s.cameras[2].kind == CameraKind::kWrist);
   CHECK(s.cameras[2].parent.empty());

@@ -33,9 +33,9 @@ cell:
 parcels:
   count: 20
   size:
-    x: [0.1, 0.24]
-    y: [0.08, 0.18]
-    z: [0.04, 0.12]
+    x: [0.08, 0.2]
+    y: [0.06, 0.15]
+    z: [0.04, 0.1]
   density: [100, 400]
   shapes:
     box: 1
@@ -51,8 +51,8 @@ parcels:
     tape: true
   drop:
     region:
-      x: [0.4, 0.8]
-      y: [-0.3, 0.3]
+      x: [0.32, 0.72]
+      y: [-0.32, 0.32]
     height: [0.02, 0.3]
     tilt_max_deg: 20
   settle:
@@ -75,9 +75,9 @@ cameras:
   - name: "stereo"
     kind: stereo
     pose:
-      position: [0.6, 0.06, 1.15]
+      position: [0.52, 0.06, 1.15]
       rpy: [0, 0, 0]
-      look_at: [0.6, 0.06, 0]
+      look_at: [0.52, 0.06, 0]
       up: [1, 0, 0]
     width: 1280
     height: 720
@@ -90,9 +90,9 @@ cameras:
   - name: "top"
     kind: fixed
     pose:
-      position: [0.6, 0, 1.25]
+      position: [0.52, 0, 1.25]
       rpy: [0, 0, 0]
-      look_at: [0.6, 0, 0]
+      look_at: [0.52, 0, 0]
       up: [1, 0, 0]
     width: 1280
     height: 720
@@ -117,12 +117,12 @@ cameras:
 lighting:
   lights:
     - position: [1, 0.6, 2.2]
-      target: [0.6, 0, 0]
+      target: [0.52, 0, 0]
       directional: false
       intensity: 0.55
       cast_shadow: true
     - position: [0.1, -0.7, 1.8]
-      target: [0.6, 0, 0]
+      target: [0.52, 0, 0]
       directional: false
       intensity: 0.3
       cast_shadow: false
