@@ -198,7 +198,7 @@ class Builder {
     x << "  <option timestep=\"0.002\" integrator=\"implicit\" cone=\"elliptic\" "
          "impratio=\"10\" noslip_iterations=\"5\" jacobian=\"sparse\"/>\n";
     const int n = static_cast<int>(spec_.parcels.size());
-    x << "  <size nconmax=\"" << 100 + 16 * n << "\" njmax=\"" << 500 + 60 * n << "\"/>\n";
+    x << "  <size nconmax=\"" << 100 + 12 * n << "\" njmax=\"" << 300 + 30 * n << "\"/>\n";
     x << "  <visual>\n";
     x << "    <global offwidth=\"" << spec_.offscreen_width << "\" offheight=\""
       << spec_.offscreen_height << "\"/>\n";
@@ -213,9 +213,12 @@ class Builder {
       << num(s_.cell.table.center[1]) << " " << num(s_.cell.table.top_z) << "\"/>\n";
     // the world first: it adds the assets (textures, materials) it uses
     std::ostringstream wb;
+    plan_atlas();
+    skin_pool();
     world_static(wb);
     robot_body(wb);
     parcel_bodies(wb);
+    finish_atlas();
     x << "  <asset>\n" << asset_xml_.str() << "  </asset>\n";
     x << "  <worldbody>\n" << wb.str() << "  </worldbody>\n";
     x << "  <actuator>\n" << actuators_.str() << "  </actuator>\n";
@@ -545,11 +548,9 @@ class Builder {
       }
       // the bin's own QR label on its floor, readable from above
       const double label = std::min(0.10, 0.6 * std::min(b.size[0], b.size[1]));
-      const std::string text = b.label.empty() ? "BIN:" + std::to_string(b.id) : b.label;
-      add_label_texture(name + "_label", text, false, 0);
-      x << "      <geom name=\"" << name << "_label\" type=\"box\" size=\"" << num(label / 2) << " "
-        << num(label / 2) << " 0.0004\" pos=\"0 0 0.0004\" contype=\"0\" conaffinity=\"0\" "
-        << "density=\"0\" material=\"" << name << "_label_mat\"/>\n";
+      const std::string mesh = add_label(name + "_label", bin_text(b), false, 0, label);
+      x << "      <geom name=\"" << name << "_label\" type=\"mesh\" mesh=\"" << mesh
+        << "\" contype=\"0\" conaffinity=\"0\" density=\"0\" material=\"label_mat\"/>\n";
       x << "    </body>\n";
     }
     // lights
@@ -577,25 +578,82 @@ class Builder {
     }
   }
 
-  void add_label_texture(const std::string& name, const std::string& payload, bool damaged,
-                         std::uint64_t seed) {
-    // about 8 texels per module keeps modules crisp at any distance the cameras see
-    const int modules = qr_modules(payload) + 4;
-    const cv::Mat label = make_qr_label(payload, modules * 8, damaged, seed);
-    // cube texture: MuJoCo maps `filefront` onto the box's +z face; the rest are paper white
-    const std::string file = name + ".png";
-    spec_.assets[file] = png_bytes(label);
-    // cube faces must all have the same size
-    const std::string paper = "paper_" + std::to_string(label.rows) + ".png";
-    if (!spec_.assets.count(paper)) {
-      spec_.assets[paper] =
-          png_bytes(cv::Mat(label.rows, label.cols, CV_8UC3, cv::Scalar(235, 238, 240)));
+  // ---- labels: one texture atlas for all of them ----
+  // MuJoCo 2.2.2's mjrContext holds at most 100 textures (textureType[100]; more corrupts it),
+  // so labels are cells of one 2-D atlas, each drawn on a thin box mesh whose top face's texture
+  // coordinates pick its cell; parcel skins come from a small shared pool.
+  void plan_atlas() {
+    int max_modules = 21;
+    int count = 0;
+    for (const Bin& b : s_.cell.bins) {
+      max_modules = std::max(max_modules, qr_modules(bin_text(b)));
+      ++count;
     }
-    asset_xml_ << "    <texture name=\"" << name << "_tex\" type=\"cube\" filefront=\"" << file
-               << "\" fileback=\"" << paper << "\" fileleft=\"" << paper << "\" fileright=\""
-               << paper << "\" fileup=\"" << paper << "\" filedown=\"" << paper << "\"/>\n";
-    asset_xml_ << "    <material name=\"" << name << "_mat\" texture=\"" << name
-               << "_tex\" specular=\"0.15\" shininess=\"0.2\"/>\n";
+    for (const ParcelSpec& p : spec_.parcels) {
+      if (!p.has_label) continue;
+      max_modules = std::max(max_modules, qr_modules(p.payload));
+      ++count;
+    }
+    atlas_cell_ = (max_modules + 4) * kTexelsPerModule + 2 * kAtlasGutter;
+    atlas_cols_ = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(count)))));
+    atlas_rows_ = std::max(1, (count + atlas_cols_ - 1) / atlas_cols_);
+    atlas_ = cv::Mat(atlas_rows_ * atlas_cell_, atlas_cols_ * atlas_cell_, CV_8UC3,
+                     cv::Scalar(235, 238, 240));
+  }
+
+  static std::string bin_text(const Bin& b) {
+    return b.label.empty() ? "BIN:" + std::to_string(b.id) : b.label;
+  }
+
+  // paints the label into the next atlas cell and defines its mesh (edge `size` m, on z = 0..t)
+  std::string add_label(const std::string& name, const std::string& payload, bool damaged,
+                        std::uint64_t seed, double size) {
+    const int modules = qr_modules(payload) + 4;
+    const int px = modules * kTexelsPerModule;
+    const cv::Mat label = make_qr_label(payload, px, damaged, seed);
+    const int k = atlas_used_++;
+    const int x0 = (k % atlas_cols_) * atlas_cell_ + (atlas_cell_ - px) / 2;
+    const int y0 = (k / atlas_cols_) * atlas_cell_ + (atlas_cell_ - px) / 2;
+    label.copyTo(atlas_(cv::Rect(x0, y0, px, px)));
+    // texture coordinates: u along image columns, v along rows from the top (MuJoCo's 2-D
+    // textures keep the PNG's first row at v = 0); image right = +x, image up = +y on the face
+    const double W = atlas_.cols, H = atlas_.rows;
+    const double u0 = x0 / W, u1 = (x0 + px) / W;
+    const double v_top = y0 / H, v_bottom = (y0 + px) / H;
+    const double h = size / 2, t = 0.0008;
+    std::ostringstream m;
+    m << "    <mesh name=\"" << name << "\" vertex=\"";
+    const double corners[4][2] = {{-h, -h}, {h, -h}, {h, h}, {-h, h}};
+    for (double z : {t, 0.0})
+      for (const auto& c : corners) m << num(c[0]) << " " << num(c[1]) << " " << num(z) << "  ";
+    m << "\" texcoord=\"";
+    const double uv[4][2] = {{u0, v_bottom}, {u1, v_bottom}, {u1, v_top}, {u0, v_top}};
+    for (int layer = 0; layer < 2; ++layer)
+      for (const auto& c : uv) m << num(c[0]) << " " << num(c[1]) << "  ";
+    // top (0 1 2 3) facing +z, bottom facing -z, four sides
+    m << "\" face=\"0 1 2  0 2 3  4 6 5  4 7 6  0 4 5  0 5 1  1 5 6  1 6 2  2 6 7  2 7 3  3 7 4  "
+         "3 4 0\"/>\n";
+    asset_xml_ << m.str();
+    return name;
+  }
+
+  void finish_atlas() {
+    if (atlas_used_ == 0) return;
+    spec_.assets["labels.png"] = png_bytes(atlas_);
+    asset_xml_ << "    <texture name=\"labels\" type=\"2d\" file=\"labels.png\"/>\n";
+    asset_xml_ << "    <material name=\"label_mat\" texture=\"labels\" specular=\"0.15\" "
+                  "shininess=\"0.2\"/>\n";
+  }
+
+  void skin_pool() {
+    if (!s_.parcels.appearance.texture || spec_.parcels.empty()) return;
+    Rng rng = rng_.fork(3);
+    for (int k = 0; k < kSkins; ++k) {
+      const std::string name = "skin_" + std::to_string(k);
+      spec_.assets[name + ".png"] = png_bytes(speckle_texture(rng));
+      asset_xml_ << "    <texture name=\"" << name << "\" type=\"cube\" file=\"" << name
+                 << ".png\"/>\n";
+    }
   }
 
   // ---- robot ----
@@ -717,15 +775,13 @@ class Builder {
 
   // ---- parcels ----
   void parcel_bodies(std::ostringstream& x) {
-    Rng tex_rng = rng_.fork(3);
+    Rng tex_rng = rng_.fork(4);
     for (ParcelSpec& p : spec_.parcels) {
       const std::string name = "parcel_" + std::to_string(p.index);
       if (s_.parcels.appearance.texture) {
-        spec_.assets[name + "_skin.png"] = png_bytes(speckle_texture(tex_rng));
-        asset_xml_ << "    <texture name=\"" << name << "_skin\" type=\"cube\" file=\"" << name
-                   << "_skin.png\"/>\n";
-        asset_xml_ << "    <material name=\"" << name << "_mat\" texture=\"" << name << "_skin\" rgba=\""
-                   << rgba(p.color) << "\" specular=\"0.05\" shininess=\"0.05\"/>\n";
+        asset_xml_ << "    <material name=\"" << name << "_mat\" texture=\"skin_"
+                   << tex_rng.index(kSkins) << "\" rgba=\"" << rgba(p.color)
+                   << "\" specular=\"0.05\" shininess=\"0.05\"/>\n";
       } else {
         asset_xml_ << "    <material name=\"" << name << "_mat\" rgba=\"" << rgba(p.color)
                    << "\" specular=\"0.05\" shininess=\"0.05\"/>\n";
@@ -757,12 +813,12 @@ class Builder {
       }
       if (p.has_label) {
         p.label_offset = Eigen::Vector2d(label_x, 0.0);
-        add_label_texture(name + "_label", p.payload, p.label_damaged,
-                          s_.seed * 1000003ull + static_cast<std::uint64_t>(p.index));
-        x << "      <geom name=\"" << name << "_label\" type=\"box\" size=\"" << num(p.label_size / 2)
-          << " " << num(p.label_size / 2) << " 0.0004\" pos=\"" << num(label_x) << " 0 "
-          << num(top + 0.0004) << "\" contype=\"0\" conaffinity=\"0\" density=\"0\" material=\""
-          << name << "_label_mat\"/>\n";
+        const std::string mesh =
+            add_label(name + "_label", p.payload, p.label_damaged,
+                      s_.seed * 1000003ull + static_cast<std::uint64_t>(p.index), p.label_size);
+        x << "      <geom name=\"" << name << "_label\" type=\"mesh\" mesh=\"" << mesh << "\" pos=\""
+          << num(label_x) << " 0 " << num(top) << "\" contype=\"0\" conaffinity=\"0\" "
+          << "density=\"0\" material=\"label_mat\"/>\n";
       }
       x << "    </body>\n";
     }
@@ -775,6 +831,11 @@ class Builder {
   control::RobotDescription description_;
   std::vector<Eigen::Isometry3d> camera_poses_;  // per spec_.cameras: X_WC, or X_LC for wrist
   std::ostringstream asset_xml_;
+  static constexpr int kTexelsPerModule = 6;
+  static constexpr int kAtlasGutter = 4;
+  static constexpr int kSkins = 8;
+  cv::Mat atlas_;
+  int atlas_cell_ = 0, atlas_cols_ = 1, atlas_rows_ = 1, atlas_used_ = 0;
   std::ostringstream actuators_;
   std::ostringstream sensors_;
 };

@@ -25,8 +25,8 @@ int cmd_render(const std::string& scenario_path, const twinpick::sim::RenderJobO
                bool bench) {
   const Scenario scenario = load(scenario_path);
   const auto report = twinpick::sim::run_render_job(scenario, options);
-  std::printf("twinpick render: %s (seed %llu), %zu parcels\n", scenario.name.c_str(),
-              static_cast<unsigned long long>(scenario.seed), scenario.parcels.count * 1ul);
+  std::printf("twinpick render: %s (seed %llu), %d parcels\n", scenario.name.c_str(),
+              static_cast<unsigned long long>(scenario.seed), scenario.parcels.count);
   std::printf("  settle: %s, %.2f s simulated, %.2f s wall%s\n",
               report.settle.converged ? "converged" : "time limit reached", report.settle.sim_time,
               report.settle.wall_time, report.settle.from_cache ? " (from cache)" : "");
@@ -68,8 +68,7 @@ int main(int argc, char** argv) {
   auto* render = app.add_subcommand(
       "render", "Build, settle and render a scenario: images, depth, segmentation, cameras.yaml, "
                 "ground truth");
-  render->add_option("scenario", scenario_path, "Scenario YAML (default: the built-in default cell)")
-      ->check(CLI::ExistingFile);
+  render->add_option("scenario", scenario_path, "Scenario YAML (default: the built-in default cell)");
   render->add_option("--out", render_options.out_dir, "Output directory")->capture_default_str();
   render->add_flag("--no-cache", no_cache, "Settle from scratch (ignore and do not write the cache)");
   render->add_flag("--no-previews", no_previews, "Skip depth_preview.png and seg_preview.png");
@@ -78,8 +77,7 @@ int main(int argc, char** argv) {
   std::string check_path;
   auto* scenario = app.add_subcommand(
       "scenario", "Validate a scenario and print it fully resolved (every default filled in)");
-  scenario->add_option("scenario", check_path, "Scenario YAML (default: the built-in default)")
-      ->check(CLI::ExistingFile);
+  scenario->add_option("scenario", check_path, "Scenario YAML (default: the built-in default)");
 
   CLI11_PARSE(app, argc, argv);
   try {

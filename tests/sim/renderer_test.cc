@@ -203,3 +203,44 @@ TEST_CASE("published intrinsics follow the fovy convention", "[renderer]") {
 
 }  // namespace
 }  // namespace twinpick::sim
+
+namespace twinpick::sim {
+namespace {
+
+// EGL must give the same pixels' geometry as OSMesa. ctest runs every test case in its own
+// process, so this one starts EGL fresh (on a machine without a GPU, Mesa's software device).
+// Run inside a process that already rendered with OSMesa, it cannot switch and says so.
+TEST_CASE("EGL renders with the same camera model (depth and projection)", "[renderer][egl]") {
+  Scenario s = top_camera_scenario(1.0, 45.0, 640, 480);
+  s.render.backend = RenderBackend::kEgl;
+  World world(build_scene(s));
+  std::unique_ptr<Renderer> renderer;
+  try {
+    renderer = std::make_unique<Renderer>(world, s.render);
+  } catch (const GlContextError& e) {
+    if (std::string(e.what()).find("already renders with") != std::string::npos) {
+      WARN("skipped in a shared process: " << e.what());
+      return;
+    }
+    FAIL("EGL did not start: " << e.what());
+  }
+  INFO(renderer->backend_description());
+  CHECK(renderer->backend_description().rfind("EGL", 0) == 0);
+  const RenderedView view = renderer->render(world, world.spec().cameras[0], true, 0);
+  double max_err = 0.0;
+  for (int y = 40; y < view.depth.rows - 40; y += 7)
+    for (int x = 40; x < view.depth.cols - 40; x += 7)
+      max_err = std::max(max_err, std::abs(view.depth.at<float>(y, x) - 1.0));
+  CHECK(max_err <= 0.0005);
+  renderer.reset();
+  Scenario probes = top_camera_scenario(1.1, 50.0, 640, 480);
+  probes.render.backend = RenderBackend::kEgl;
+  probes.render.antialias = 8;
+  for (const auto& [expected, found] : sphere_centroids(probes, sphere_grid(0.1), 0.010)) {
+    INFO("expected " << expected << " found " << found);
+    CHECK(cv::norm(expected - found) <= 0.1);
+  }
+}
+
+}  // namespace
+}  // namespace twinpick::sim

@@ -151,3 +151,18 @@ TEST_CASE("stereo rigs become two cameras a baseline apart", "[scene]") {
 
 }  // namespace
 }  // namespace twinpick::sim
+
+namespace twinpick::sim {
+namespace {
+
+// MuJoCo 2.2.2's render context holds at most 100 textures (more corrupt it: labels rendered
+// as parcel skins, found on a 50-parcel scene). Labels share one atlas, skins a small pool.
+TEST_CASE("any number of labelled parcels stays within MuJoCo's texture limit", "[scene]") {
+  Scenario s = small_scenario(200, 2);
+  World world(build_scene(s));
+  CHECK(world.model()->ntex <= 12);
+  CHECK(world.model()->nmesh == 200 + 4);  // a label mesh per parcel and per bin
+}
+
+}  // namespace
+}  // namespace twinpick::sim
