@@ -47,7 +47,7 @@ cameras:
     width: 640
     height: 480
     fovy: 60
-    pose: {position: [0.02, 0, 0.035], look_at: [0.2, 0, -0.04], up: [0, 0, 1]}
+    pose: {position: [0.03, 0.05, 0.0], look_at: [0.18, 0.0, -0.03], up: [0, 0, 1]}
 lighting:
   lights:
     - {position: [0.5, 0.4, 1.4], target: [0.22, 0, 0], intensity: 0.55}

@@ -184,7 +184,7 @@ RenderJobReport run_render_job(const Scenario& scenario, const RenderJobOptions&
   if (options.overview) {
     const Table& t = scenario.cell.table;
     const cv::Mat overview = renderer.render_overview(
-        world, Eigen::Vector3d(t.center[0] - 0.25, t.center[1], t.top_z + 0.1), 2.3, 215.0, -32.0,
+        world, Eigen::Vector3d(t.center[0] - 0.3, t.center[1], t.top_z + 0.15), 2.2, 145.0, -28.0,
         1280, 720);
     write_image_atomic(out("overview.png"), overview);
     report.files.push_back("overview.png");
