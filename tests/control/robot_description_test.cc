@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "tests/support/temp_dir.h"
+#include "tests/support/ur5e_dh.h"
 
 namespace twinpick::control {
 namespace {
@@ -51,18 +52,7 @@ Eigen::Isometry3d chain_pose(const RobotDescription& robot, const std::string& t
   return X;
 }
 
-// UR5e standard DH (Universal Robots' published table)
-Eigen::Isometry3d ur5e_dh(const std::vector<double>& q) {
-  const double d[6] = {0.1625, 0, 0, 0.1333, 0.0997, 0.0996};
-  const double a[6] = {0, -0.425, -0.3922, 0, 0, 0};
-  const double alpha[6] = {kPi / 2, 0, 0, kPi / 2, -kPi / 2, 0};
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  for (int i = 0; i < 6; ++i) {
-    X = X * Eigen::AngleAxisd(q[i], Eigen::Vector3d::UnitZ()) *
-        Eigen::Translation3d(a[i], 0, d[i]) * Eigen::AngleAxisd(alpha[i], Eigen::Vector3d::UnitX());
-  }
-  return X;
-}
+Eigen::Isometry3d ur5e_dh(const std::vector<double>& q) { return testing::ur5e_dh(q.data()); }
 
 std::map<std::string, double> random_q(const RobotDescription& robot, std::mt19937& rng) {
   std::map<std::string, double> q;

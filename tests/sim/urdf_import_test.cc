@@ -17,7 +17,9 @@
 #include <vector>
 
 #include "control/robot_description.h"
+#include "sim/world.h"
 #include "tests/support/temp_dir.h"
+#include "tests/support/ur5e_dh.h"
 
 namespace twinpick::sim {
 namespace {
@@ -27,14 +29,6 @@ using testing::TempDir;
 
 constexpr double kPi = 3.14159265358979323846;
 
-struct ModelDeleter {
-  void operator()(mjModel* m) const { mj_deleteModel(m); }
-};
-struct DataDeleter {
-  void operator()(mjData* d) const { mj_deleteData(d); }
-};
-using ModelPtr = std::unique_ptr<mjModel, ModelDeleter>;
-using DataPtr = std::unique_ptr<mjData, DataDeleter>;
 
 // compiles MJCF text the way a scene would (from memory)
 ModelPtr load_mjcf(const std::string& mjcf) {
@@ -65,18 +59,7 @@ double pose_error(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
                   (A.linear() - B.linear()).cwiseAbs().maxCoeff());
 }
 
-// UR5e standard DH (Universal Robots' published table)
-Eigen::Isometry3d ur5e_dh(const double* q) {
-  const double d[6] = {0.1625, 0, 0, 0.1333, 0.0997, 0.0996};
-  const double a[6] = {0, -0.425, -0.3922, 0, 0, 0};
-  const double alpha[6] = {kPi / 2, 0, 0, kPi / 2, -kPi / 2, 0};
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  for (int i = 0; i < 6; ++i) {
-    X = X * Eigen::AngleAxisd(q[i], Eigen::Vector3d::UnitZ()) *
-        Eigen::Translation3d(a[i], 0, d[i]) * Eigen::AngleAxisd(alpha[i], Eigen::Vector3d::UnitX());
-  }
-  return X;
-}
+using testing::ur5e_dh;
 
 // X_root_tip from the description: X_PJ * Rot(axis, q) over every joint from the root to `tip`
 Eigen::Isometry3d chain_pose(const control::RobotDescription& robot, const std::string& tip,
