@@ -21,6 +21,13 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// collision bits (MuJoCo: two geoms collide if contype & conaffinity match either way). Every
+// geom has contype = conaffinity = 1 unless listed: the table top box (boxes only), the table
+// plane (cylinders only) and cylinders (everything but the table top box).
+constexpr int kTableBits = 4;        // with conaffinity 1: meets contype-1 geoms
+constexpr int kCylinderBits = 2;     // cylinders: contype 2, conaffinity 3
+constexpr int kTablePlaneBits = 8;   // with conaffinity 2: meets cylinders only
+
 // ---- number formatting (shortest round trip: deterministic and exact) -----------------------
 
 std::string num(double v) {
@@ -499,7 +506,15 @@ class Builder {
       << num(t.top_z) << "\">\n";
     x << "      <geom name=\"table_top\" type=\"box\" size=\"" << num(t.size[0] / 2) << " "
       << num(t.size[1] / 2) << " " << num(slab / 2) << "\" pos=\"0 0 " << num(-slab / 2)
-      << "\" material=\"table_mat\" friction=\"0.5 0.005 0.0001\"/>\n";
+      << "\" material=\"table_mat\" friction=\"0.5 0.005 0.0001\" contype=\"" << kTableBits
+      << "\" conaffinity=\"1\"/>\n";
+    // MuJoCo 2.2.2 collides cylinders with boxes through one general-convex contact point, on
+    // which a disc rocks, sinks millimetres into the table and rolls off. Cylinders therefore
+    // meet the table top as a plane (a native cylinder-plane multi-point contact): collision
+    // bits keep boxes on the box top and cylinders on the plane, inside the table's outline.
+    x << "      <geom name=\"table_plane\" type=\"plane\" size=\"" << num(t.size[0] / 2) << " "
+      << num(t.size[1] / 2) << " 0.01\" rgba=\"0 0 0 0\" contype=\"" << kTablePlaneBits
+      << "\" conaffinity=\"" << kCylinderBits << "\" friction=\"0.5 0.005 0.0001\"/>\n";
     const double leg = std::max(0.0, t.height - slab);
     if (leg > 0) {
       for (int i = 0; i < 4; ++i) {
@@ -796,7 +811,8 @@ class Builder {
       } else {
         x << "      <geom name=\"" << name << "\" type=\"cylinder\" size=\"" << num(h.x()) << " "
           << num(h.z()) << "\" mass=\"" << num(p.mass) << "\" material=\"" << name
-          << "_mat\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\"/>\n";
+          << "_mat\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\" contype=\""
+          << kCylinderBits << "\" conaffinity=\"" << (1 | kCylinderBits) << "\"/>\n";
       }
       double top = h.z();
       // packing tape across the short side, clear of the label

@@ -166,3 +166,28 @@ TEST_CASE("any number of labelled parcels stays within MuJoCo's texture limit", 
 
 }  // namespace
 }  // namespace twinpick::sim
+
+namespace twinpick::sim {
+namespace {
+
+// Found on the cylinders scenario: discs on the box table top rocked on a single contact, sank
+// 3-4 mm into it and rolled off the table. They rest on the table plane now.
+TEST_CASE("discs settle flat on the table without sinking", "[scene]") {
+  Scenario s = load_scenario(testing::source_path("scenarios/cylinders.yaml"));
+  s.parcels.settle.cache = false;
+  World world(build_scene(s));
+  const SettleReport report = settle(world, s.parcels.settle, "");
+  CHECK(report.converged);
+  const GroundTruth truth = compute_ground_truth(world, s);
+  for (const auto& p : truth.parcels) {
+    INFO(p.id << " at " << p.X_WP.translation().transpose());
+    CHECK(p.shape == ParcelShape::kCylinder);
+    CHECK(p.on_table);
+    CHECK(p.top_axis == "+z");
+    CHECK(p.X_WP.translation().z() == Approx(p.size.z() / 2).margin(0.0005));
+  }
+  CHECK(truth.max_penetration < 0.0005);
+}
+
+}  // namespace
+}  // namespace twinpick::sim

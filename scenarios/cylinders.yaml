@@ -1,0 +1,18 @@
+# The second paper's workpieces: flat cylinders (about Ø 60 mm x 10 mm discs) with QR labels on
+# their top caps, on the default cell.
+name: cylinders
+description: QR-labelled discs (the second paper's cylindrical workpieces) on the default cell
+seed: 5
+parcels:
+  count: 12
+  shapes: {box: 0, cylinder: 1}
+  size:
+    x: [0.05, 0.07]
+    y: [0.05, 0.07]
+    z: [0.01, 0.02]
+  density: [300, 900]
+  labels:
+    size: 0.04
+  drop:
+    height: [0.01, 0.2]
+    tilt_max_deg: 10
