@@ -40,7 +40,7 @@ struct LinkDescription {
 
 struct RobotDescription {
   std::string name;
-  std::string source;                   // the URDF file path
+  std::string source;  // the URDF file path
   std::string root_link;
   std::vector<LinkDescription> links;
   std::vector<JointDescription> joints;  // in URDF document order

@@ -1,7 +1,7 @@
 #include "perception/camera.h"
 
-#include <opencv2/calib3d.hpp>
 #include <filesystem>
+#include <opencv2/calib3d.hpp>
 #include <stdexcept>
 
 namespace twinpick::perception {
@@ -34,7 +34,8 @@ void write_cameras_yaml(const std::string& path, const std::vector<CameraInfo>& 
   {
     cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) throw std::runtime_error(path + ": cannot open for writing");
-    fs << "cameras" << "[";
+    fs << "cameras"
+       << "[";
     for (const auto& cam : cameras) {
       fs << "{";
       fs << "name" << cam.name;

@@ -1,10 +1,9 @@
 #include "sim/gl_context.h"
 
-#include <dlfcn.h>
-
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
 #include <GL/osmesa.h>
+#include <dlfcn.h>
 
 #include <mutex>
 #include <vector>
@@ -21,9 +20,9 @@ RenderBackend g_backend = RenderBackend::kOsmesa;
 void commit_backend(RenderBackend backend) {
   std::lock_guard<std::mutex> lock(g_backend_mutex);
   if (g_backend_chosen && g_backend != backend) {
-    throw GlContextError(std::string("render.backend: this process already renders with ") +
-                         to_string(g_backend) + "; one backend per process (run a new process for " +
-                         to_string(backend) + ")");
+    throw GlContextError(
+        std::string("render.backend: this process already renders with ") + to_string(g_backend) +
+        "; one backend per process (run a new process for " + to_string(backend) + ")");
   }
   g_backend_chosen = true;
   g_backend = backend;
@@ -113,8 +112,8 @@ class EglContext final : public GlContext {
 
   void init() {
     auto get_proc = load_symbol<void* (*)(const char*)>(lib_, "eglGetProcAddress", "libEGL");
-    auto initialize = load_symbol<EGLBoolean (*)(EGLDisplay, EGLint*, EGLint*)>(
-        lib_, "eglInitialize", "libEGL");
+    auto initialize =
+        load_symbol<EGLBoolean (*)(EGLDisplay, EGLint*, EGLint*)>(lib_, "eglInitialize", "libEGL");
     auto choose_config =
         load_symbol<EGLBoolean (*)(EGLDisplay, const EGLint*, EGLConfig*, EGLint, EGLint*)>(
             lib_, "eglChooseConfig", "libEGL");
@@ -125,12 +124,13 @@ class EglContext final : public GlContext {
     make_current_ = load_symbol<EGLBoolean (*)(EGLDisplay, EGLSurface, EGLSurface, EGLContext)>(
         lib_, "eglMakeCurrent", "libEGL");
     terminate_ = load_symbol<EGLBoolean (*)(EGLDisplay)>(lib_, "eglTerminate", "libEGL");
-    destroy_context_ = load_symbol<EGLBoolean (*)(EGLDisplay, EGLContext)>(
-        lib_, "eglDestroyContext", "libEGL");
-    auto query_string = load_symbol<const char* (*)(EGLDisplay, EGLint)>(
-        lib_, "eglQueryString", "libEGL");
+    destroy_context_ =
+        load_symbol<EGLBoolean (*)(EGLDisplay, EGLContext)>(lib_, "eglDestroyContext", "libEGL");
+    auto query_string =
+        load_symbol<const char* (*)(EGLDisplay, EGLint)>(lib_, "eglQueryString", "libEGL");
 
-    auto query_devices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(get_proc("eglQueryDevicesEXT"));
+    auto query_devices =
+        reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(get_proc("eglQueryDevicesEXT"));
     auto platform_display =
         reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(get_proc("eglGetPlatformDisplayEXT"));
     auto query_device_string =
@@ -146,8 +146,8 @@ class EglContext final : public GlContext {
     std::vector<EGLDeviceEXT> software;
     for (EGLint i = 0; i < count; ++i) {
       const char* ext = query_device_string ? query_device_string(devices[i], EGL_EXTENSIONS) : "";
-      const bool is_software = ext && std::string(ext).find("EGL_MESA_device_software") !=
-                                          std::string::npos;
+      const bool is_software =
+          ext && std::string(ext).find("EGL_MESA_device_software") != std::string::npos;
       (is_software ? software : ordered).push_back(devices[i]);
     }
     ordered.insert(ordered.end(), software.begin(), software.end());
@@ -164,10 +164,23 @@ class EglContext final : public GlContext {
                            std::to_string(count) +
                            " found); use render.backend: osmesa on machines without a GPU");
     }
-    const EGLint config_attribs[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RED_SIZE, 8,
-                                     EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8, EGL_ALPHA_SIZE, 8,
-                                     EGL_DEPTH_SIZE, 24, EGL_STENCIL_SIZE, 8,
-                                     EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
+    const EGLint config_attribs[] = {EGL_SURFACE_TYPE,
+                                     EGL_PBUFFER_BIT,
+                                     EGL_RED_SIZE,
+                                     8,
+                                     EGL_GREEN_SIZE,
+                                     8,
+                                     EGL_BLUE_SIZE,
+                                     8,
+                                     EGL_ALPHA_SIZE,
+                                     8,
+                                     EGL_DEPTH_SIZE,
+                                     24,
+                                     EGL_STENCIL_SIZE,
+                                     8,
+                                     EGL_RENDERABLE_TYPE,
+                                     EGL_OPENGL_BIT,
+                                     EGL_NONE};
     EGLConfig config = nullptr;
     EGLint num_configs = 0;
     if (!choose_config(display_, config_attribs, &config, 1, &num_configs) || num_configs < 1) {
@@ -181,7 +194,8 @@ class EglContext final : public GlContext {
     if (ctx_ == EGL_NO_CONTEXT) throw GlContextError("render.backend egl: eglCreateContext failed");
     make_current();
     const char* vendor = query_string(display_, EGL_VENDOR);
-    description_ = std::string("EGL (") + (vendor ? vendor : "?") + "): " + gl_renderer_string(lib_);
+    description_ =
+        std::string("EGL (") + (vendor ? vendor : "?") + "): " + gl_renderer_string(lib_);
   }
   ~EglContext() override {
     if (ctx_ != EGL_NO_CONTEXT) {

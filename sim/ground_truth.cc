@@ -1,10 +1,9 @@
 #include "sim/ground_truth.h"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-
-#include <cmath>
 
 namespace twinpick::sim {
 
@@ -91,7 +90,8 @@ std::vector<Eigen::Vector3d> outline_points(const ParcelTruth& t) {
     for (int s = -1; s <= 1; s += 2)
       for (int i = 0; i < 48; ++i) {
         const double phi = 2 * M_PI * i / 48;
-        pts.push_back(t.X_WP * Eigen::Vector3d(h.x() * std::cos(phi), h.x() * std::sin(phi), s * h.z()));
+        pts.push_back(t.X_WP *
+                      Eigen::Vector3d(h.x() * std::cos(phi), h.x() * std::sin(phi), s * h.z()));
       }
   }
   return pts;
@@ -206,12 +206,14 @@ std::string to_json(const GroundTruth& truth) {
         {"shape", t.shape == ParcelShape::kBox ? "box" : "cylinder"},
         {"size", vec_json(t.size)},
         {"mass", t.mass},
-        {"X_WP", {{"position", vec_json(t.X_WP.translation())},
-                  {"quat_wxyz", {q.w(), q.x(), q.y(), q.z()}}}},
-        {"top_face", {{"axis", t.top_axis},
-                      {"center_W", vec_json(t.top_center_W)},
-                      {"normal_W", vec_json(t.top_normal_W)},
-                      {"corners_W", corners}}},
+        {"X_WP",
+         {{"position", vec_json(t.X_WP.translation())},
+          {"quat_wxyz", {q.w(), q.x(), q.y(), q.z()}}}},
+        {"top_face",
+         {{"axis", t.top_axis},
+          {"center_W", vec_json(t.top_center_W)},
+          {"normal_W", vec_json(t.top_normal_W)},
+          {"corners_W", corners}}},
         {"on_table", t.on_table},
         {"fully_exposed", t.fully_exposed},
         {"resting_on", t.resting_on},
@@ -237,11 +239,12 @@ std::string to_json(const GroundTruth& truth) {
       {"seed", truth.seed},
       {"frames", "W: robot base, z up; P: parcel centre, axes along its edges; units m, kg"},
       {"settle", {{"converged", truth.settled}, {"sim_time", truth.settle_time}}},
-      {"summary", {{"parcels", truth.parcels.size()},
-                   {"on_table", on_table},
-                   {"fully_exposed", exposed},
-                   {"resting_on_another", stacked},
-                   {"max_penetration_m", truth.max_penetration}}},
+      {"summary",
+       {{"parcels", truth.parcels.size()},
+        {"on_table", on_table},
+        {"fully_exposed", exposed},
+        {"resting_on_another", stacked},
+        {"max_penetration_m", truth.max_penetration}}},
       {"parcels", parcels},
   };
   return out.dump(2) + "\n";

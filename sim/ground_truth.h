@@ -46,7 +46,7 @@ struct GroundTruth {
   std::vector<ParcelTruth> parcels;
   double max_penetration = 0.0;  // m, deepest contact among parcels, table and bins
   bool settled = false;
-  double settle_time = 0.0;      // s simulated
+  double settle_time = 0.0;  // s simulated
 };
 
 // Reads the truth from the world's current (settled) state.

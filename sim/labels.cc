@@ -43,7 +43,8 @@ cv::Mat make_qr_label(const std::string& payload, int pixels, bool damaged, std:
     const int q = 2;  // quiet zone
     const int f = 7;  // finder pattern size
     const int pick = rng.index(3);
-    const cv::Rect finders[3] = {{q, q, f, f}, {q + modules - f, q, f, f}, {q, q + modules - f, f, f}};
+    const cv::Rect finders[3] = {
+        {q, q, f, f}, {q + modules - f, q, f, f}, {q, q + modules - f, f, f}};
     for (int i = 0; i < 3; ++i) {
       if (i == pick) continue;
       cropped(finders[i]).setTo(rng.uniform() < 0.5 ? 0 : 255);

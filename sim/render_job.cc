@@ -46,7 +46,9 @@ cv::Mat depth_preview(const cv::Mat& depth) {
     for (int y = 0; y < depth.rows; ++y)
       for (int x = 0; x < depth.cols; ++x) {
         const float z = depth.at<float>(y, x);
-        if (z > 0) gray.at<unsigned char>(y, x) = static_cast<unsigned char>(255.0 - 254.0 * (z - lo) / (hi - lo));
+        if (z > 0)
+          gray.at<unsigned char>(y, x) =
+              static_cast<unsigned char>(255.0 - 254.0 * (z - lo) / (hi - lo));
       }
   }
   cv::Mat color;
@@ -63,7 +65,8 @@ cv::Mat seg_preview(const cv::Mat& seg) {
       if (v <= 0) continue;
       // a stable, well-spread colour per parcel
       const unsigned h = static_cast<unsigned>(v) * 2654435761u;
-      out.at<cv::Vec3b>(y, x) = cv::Vec3b(60 + (h & 0xBF), 60 + ((h >> 8) & 0xBF), 60 + ((h >> 16) & 0xBF));
+      out.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(60 + (h & 0xBF), 60 + ((h >> 8) & 0xBF), 60 + ((h >> 16) & 0xBF));
     }
   return out;
 }
@@ -169,7 +172,8 @@ RenderJobReport run_render_job(const Scenario& scenario, const RenderJobOptions&
     cv::Mat seg16;
     view.seg.convertTo(seg16, CV_16U);
     write_image_atomic((dir / "seg.png").string(), seg16);
-    for (const char* f : {"rgb.png", "depth.tiff", "seg.png"}) report.files.push_back(view.camera + "/" + f);
+    for (const char* f : {"rgb.png", "depth.tiff", "seg.png"})
+      report.files.push_back(view.camera + "/" + f);
     if (options.previews) {
       write_image_atomic((dir / "depth_preview.png").string(), depth_preview(view.depth));
       write_image_atomic((dir / "seg_preview.png").string(), seg_preview(view.seg));

@@ -2,10 +2,9 @@
 // later stage needs into one directory (see README "Outputs").
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "sim/scenario.h"
 #include "sim/settle.h"
@@ -14,10 +13,10 @@ namespace twinpick::sim {
 
 struct RenderJobOptions {
   std::string out_dir = "out/render";
-  bool use_cache = true;   // settle cache (also off if scenario parcels.settle.cache is false)
-  bool previews = true;    // depth_preview.png, seg_preview.png per camera
-  bool overview = true;    // overview.png: a perspective view of the whole cell
-  int repeats = 1;         // --bench: render every camera this many times for timing
+  bool use_cache = true;  // settle cache (also off if scenario parcels.settle.cache is false)
+  bool previews = true;   // depth_preview.png, seg_preview.png per camera
+  bool overview = true;   // overview.png: a perspective view of the whole cell
+  int repeats = 1;        // --bench: render every camera this many times for timing
 };
 
 struct CameraTiming {
@@ -30,11 +29,11 @@ struct CameraTiming {
 struct RenderJobReport {
   SettleReport settle;
   std::string backend;
-  double build_s = 0.0;     // scenario -> MJCF (labels, textures)
-  double compile_s = 0.0;   // MuJoCo compile
-  double context_s = 0.0;   // GL + MuJoCo render contexts
-  double render_s = 0.0;    // all cameras, colour + truth
-  double write_s = 0.0;     // files
+  double build_s = 0.0;    // scenario -> MJCF (labels, textures)
+  double compile_s = 0.0;  // MuJoCo compile
+  double context_s = 0.0;  // GL + MuJoCo render contexts
+  double render_s = 0.0;   // all cameras, colour + truth
+  double write_s = 0.0;    // files
   double total_s = 0.0;
   std::vector<CameraTiming> cameras;
   std::vector<std::string> files;  // written, relative to out_dir

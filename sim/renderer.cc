@@ -49,8 +49,9 @@ Renderer::Renderer(const World& world, const Render& options) {
   }
   if (color_context_.offWidth < world.spec().offscreen_width ||
       color_context_.offHeight < world.spec().offscreen_height) {
-    throw GlContextError("render: off-screen buffer " + std::to_string(color_context_.offWidth) + "x" +
-                         std::to_string(color_context_.offHeight) + " is smaller than needed");
+    throw GlContextError("render: off-screen buffer " + std::to_string(color_context_.offWidth) +
+                         "x" + std::to_string(color_context_.offHeight) +
+                         " is smaller than needed");
   }
 }
 
@@ -161,7 +162,8 @@ RenderedView Renderer::render(World& world, const CameraSpec& c, bool truth,
       for (int x = 0; x < w; ++x) {
         const std::size_t i = static_cast<std::size_t>(src_row) * w + x;
         const double dv = depth_buffer[i];
-        depth.at<float>(y, x) = dv >= 1.0 ? 0.0f : static_cast<float>(zn * zf / (zf - dv * (zf - zn)));
+        depth.at<float>(y, x) =
+            dv >= 1.0 ? 0.0f : static_cast<float>(zn * zf / (zf - dv * (zf - zn)));
         const int id = ids[3 * i] + ids[3 * i + 1] * 256 + ids[3 * i + 2] * 65536 - 1;
         int value = kSegBackground;
         if (id >= 0 && id < scene_.ngeom) {

@@ -19,7 +19,7 @@ class Rng {
   double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }  // [0, 1)
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   int index(int n) { return static_cast<int>(uniform() * n) % n; }  // [0, n)
-  double normal() {  // Box-Muller
+  double normal() {                                                 // Box-Muller
     const double u1 = 1.0 - uniform();
     const double u2 = uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);

@@ -58,11 +58,11 @@ struct Table {
 
 // An open-topped bin (or stacking point) the arm sorts parcels into. Carries a QR label.
 struct Bin {
-  int id = 1;              // the number parcel labels name ("BIN:<id>"); unique, >= 0
-  std::string label;       // text of the bin's own QR label; empty -> "BIN:<id>"
+  int id = 1;                    // the number parcel labels name ("BIN:<id>"); unique, >= 0
+  std::string label;             // text of the bin's own QR label; empty -> "BIN:<id>"
   Vec3 position{0.0, 0.5, 0.0};  // centre of the bin's inner floor in W, m
   Vec3 size{0.30, 0.25, 0.12};   // outer size x, y, z (wall height), m
-  bool reject = false;     // the bin for parcels whose label cannot be read
+  bool reject = false;           // the bin for parcels whose label cannot be read
   bool operator==(const Bin& o) const {
     return id == o.id && label == o.label && position == o.position && size == o.size &&
            reject == o.reject;
@@ -96,7 +96,7 @@ struct Labels {
   LabelMode mode = LabelMode::kQr;
   // payload template; {bin} -> destination bin id, {id} -> parcel id ("P0007")
   std::string payload = "BIN:{bin};ID:{id}";
-  double size = 0.05;               // edge of the square label, m (shrunk to fit the top face)
+  double size = 0.05;                // edge of the square label, m (shrunk to fit the top face)
   double unreadable_fraction = 0.0;  // fraction of parcels whose label is damaged (unreadable)
   bool operator==(const Labels& o) const {
     return mode == o.mode && payload == o.payload && size == o.size &&
@@ -107,9 +107,10 @@ struct Labels {
 enum class Palette { kCardboard, kMixed };
 
 struct Appearance {
-  Palette palette = Palette::kCardboard;  // cardboard browns, or browns + white/grey/coloured mailers
-  bool texture = true;                    // speckled surface texture per parcel
-  bool tape = true;                       // a strip of packing tape across the top
+  Palette palette =
+      Palette::kCardboard;  // cardboard browns, or browns + white/grey/coloured mailers
+  bool texture = true;      // speckled surface texture per parcel
+  bool tape = true;         // a strip of packing tape across the top
   bool operator==(const Appearance& o) const {
     return palette == o.palette && texture == o.texture && tape == o.tape;
   }
@@ -123,7 +124,7 @@ struct DropRegion {  // in W, m
 
 struct Drop {
   DropRegion region;
-  Range height{0.02, 0.30};  // lowest point above the table top at release, m
+  Range height{0.02, 0.30};    // lowest point above the table top at release, m
   double tilt_max_deg = 20.0;  // max tilt of the parcel's z axis from vertical at release, deg
   bool operator==(const Drop& o) const {
     return region == o.region && height == o.height && tilt_max_deg == o.tilt_max_deg;
@@ -145,7 +146,7 @@ struct Settle {
 };
 
 struct Parcels {
-  int count = 20;               // 0..200
+  int count = 20;  // 0..200
   ParcelSize size;
   std::optional<Range> mass;    // kg; when set, overrides density
   Range density{100.0, 400.0};  // kg/m^3
@@ -178,7 +179,7 @@ struct Robot {
   Pose base;                   // pose of the robot's base link in W
   ToolKind tool = ToolKind::kSuction;
   Suction suction;
-  std::vector<double> home;    // joint positions at start, rad; empty -> the model's default
+  std::vector<double> home;  // joint positions at start, rad; empty -> the model's default
   bool operator==(const Robot& o) const {
     return model == o.model && base == o.base && tool == o.tool && suction == o.suction &&
            home == o.home;
@@ -219,10 +220,10 @@ struct Camera {
 // ---- lighting and rendering ----------------------------------------------------------------
 
 struct Light {
-  Vec3 position{0.6, 0.0, 2.0};    // W, m
-  Vec3 target{0.6, 0.0, 0.0};      // the light points at this point (W, m)
+  Vec3 position{0.6, 0.0, 2.0};  // W, m
+  Vec3 target{0.6, 0.0, 0.0};    // the light points at this point (W, m)
   bool directional = false;
-  double intensity = 0.6;          // diffuse, 0..1 per channel
+  double intensity = 0.6;  // diffuse, 0..1 per channel
   bool cast_shadow = true;
   bool operator==(const Light& o) const {
     return position == o.position && target == o.target && directional == o.directional &&
@@ -264,8 +265,8 @@ struct Render {
 
 // Where each field came from, for messages raised after loading: "file:line".
 struct SourceMap {
-  std::string file;                        // "<default>" for the built-in scenario
-  std::map<std::string, int> line_of;      // "cameras[2].fovy" -> 1-based line
+  std::string file;                    // "<default>" for the built-in scenario
+  std::map<std::string, int> line_of;  // "cameras[2].fovy" -> 1-based line
   // "file:line: path: " (or "file: path: " when the path did not appear in the file)
   std::string where(const std::string& path) const;
 };

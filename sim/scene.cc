@@ -24,9 +24,9 @@ constexpr double kPi = 3.14159265358979323846;
 // collision bits (MuJoCo: two geoms collide if contype & conaffinity match either way). Every
 // geom has contype = conaffinity = 1 unless listed: the table top box (boxes only), the table
 // plane (cylinders only) and cylinders (everything but the table top box).
-constexpr int kTableBits = 4;        // with conaffinity 1: meets contype-1 geoms
-constexpr int kCylinderBits = 2;     // cylinders: contype 2, conaffinity 3
-constexpr int kTablePlaneBits = 8;   // with conaffinity 2: meets cylinders only
+constexpr int kTableBits = 4;       // with conaffinity 1: meets contype-1 geoms
+constexpr int kCylinderBits = 2;    // cylinders: contype 2, conaffinity 3
+constexpr int kTablePlaneBits = 8;  // with conaffinity 2: meets cylinders only
 
 // ---- number formatting (shortest round trip: deterministic and exact) -----------------------
 
@@ -37,7 +37,9 @@ std::string num(double v) {
   return std::string(buf, res.ptr);
 }
 
-std::string vec(const Eigen::Vector3d& v) { return num(v.x()) + " " + num(v.y()) + " " + num(v.z()); }
+std::string vec(const Eigen::Vector3d& v) {
+  return num(v.x()) + " " + num(v.y()) + " " + num(v.z());
+}
 std::string vec(const Vec3& v) { return num(v[0]) + " " + num(v[1]) + " " + num(v[2]); }
 
 std::string quat(const Eigen::Matrix3d& R) {
@@ -60,14 +62,14 @@ std::string png_bytes(const cv::Mat& image) {
 // ---- per-arm facts that a URDF does not carry -----------------------------------------------
 
 struct ArmInfo {
-  std::string flange_link;          // where a suction tool mounts and the default wrist camera rides
-  std::vector<double> home;         // rad, arm joints in URDF order
-  std::string gripper_joint;        // "" if the arm has no jaw
+  std::string flange_link;    // where a suction tool mounts and the default wrist camera rides
+  std::vector<double> home;   // rad, arm joints in URDF order
+  std::string gripper_joint;  // "" if the arm has no jaw
   double gripper_open = 0.0;
   double gripper_closed = 0.0;
-  double stiffness_error = 0.02;    // rad at which a joint's servo reaches its effort limit
+  double stiffness_error = 0.02;  // rad at which a joint's servo reaches its effort limit
   double damping_ratio = 1.0;
-  std::vector<double> armature;     // kg m^2, reflected rotor inertia per arm joint
+  std::vector<double> armature;         // kg m^2, reflected rotor inertia per arm joint
   std::vector<std::string> grip_links;  // links whose collision geoms are jaw pads
 };
 
@@ -279,8 +281,9 @@ class Builder {
     for (std::size_t i = 0; i < r.joints.size(); ++i) {
       const auto* j = description_.joint(r.joints[i]);
       if (r.home[i] < j->limits.lower || r.home[i] > j->limits.upper) {
-        fail("robot.home", "joint " + j->name + " = " + num(r.home[i]) + " is outside its limits [" +
-                               num(j->limits.lower) + ", " + num(j->limits.upper) + "]");
+        fail("robot.home", "joint " + j->name + " = " + num(r.home[i]) +
+                               " is outside its limits [" + num(j->limits.lower) + ", " +
+                               num(j->limits.upper) + "]");
       }
     }
     r.flange_link = arm_.flange_link;
@@ -318,7 +321,8 @@ class Builder {
       char id[16];
       std::snprintf(id, sizeof(id), "P%04d", i + 1);
       ps.id = id;
-      ps.shape = rng.uniform() * shape_sum < p.shapes.box ? ParcelShape::kBox : ParcelShape::kCylinder;
+      ps.shape =
+          rng.uniform() * shape_sum < p.shapes.box ? ParcelShape::kBox : ParcelShape::kCylinder;
       ps.size = Eigen::Vector3d(rng.uniform(p.size.x.min, p.size.x.max),
                                 rng.uniform(p.size.y.min, p.size.y.max),
                                 rng.uniform(p.size.z.min, p.size.z.max));
@@ -335,9 +339,8 @@ class Builder {
       if (ps.has_label) {
         ps.payload = expand_payload(p.labels.payload, ps.bin_id, ps.id);
         ps.label_damaged = damaged;
-        const double fit = ps.shape == ParcelShape::kBox
-                               ? 0.9 * std::min(ps.size.x(), ps.size.y())
-                               : 0.68 * ps.size.x();
+        const double fit = ps.shape == ParcelShape::kBox ? 0.9 * std::min(ps.size.x(), ps.size.y())
+                                                         : 0.68 * ps.size.x();
         ps.label_size = std::min(p.labels.size, fit);
       }
       ps.color = parcel_color(p.appearance.palette, rng);
@@ -455,8 +458,10 @@ class Builder {
     const int steps = 64;
     for (int i = 0; i <= steps; ++i) {
       const double t = static_cast<double>(i) / steps;
-      const double border[4][2] = {{t * (c->width - 1), 0}, {t * (c->width - 1), c->height - 1.0},
-                                   {0, t * (c->height - 1)}, {c->width - 1.0, t * (c->height - 1)}};
+      const double border[4][2] = {{t * (c->width - 1), 0},
+                                   {t * (c->width - 1), c->height - 1.0},
+                                   {0, t * (c->height - 1)},
+                                   {c->width - 1.0, t * (c->height - 1)}};
       for (const auto& b : border) {
         const double xd = (b[0] - cx) / f, yd = (b[1] - cy) / f;
         double x = xd, y = yd;
@@ -483,22 +488,28 @@ class Builder {
     Eigen::Matrix3d R = X_PC.linear();
     R.col(1) *= -1.0;
     R.col(2) *= -1.0;
-    return indent + "<camera name=\"" + c.name + "\" pos=\"" + vec(Eigen::Vector3d(X_PC.translation())) +
-           "\" quat=\"" + quat(R) + "\" fovy=\"" + num(c.render_fovy_deg) + "\"/>\n";
+    return indent + "<camera name=\"" + c.name + "\" pos=\"" +
+           vec(Eigen::Vector3d(X_PC.translation())) + "\" quat=\"" + quat(R) + "\" fovy=\"" +
+           num(c.render_fovy_deg) + "\"/>\n";
   }
 
   // ---- static world ----
   void world_static(std::ostringstream& x) {
     const Table& t = s_.cell.table;
     const double floor_z = t.top_z - t.height;
-    asset_xml_ << "    <texture name=\"floor_tex\" type=\"2d\" builtin=\"checker\" rgb1=\"0.32 0.33 0.35\" "
+    asset_xml_ << "    <texture name=\"floor_tex\" type=\"2d\" builtin=\"checker\" rgb1=\"0.32 "
+                  "0.33 0.35\" "
                   "rgb2=\"0.28 0.29 0.31\" width=\"256\" height=\"256\"/>\n";
-    asset_xml_ << "    <material name=\"floor_mat\" texture=\"floor_tex\" texrepeat=\"8 8\" reflectance=\"0\"/>\n";
-    asset_xml_ << "    <material name=\"table_mat\" rgba=\"0.55 0.57 0.60 1\" specular=\"0.1\" shininess=\"0.1\"/>\n";
+    asset_xml_ << "    <material name=\"floor_mat\" texture=\"floor_tex\" texrepeat=\"8 8\" "
+                  "reflectance=\"0\"/>\n";
+    asset_xml_ << "    <material name=\"table_mat\" rgba=\"0.55 0.57 0.60 1\" specular=\"0.1\" "
+                  "shininess=\"0.1\"/>\n";
     asset_xml_ << "    <material name=\"frame_mat\" rgba=\"0.25 0.26 0.28 1\"/>\n";
     asset_xml_ << "    <material name=\"bin_mat\" rgba=\"0.18 0.35 0.62 1\" specular=\"0.2\"/>\n";
-    asset_xml_ << "    <material name=\"reject_bin_mat\" rgba=\"0.75 0.22 0.18 1\" specular=\"0.2\"/>\n";
-    asset_xml_ << "    <material name=\"tape_mat\" rgba=\"0.72 0.58 0.36 0.85\" specular=\"0.5\" shininess=\"0.6\"/>\n";
+    asset_xml_
+        << "    <material name=\"reject_bin_mat\" rgba=\"0.75 0.22 0.18 1\" specular=\"0.2\"/>\n";
+    asset_xml_ << "    <material name=\"tape_mat\" rgba=\"0.72 0.58 0.36 0.85\" specular=\"0.5\" "
+                  "shininess=\"0.6\"/>\n";
     x << "    <geom name=\"floor\" type=\"plane\" pos=\"0 0 " << num(floor_z)
       << "\" size=\"4 4 0.1\" material=\"floor_mat\"/>\n";
     const double slab = 0.04;
@@ -521,8 +532,8 @@ class Builder {
         const double lx = (i % 2 ? 1 : -1) * (t.size[0] / 2 - 0.05);
         const double ly = (i / 2 ? 1 : -1) * (t.size[1] / 2 - 0.05);
         x << "      <geom name=\"table_leg" << i << "\" type=\"box\" size=\"0.025 0.025 "
-          << num(leg / 2) << "\" pos=\"" << num(lx) << " " << num(ly) << " "
-          << num(-slab - leg / 2) << "\" material=\"frame_mat\"/>\n";
+          << num(leg / 2) << "\" pos=\"" << num(lx) << " " << num(ly) << " " << num(-slab - leg / 2)
+          << "\" material=\"frame_mat\"/>\n";
       }
     }
     x << "    </body>\n";
@@ -543,11 +554,13 @@ class Builder {
       const double w = 0.008;  // wall thickness
       const double hx = b.size[0] / 2, hy = b.size[1] / 2, hz = b.size[2] / 2;
       x << "    <body name=\"" << name << "\" pos=\"" << vec(b.position) << "\">\n";
-      x << "      <geom name=\"" << name << "_floor\" type=\"box\" size=\"" << num(hx) << " " << num(hy)
-        << " " << num(w / 2) << "\" pos=\"0 0 " << num(-w / 2) << "\" material=\"" << mat << "\"/>\n";
-      const double wall_pos[4][3] = {{hx - w / 2, 0, hz}, {-hx + w / 2, 0, hz}, {0, hy - w / 2, hz},
-                                     {0, -hy + w / 2, hz}};
-      const double wall_size[4][3] = {{w / 2, hy, hz}, {w / 2, hy, hz}, {hx, w / 2, hz}, {hx, w / 2, hz}};
+      x << "      <geom name=\"" << name << "_floor\" type=\"box\" size=\"" << num(hx) << " "
+        << num(hy) << " " << num(w / 2) << "\" pos=\"0 0 " << num(-w / 2) << "\" material=\"" << mat
+        << "\"/>\n";
+      const double wall_pos[4][3] = {
+          {hx - w / 2, 0, hz}, {-hx + w / 2, 0, hz}, {0, hy - w / 2, hz}, {0, -hy + w / 2, hz}};
+      const double wall_size[4][3] = {
+          {w / 2, hy, hz}, {w / 2, hy, hz}, {hx, w / 2, hz}, {hx, w / 2, hz}};
       for (int k = 0; k < 4; ++k) {
         x << "      <geom name=\"" << name << "_wall" << k << "\" type=\"box\" size=\""
           << num(wall_size[k][0]) << " " << num(wall_size[k][1]) << " " << num(wall_size[k][2])
@@ -557,8 +570,8 @@ class Builder {
       // stand from the floor to the bin
       const double stand = b.position[2] - w - floor_z;
       if (stand > 0.01) {
-        x << "      <geom name=\"" << name << "_stand\" type=\"box\" size=\"" << num(hx * 0.8) << " "
-          << num(hy * 0.8) << " " << num(stand / 2) << "\" pos=\"0 0 " << num(-w - stand / 2)
+        x << "      <geom name=\"" << name << "_stand\" type=\"box\" size=\"" << num(hx * 0.8)
+          << " " << num(hy * 0.8) << " " << num(stand / 2) << "\" pos=\"0 0 " << num(-w - stand / 2)
           << "\" material=\"frame_mat\"/>\n";
       }
       // the bin's own QR label on its floor, readable from above
@@ -755,12 +768,13 @@ class Builder {
                  << num(-effort) << " " << num(effort) << "\"/>\n";
     };
     for (std::size_t i = 0; i < r.joints.size(); ++i) {
-      actuator(r.joints[i], arm_.stiffness_error, i < arm_.armature.size() ? arm_.armature[i] : 0.01);
+      actuator(r.joints[i], arm_.stiffness_error,
+               i < arm_.armature.size() ? arm_.armature[i] : 0.01);
     }
     if (r.tool == ToolKind::kJaw) actuator(r.gripper_joint, 0.3, 0.01);
     if (r.tool == ToolKind::kSuction) {
-      actuators_ << "    <adhesion name=\"suction\" body=\"suction_cup\" gain=\"" << num(r.suction_force)
-                 << "\" ctrlrange=\"0 1\"/>\n";
+      actuators_ << "    <adhesion name=\"suction\" body=\"suction_cup\" gain=\""
+                 << num(r.suction_force) << "\" ctrlrange=\"0 1\"/>\n";
     }
   }
 
@@ -772,15 +786,18 @@ class Builder {
     t << "<geom name=\"suction_body\" type=\"cylinder\" size=\"0.022 " << num(body_len / 2)
       << "\" pos=\"0 0 " << num(body_len / 2) << "\" rgba=\"0.15 0.15 0.16 1\" mass=\"0.25\" "
       << "contype=\"0\" conaffinity=\"0\"/>";
-    t << "<geom name=\"suction_bellows\" type=\"cylinder\" size=\"" << num(d / 2) << " 0.008\" pos=\"0 0 "
-      << num(body_len + 0.008) << "\" rgba=\"0.12 0.12 0.12 1\" mass=\"0.02\" contype=\"0\" "
+    t << "<geom name=\"suction_bellows\" type=\"cylinder\" size=\"" << num(d / 2)
+      << " 0.008\" pos=\"0 0 " << num(body_len + 0.008)
+      << "\" rgba=\"0.12 0.12 0.12 1\" mass=\"0.02\" contype=\"0\" "
       << "conaffinity=\"0\"/>";
     // the contact pad: a thin square (box-box contacts give a stable multi-point patch)
     const double pad = d / 2 * 0.886;  // same area as the round cup
     t << "<geom name=\"suction_pad\" type=\"box\" size=\"" << num(pad) << " " << num(pad)
-      << " 0.002\" pos=\"0 0 " << num(body_len + 0.018) << "\" rgba=\"0.1 0.1 0.1 1\" mass=\"0.01\" "
+      << " 0.002\" pos=\"0 0 " << num(body_len + 0.018)
+      << "\" rgba=\"0.1 0.1 0.1 1\" mass=\"0.01\" "
       << "friction=\"1.5 0.02 0.001\" condim=\"6\" margin=\"0.002\" gap=\"0.002\"/>";
-    t << "<site name=\"tcp\" pos=\"0 0 " << num(body_len + 0.020) << "\" size=\"0.004\" rgba=\"1 0 0 0\"/>";
+    t << "<site name=\"tcp\" pos=\"0 0 " << num(body_len + 0.020)
+      << "\" size=\"0.004\" rgba=\"1 0 0 0\"/>";
     t << "</body>";
     tinyxml2::XMLDocument tool;
     tool.Parse(t.str().c_str());
@@ -802,17 +819,19 @@ class Builder {
                    << "\" specular=\"0.05\" shininess=\"0.05\"/>\n";
       }
       const Eigen::Vector3d h = p.size / 2;
-      x << "    <body name=\"" << name << "\" pos=\"" << vec(Eigen::Vector3d(p.X_WP_drop.translation()))
-        << "\" quat=\"" << quat(p.X_WP_drop.linear()) << "\">\n";
+      x << "    <body name=\"" << name << "\" pos=\""
+        << vec(Eigen::Vector3d(p.X_WP_drop.translation())) << "\" quat=\""
+        << quat(p.X_WP_drop.linear()) << "\">\n";
       x << "      <freejoint name=\"" << name << "\"/>\n";
       if (p.shape == ParcelShape::kBox) {
         x << "      <geom name=\"" << name << "\" type=\"box\" size=\"" << vec(h) << "\" mass=\""
-          << num(p.mass) << "\" material=\"" << name << "_mat\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\"/>\n";
+          << num(p.mass) << "\" material=\"" << name
+          << "_mat\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\"/>\n";
       } else {
         x << "      <geom name=\"" << name << "\" type=\"cylinder\" size=\"" << num(h.x()) << " "
           << num(h.z()) << "\" mass=\"" << num(p.mass) << "\" material=\"" << name
-          << "_mat\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\" contype=\""
-          << kCylinderBits << "\" conaffinity=\"" << (1 | kCylinderBits) << "\"/>\n";
+          << "_mat\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\" contype=\"" << kCylinderBits
+          << "\" conaffinity=\"" << (1 | kCylinderBits) << "\"/>\n";
       }
       double top = h.z();
       // packing tape across the short side, clear of the label
@@ -822,8 +841,9 @@ class Builder {
       if (tape) {
         const double tape_w = 0.048;
         const double tape_x = p.has_label ? -p.size.x() / 4 : 0.0;
-        x << "      <geom name=\"" << name << "_tape\" type=\"box\" size=\"" << num(tape_w / 2) << " "
-          << num(h.y() + 0.0003) << " 0.0003\" pos=\"" << num(tape_x) << " 0 " << num(top + 0.0003)
+        x << "      <geom name=\"" << name << "_tape\" type=\"box\" size=\"" << num(tape_w / 2)
+          << " " << num(h.y() + 0.0003) << " 0.0003\" pos=\"" << num(tape_x) << " 0 "
+          << num(top + 0.0003)
           << "\" contype=\"0\" conaffinity=\"0\" density=\"0\" material=\"tape_mat\"/>\n";
         if (p.has_label) label_x = p.size.x() / 4;
       }
@@ -832,8 +852,9 @@ class Builder {
         const std::string mesh =
             add_label(name + "_label", p.payload, p.label_damaged,
                       s_.seed * 1000003ull + static_cast<std::uint64_t>(p.index), p.label_size);
-        x << "      <geom name=\"" << name << "_label\" type=\"mesh\" mesh=\"" << mesh << "\" pos=\""
-          << num(label_x) << " 0 " << num(top) << "\" contype=\"0\" conaffinity=\"0\" "
+        x << "      <geom name=\"" << name << "_label\" type=\"mesh\" mesh=\"" << mesh
+          << "\" pos=\"" << num(label_x) << " 0 " << num(top)
+          << "\" contype=\"0\" conaffinity=\"0\" "
           << "density=\"0\" material=\"label_mat\"/>\n";
       }
       x << "    </body>\n";

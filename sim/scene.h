@@ -18,27 +18,27 @@ enum class ParcelShape { kBox, kCylinder };
 // A parcel as generated (before settling). Frame P: at the centre, axes along the box edges
 // (cylinder: z along the axis). The label lies on the +z face.
 struct ParcelSpec {
-  int index = 0;           // 0-based, the order of bodies "parcel_<index>"
-  std::string id;          // "P0001"
+  int index = 0;   // 0-based, the order of bodies "parcel_<index>"
+  std::string id;  // "P0001"
   ParcelShape shape = ParcelShape::kBox;
-  Eigen::Vector3d size;    // full extents x, y, z (cylinder: diameter, diameter, height), m
-  double mass = 0.0;       // kg
+  Eigen::Vector3d size;  // full extents x, y, z (cylinder: diameter, diameter, height), m
+  double mass = 0.0;     // kg
   bool has_label = false;
-  std::string payload;     // label text ("" without label)
-  int bin_id = -1;         // destination bin named by the label
+  std::string payload;  // label text ("" without label)
+  int bin_id = -1;      // destination bin named by the label
   bool label_damaged = false;
-  double label_size = 0.0;  // edge of the square label, m
+  double label_size = 0.0;                                 // edge of the square label, m
   Eigen::Vector2d label_offset = Eigen::Vector2d::Zero();  // label centre on the +z face (P x, y)
-  Eigen::Vector3d color;   // rgb 0..1
+  Eigen::Vector3d color;                                   // rgb 0..1
   Eigen::Isometry3d X_WP_drop = Eigen::Isometry3d::Identity();  // release pose
 };
 
 // A camera as placed in the model. Stereo rigs appear as two of these.
 struct CameraSpec {
-  std::string name;          // MuJoCo camera name, e.g. "stereo_left"
-  std::string rig;           // scenario camera name, e.g. "stereo"
+  std::string name;  // MuJoCo camera name, e.g. "stereo_left"
+  std::string rig;   // scenario camera name, e.g. "stereo"
   CameraKind kind = CameraKind::kFixed;
-  std::string parent_link;   // wrist cameras: the robot link it rides on
+  std::string parent_link;  // wrist cameras: the robot link it rides on
   int width = 0;
   int height = 0;
   double fovy_deg = 0.0;
@@ -52,22 +52,22 @@ struct CameraSpec {
 };
 
 struct RobotSpec {
-  std::string model;                 // "ur5e"
+  std::string model;  // "ur5e"
   std::string urdf_path;
-  std::vector<std::string> joints;   // actuated arm joints, in order (gripper excluded)
-  std::vector<double> home;          // rad, same order
-  std::string flange_link;           // link the tool is mounted on
-  std::string gripper_joint;         // jaw tool: the gripper joint ("" for suction)
-  double gripper_open = 0.0;         // rad
-  double gripper_closed = 0.0;       // rad
+  std::vector<std::string> joints;  // actuated arm joints, in order (gripper excluded)
+  std::vector<double> home;         // rad, same order
+  std::string flange_link;          // link the tool is mounted on
+  std::string gripper_joint;        // jaw tool: the gripper joint ("" for suction)
+  double gripper_open = 0.0;        // rad
+  double gripper_closed = 0.0;      // rad
   ToolKind tool = ToolKind::kSuction;
-  double suction_force = 0.0;        // N, vacuum * cup area
-  double suction_vacuum_pa = 0.0;    // Pa below ambient
+  double suction_force = 0.0;      // N, vacuum * cup area
+  double suction_vacuum_pa = 0.0;  // Pa below ambient
 };
 
 struct SceneSpec {
-  std::string mjcf;                                       // the scene, MJCF text
-  std::map<std::string, std::string> assets;              // VFS files (PNG textures) by name
+  std::string mjcf;                           // the scene, MJCF text
+  std::map<std::string, std::string> assets;  // VFS files (PNG textures) by name
   std::vector<ParcelSpec> parcels;
   std::vector<CameraSpec> cameras;
   RobotSpec robot;

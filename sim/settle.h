@@ -17,14 +17,14 @@
 namespace twinpick::sim {
 
 struct SettleReport {
-  bool converged = false;     // the criterion held (false: max_time ran out)
+  bool converged = false;  // the criterion held (false: max_time ran out)
   bool from_cache = false;
-  double sim_time = 0.0;      // s simulated (from cache: as when it was computed)
-  double wall_time = 0.0;     // s
+  double sim_time = 0.0;   // s simulated (from cache: as when it was computed)
+  double wall_time = 0.0;  // s
   int steps = 0;
-  double max_linear = 0.0;    // m/s at the end
-  double max_angular = 0.0;   // rad/s at the end
-  std::string cache_file;     // "" when caching is off or unavailable
+  double max_linear = 0.0;   // m/s at the end
+  double max_angular = 0.0;  // rad/s at the end
+  std::string cache_file;    // "" when caching is off or unavailable
 };
 
 // The cache directory: $TWINPICK_CACHE_DIR, else $XDG_CACHE_HOME/twinpick, else

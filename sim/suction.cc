@@ -8,8 +8,8 @@ namespace twinpick::sim {
 
 namespace {
 
-constexpr double kSealDistance = 0.001;       // m
-constexpr double kSealCosine = 0.9659;        // cos(15 deg)
+constexpr double kSealDistance = 0.001;  // m
+constexpr double kSealCosine = 0.9659;   // cos(15 deg)
 constexpr int kSealContacts = 3;
 constexpr int kOverloadSteps = 3;
 

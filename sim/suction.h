@@ -31,9 +31,9 @@ class SuctionTool {
   // Call once before every mj_step.
   void update();
   bool sealed() const { return held_ >= 0; }
-  int held_parcel() const { return held_; }  // parcel index, -1 when none
-  int seal_breaks() const { return breaks_; }  // seals lost under load since construction
-  double capacity_force() const { return max_force_; }    // N
+  int held_parcel() const { return held_; }             // parcel index, -1 when none
+  int seal_breaks() const { return breaks_; }           // seals lost under load since construction
+  double capacity_force() const { return max_force_; }  // N
   double capacity_moment() const { return max_moment_; }  // N m
 
  private:

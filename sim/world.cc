@@ -11,7 +11,8 @@ ModelPtr compile_mjcf(const std::string& mjcf, const std::map<std::string, std::
   mj_defaultVFS(vfs.get());
   auto add = [&](const std::string& name, const std::string& bytes) {
     if (mj_makeEmptyFileVFS(vfs.get(), name.c_str(), static_cast<int>(bytes.size())) != 0) {
-      throw std::runtime_error("MuJoCo VFS: cannot add " + name + " (too many or too large assets)");
+      throw std::runtime_error("MuJoCo VFS: cannot add " + name +
+                               " (too many or too large assets)");
     }
     const int i = mj_findFileVFS(vfs.get(), name.c_str());
     std::memcpy(vfs->filedata[i], bytes.data(), bytes.size());

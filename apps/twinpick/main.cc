@@ -1,6 +1,5 @@
 // twinpick: the command-line front end. Thin wiring of the libraries; no logic of its own.
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -32,9 +31,11 @@ int cmd_render(const std::string& scenario_path, const twinpick::sim::RenderJobO
               report.settle.wall_time, report.settle.from_cache ? " (from cache)" : "");
   std::printf("  renderer: %s\n", report.backend.c_str());
   if (bench) {
-    std::printf("  timing (s): build %.3f, compile %.3f, context %.3f, render %.3f, write %.3f, total %.3f\n",
-                report.build_s, report.compile_s, report.context_s, report.render_s, report.write_s,
-                report.total_s);
+    std::printf(
+        "  timing (s): build %.3f, compile %.3f, context %.3f, render %.3f, write %.3f, total "
+        "%.3f\n",
+        report.build_s, report.compile_s, report.context_s, report.render_s, report.write_s,
+        report.total_s);
     std::printf("  %-16s %10s %12s %12s\n", "camera", "size", "colour ms", "depth+seg ms");
     for (const auto& c : report.cameras) {
       std::printf("  %-16s %4dx%-5d %12.1f %12.1f\n", c.camera.c_str(), c.width, c.height,
@@ -42,9 +43,10 @@ int cmd_render(const std::string& scenario_path, const twinpick::sim::RenderJobO
     }
   }
   std::printf("  outputs in %s/: ", options.out_dir.c_str());
-  std::printf("<camera>/{rgb.png, depth.tiff, seg.png}, cameras.yaml, ground_truth.json, "
-              "scenario.resolved.yaml, overview.png (%zu files)\n",
-              report.files.size());
+  std::printf(
+      "<camera>/{rgb.png, depth.tiff, seg.png}, cameras.yaml, ground_truth.json, "
+      "scenario.resolved.yaml, overview.png (%zu files)\n",
+      report.files.size());
   std::printf("  done in %.2f s\n", report.total_s);
   return 0;
 }
@@ -66,11 +68,14 @@ int main(int argc, char** argv) {
   twinpick::sim::RenderJobOptions render_options;
   bool no_cache = false, no_previews = false, bench = false;
   auto* render = app.add_subcommand(
-      "render", "Build, settle and render a scenario: images, depth, segmentation, cameras.yaml, "
-                "ground truth");
-  render->add_option("scenario", scenario_path, "Scenario YAML (default: the built-in default cell)");
+      "render",
+      "Build, settle and render a scenario: images, depth, segmentation, cameras.yaml, "
+      "ground truth");
+  render->add_option("scenario", scenario_path,
+                     "Scenario YAML (default: the built-in default cell)");
   render->add_option("--out", render_options.out_dir, "Output directory")->capture_default_str();
-  render->add_flag("--no-cache", no_cache, "Settle from scratch (ignore and do not write the cache)");
+  render->add_flag("--no-cache", no_cache,
+                   "Settle from scratch (ignore and do not write the cache)");
   render->add_flag("--no-previews", no_previews, "Skip depth_preview.png and seg_preview.png");
   render->add_flag("--bench", bench, "Print a timing report (render each camera 5 times)");
 

@@ -1,10 +1,11 @@
 // The twinpick CLI as a user runs it: help for every subcommand, clear errors, exit codes.
+#include <sys/wait.h>
+
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <sys/wait.h>
 
 #include "tests/support/temp_dir.h"
 
@@ -16,7 +17,8 @@ struct Run {
 };
 
 Run twinpick(const std::string& args) {
-  const std::string cmd = std::string(TWINPICK_BINARY_DIR) + "/apps/twinpick/twinpick " + args + " 2>&1";
+  const std::string cmd =
+      std::string(TWINPICK_BINARY_DIR) + "/apps/twinpick/twinpick " + args + " 2>&1";
   Run r;
   FILE* p = popen(cmd.c_str(), "r");
   REQUIRE(p != nullptr);
@@ -49,7 +51,8 @@ TEST_CASE("a bad scenario exits 2 with file:line: field: message", "[cli]") {
   std::ofstream(path) << "seed: 3\ncameras:\n  - name: top\n    fovy: 200\n";
   const Run r = twinpick("render " + path + " --out " + (dir.path() / "out").string());
   CHECK(r.code == 2);
-  CHECK(r.output.find(path + ":4: cameras[0].fovy: must be in (0, 160), got 200") != std::string::npos);
+  CHECK(r.output.find(path + ":4: cameras[0].fovy: must be in (0, 160), got 200") !=
+        std::string::npos);
   // the resolved scenario is only written for a valid scenario
   CHECK_FALSE(std::filesystem::exists(dir.path() / "out" / "scenario.resolved.yaml"));
 }
@@ -70,9 +73,10 @@ TEST_CASE("twinpick scenario prints the resolved scenario", "[cli]") {
 TEST_CASE("twinpick render writes its outputs and says where", "[cli]") {
   twinpick::testing::TempDir dir("cli_render");
   const std::string path = (dir.path() / "small.yaml").string();
-  std::ofstream(path) << "seed: 4\nparcels:\n  count: 3\n  settle: {cache: false}\n"
-                         "cameras:\n  - {name: top, width: 160, height: 120, pose: {position: [0.5, 0, 1.2], "
-                         "look_at: [0.5, 0, 0], up: [1, 0, 0]}}\n";
+  std::ofstream(path)
+      << "seed: 4\nparcels:\n  count: 3\n  settle: {cache: false}\n"
+         "cameras:\n  - {name: top, width: 160, height: 120, pose: {position: [0.5, 0, 1.2], "
+         "look_at: [0.5, 0, 0], up: [1, 0, 0]}}\n";
   const std::string out = (dir.path() / "out").string();
   const Run r = twinpick("render " + path + " --out " + out + " --no-previews");
   INFO(r.output);

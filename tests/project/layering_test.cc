@@ -48,7 +48,8 @@ std::vector<std::string> violations(const Rule& rule, const fs::path& source_roo
 TEST_CASE("no source includes across the layers", "[layering]") {
   const std::vector<Rule> rules = {
       {"perception", {"mujoco/", "GL/", "EGL/", "sim/", "hardware/", "control/", "apps/"}, ""},
-      {"control", {"mujoco/", "GL/", "EGL/", "sim/", "hardware/", "apps/", "control/cell/"},
+      {"control",
+       {"mujoco/", "GL/", "EGL/", "sim/", "hardware/", "apps/", "control/cell/"},
        "control/cell/"},
       {"control/cell", {"mujoco/", "GL/", "EGL/", "sim/", "hardware/", "apps/"}, ""},
       {"hardware", {"mujoco/", "GL/", "EGL/", "sim/", "apps/"}, ""},

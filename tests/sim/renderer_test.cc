@@ -45,9 +45,8 @@ struct Sphere {
 
 // renders red spheres (unlit, emission) on the grey table and returns the centroid of each
 // sphere's pixels, found by its segmentation-free colour blob nearest the projection
-std::vector<std::pair<cv::Point2d, cv::Point2d>> sphere_centroids(const Scenario& s,
-                                                                  const std::vector<Sphere>& spheres,
-                                                                  double radius) {
+std::vector<std::pair<cv::Point2d, cv::Point2d>> sphere_centroids(
+    const Scenario& s, const std::vector<Sphere>& spheres, double radius) {
   std::string xml;
   for (const auto& sp : spheres) {
     xml += "    <geom name=\"probe_" + std::to_string(sp.id) + "\" type=\"sphere\" size=\"" +
@@ -182,7 +181,8 @@ TEST_CASE("segmentation gives each parcel its id and nothing else", "[renderer]"
   for (int i = 0; i < 6; ++i) {
     cv::Point2d uv;
     REQUIRE(perception::project(view.model, view.X_WC, world.X_WP(i).translation(), &uv));
-    const int v = view.seg.at<int>(static_cast<int>(std::round(uv.y)), static_cast<int>(std::round(uv.x)));
+    const int v =
+        view.seg.at<int>(static_cast<int>(std::round(uv.y)), static_cast<int>(std::round(uv.x)));
     CHECK(v > 0);
   }
   CHECK(ids.size() >= 5);

@@ -121,13 +121,15 @@ TEST_CASE("scene builder errors name the scenario field", "[scene]") {
 
   s = small_scenario(1);
   s.robot.tool = ToolKind::kJaw;
-  CHECK(first_message([&] { build_scene(s); }).find("robot.tool: jaw needs an arm with a gripper") !=
-        std::string::npos);
+  CHECK(first_message([&] {
+          build_scene(s);
+        }).find("robot.tool: jaw needs an arm with a gripper") != std::string::npos);
 
   s = small_scenario(1);
   s.robot.home = {0.0, 0.0};
-  CHECK(first_message([&] { build_scene(s); }).find("robot.home: needs 6 joint positions for ur5e, got 2") !=
-        std::string::npos);
+  CHECK(first_message([&] {
+          build_scene(s);
+        }).find("robot.home: needs 6 joint positions for ur5e, got 2") != std::string::npos);
 
   s = small_scenario(1);
   for (auto& c : s.cameras)

@@ -1,7 +1,7 @@
 // The tools hold what they pick: a 2 kg parcel under the suction cup and a 0.2 kg parcel in the
 // jaw stay within 2 mm of the tool through 5 s of brisk arm motion.
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 #include <functional>
 
@@ -52,9 +52,10 @@ Scenario one_parcel(Scenario s, const Eigen::Vector3d& size, double mass) {
 
 // the scene plus a support column whose top is at z_top under (x, y)
 SceneSpec with_support(const Scenario& s, double x, double y, double z_top) {
-  return with_world_xml(build_scene(s), "    <geom name=\"support\" type=\"box\" size=\"0.012 0.012 " +
-                                            num(z_top / 2) + "\" pos=\"" + num(x) + " " + num(y) +
-                                            " " + num(z_top / 2) + "\" rgba=\"0.3 0.3 0.3 1\"/>\n");
+  return with_world_xml(build_scene(s),
+                        "    <geom name=\"support\" type=\"box\" size=\"0.012 0.012 " +
+                            num(z_top / 2) + "\" pos=\"" + num(x) + " " + num(y) + " " +
+                            num(z_top / 2) + "\" rgba=\"0.3 0.3 0.3 1\"/>\n");
 }
 
 // puts parcel 0 at X_WP with zero velocity
@@ -76,8 +77,8 @@ double smoothstep(double x) {
 }
 
 struct Hold {
-  double drift = 0.0;  // m, largest displacement of the parcel relative to the tool frame
-  double lifted = 0.0;  // m, highest rise of the parcel
+  double drift = 0.0;       // m, largest displacement of the parcel relative to the tool frame
+  double lifted = 0.0;      // m, highest rise of the parcel
   double peak_speed = 0.0;  // m/s of the tool frame
 };
 
@@ -90,10 +91,12 @@ Hold follow(World& world, const std::string& tool_body, double duration,
   mjData* d = world.data();
   const std::vector<double> home = world.spec().robot.home;
   std::vector<int> acts;
-  for (const auto& j : world.spec().robot.joints) acts.push_back(mj_name2id(m, mjOBJ_ACTUATOR, j.c_str()));
+  for (const auto& j : world.spec().robot.joints)
+    acts.push_back(mj_name2id(m, mjOBJ_ACTUATOR, j.c_str()));
   std::vector<double> q(home.size());
   const double z0 = world.X_WP(0).translation().z();
-  const Eigen::Vector3d p_TP0 = (body_pose(world, tool_body).inverse() * world.X_WP(0)).translation();
+  const Eigen::Vector3d p_TP0 =
+      (body_pose(world, tool_body).inverse() * world.X_WP(0)).translation();
   Eigen::Vector3d last = body_pose(world, tool_body).translation();
   Hold h;
   const double t0 = d->time;
@@ -133,11 +136,15 @@ TEST_CASE("suction holds a 2 kg parcel within 2 mm through 5 s of motion", "[too
          0.3 * swing, 0.5 * swing};
   };
   // settle on the column, vacuum on, seal
-  follow(world, "suction_cup", 0.2, [](double, std::vector<double>& q) { std::fill(q.begin(), q.end(), 0.0); },
-         [&] { cup.update(); });
+  follow(
+      world, "suction_cup", 0.2,
+      [](double, std::vector<double>& q) { std::fill(q.begin(), q.end(), 0.0); },
+      [&] { cup.update(); });
   cup.set_vacuum(true);
-  follow(world, "suction_cup", 0.2, [](double, std::vector<double>& q) { std::fill(q.begin(), q.end(), 0.0); },
-         [&] { cup.update(); });
+  follow(
+      world, "suction_cup", 0.2,
+      [](double, std::vector<double>& q) { std::fill(q.begin(), q.end(), 0.0); },
+      [&] { cup.update(); });
   REQUIRE(cup.sealed());
   CHECK(cup.held_parcel() == 0);
   const Hold h = follow(world, "suction_cup", 5.0, motion, [&] { cup.update(); });
@@ -197,7 +204,8 @@ TEST_CASE("the jaw holds a 0.2 kg parcel within 2 mm through 5 s of motion", "[t
   Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
   X_WP.linear() = X_WT.linear();
   X_WP.translation() = X_WT.translation() + (0.020 - 0.015 - 0.0003) * X_WT.linear().col(0);
-  const double half_height = 0.5 * (X_WP.linear().cwiseAbs() * Eigen::Vector3d(0.03, 0.04, 0.04)).z();
+  const double half_height =
+      0.5 * (X_WP.linear().cwiseAbs() * Eigen::Vector3d(0.03, 0.04, 0.04)).z();
   World world(with_support(s, X_WP.translation().x(), X_WP.translation().y(),
                            X_WP.translation().z() - half_height - 0.0002));
   place_parcel(world, X_WP);

@@ -29,7 +29,6 @@ using testing::TempDir;
 
 constexpr double kPi = 3.14159265358979323846;
 
-
 // compiles MJCF text the way a scene would (from memory)
 ModelPtr load_mjcf(const std::string& mjcf) {
   auto vfs = std::make_unique<mjVFS>();

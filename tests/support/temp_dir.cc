@@ -1,7 +1,8 @@
 #include "tests/support/temp_dir.h"
 
-#include <atomic>
 #include <unistd.h>
+
+#include <atomic>
 
 namespace twinpick::testing {
 
