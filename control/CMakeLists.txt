@@ -2,6 +2,9 @@
 # (Eigen + urdfdom only, no MuJoCo)
 add_library(twinpick_control
   robot_description.cc
+  chain.cc
+  ik.cc
+  ur_ik.cc
 )
 target_include_directories(twinpick_control PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(twinpick_control

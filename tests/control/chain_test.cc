@@ -1,0 +1,184 @@
+#include "control/chain.h"
+
+#include <Eigen/SVD>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+#include <string>
+
+#include "control/robot_description.h"
+#include "tests/support/temp_dir.h"
+#include "tests/support/ur5e_dh.h"
+
+namespace twinpick::control {
+namespace {
+
+using testing::source_path;
+
+constexpr double kPi = 3.14159265358979323846;
+
+const RobotDescription& ur5e() {
+  static const RobotDescription robot = load_robot_description(source_path("models/ur5e/ur5e.urdf"));
+  return robot;
+}
+const RobotDescription& so101() {
+  static const RobotDescription robot =
+      load_robot_description(source_path("models/so101/so101.urdf"));
+  return robot;
+}
+
+Eigen::VectorXd random_q(const Chain& chain, std::mt19937& rng) {
+  Eigen::VectorXd q(chain.dof());
+  for (int i = 0; i < chain.dof(); ++i) {
+    q[i] = std::uniform_real_distribution<double>(chain.lower()[i], chain.upper()[i])(rng);
+  }
+  return q;
+}
+
+double pose_error(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
+  return std::max((A.translation() - B.translation()).cwiseAbs().maxCoeff(),
+                  (A.linear() - B.linear()).cwiseAbs().maxCoeff());
+}
+
+std::string error_of(const RobotDescription& robot, const std::string& tip) {
+  try {
+    const Chain chain(robot, tip);
+  } catch (const UrdfError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+TEST_CASE("Chain: UR5e joints, limits and tool offset", "[kinematics]") {
+  const Chain chain(ur5e());
+  REQUIRE(chain.dof() == 6);
+  CHECK(chain.root_link() == "base_link");
+  CHECK(chain.tip_link() == "tool0");
+  CHECK(chain.joint_names() ==
+        std::vector<std::string>{"shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
+                                 "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"});
+  CHECK(chain.joints()[5].child_link == "wrist_3_link");
+  CHECK(chain.X_LT().isApprox(Eigen::Isometry3d::Identity(), 1e-15));
+  CHECK(chain.lower()[2] == Approx(-kPi).margin(1e-12));
+  CHECK(chain.upper()[0] == Approx(2 * kPi).margin(1e-12));
+  CHECK(chain.velocity_limits()[4] == Approx(kPi).margin(1e-12));
+  CHECK(chain.effort_limits()[0] == 150);
+  CHECK(chain.effort_limits()[5] == 28);
+  // reach: the link lengths after the shoulder joint bound the tool's distance from it
+  CHECK(chain.reach() > 0.425 + 0.3922);
+  CHECK(chain.reach() < 1.2);
+
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(6);
+  CHECK(chain.within_limits(q));
+  q[2] = 3.2;
+  CHECK_FALSE(chain.within_limits(q));
+  chain.clamp(q);
+  CHECK(q[2] == Approx(kPi).margin(1e-12));
+
+  // the wrist_3 link frame is the tip here (tool0 is identity on it)
+  ChainData data(chain);
+  forward_kinematics(chain, Eigen::VectorXd::Zero(6), data);
+  CHECK((data.X_BT.translation() - Eigen::Vector3d(-0.8172, -0.2329, 0.0628)).norm() < 1e-12);
+  CHECK(pose_error(link_pose(data, 5), data.X_BT) < 1e-15);
+}
+
+TEST_CASE("Chain: SO-101 arm to tool0 skips the jaw, folds the fixed tool joint", "[kinematics]") {
+  const Chain chain(so101());
+  REQUIRE(chain.dof() == 5);
+  CHECK(chain.joint_names() == std::vector<std::string>{"shoulder_pan", "shoulder_lift",
+                                                        "elbow_flex", "wrist_flex", "wrist_roll"});
+  CHECK((chain.X_LT().translation() - Eigen::Vector3d(0.089, 0, -0.0078)).norm() < 1e-12);
+  ChainData data(chain);
+  forward_kinematics(chain, Eigen::VectorXd::Zero(5), data);
+  // models/README.md: at q = 0 tool0 is at (0.3433992, -0.0001778, 0.22657), z = +x, x = -z
+  CHECK((data.X_BT.translation() - Eigen::Vector3d(0.3433992, -0.0001778, 0.22657)).norm() < 1e-9);
+  CHECK((data.X_BT.linear().col(2) - Eigen::Vector3d::UnitX()).norm() < 1e-12);
+  CHECK((data.X_BT.linear().col(0) + Eigen::Vector3d::UnitZ()).norm() < 1e-12);
+  // another tip: the jaw link includes the gripper joint
+  const Chain jaw(so101(), "jaw");
+  CHECK(jaw.dof() == 6);
+  CHECK(jaw.joint_names().back() == "gripper");
+}
+
+TEST_CASE("Chain: clear errors for a bad tip", "[kinematics]") {
+  const std::string unknown = error_of(ur5e(), "flange");
+  CHECK_THAT(unknown, Catch::Contains("ur5e.urdf"));
+  CHECK_THAT(unknown, Catch::Contains("no link named 'flange'"));
+  CHECK_THAT(unknown, Catch::Contains("wrist_3_link"));  // lists the links
+  const std::string none = error_of(ur5e(), "base_link");
+  CHECK_THAT(none, Catch::Contains("no movable joint"));
+  CHECK_THAT(none, Catch::Contains("base_link -> base_link"));
+  CHECK(error_of(ur5e(), "shoulder_link") == "(no error)");
+}
+
+TEST_CASE("Chain: UR5e FK equals the standard DH product at 1,000 random q", "[kinematics]") {
+  const Chain chain(ur5e());
+  ChainData data(chain);
+  std::mt19937 rng(3);
+  double worst = 0;
+  for (int n = 0; n < 1000; ++n) {
+    const Eigen::VectorXd q = random_q(chain, rng);
+    worst = std::max(worst, pose_error(tip_pose(chain, q, data), testing::ur5e_dh(q.data())));
+  }
+  CHECK(worst <= 1e-12);
+}
+
+TEST_CASE("Chain: the geometric Jacobian matches finite differences", "[kinematics]") {
+  for (const char* arm : {"ur5e", "so101"}) {
+    INFO(arm);
+    const Chain chain(std::string(arm) == "ur5e" ? ur5e() : so101());
+    ChainData data(chain), probe(chain);
+    std::mt19937 rng(17);
+    double worst = 0;
+    for (int n = 0; n < 100; ++n) {
+      const Eigen::VectorXd q = random_q(chain, rng);
+      const Eigen::MatrixXd J = jacobian(chain, q, data);
+      const Eigen::Isometry3d X = data.X_BT;
+      constexpr double h = 1e-6;
+      for (int i = 0; i < chain.dof(); ++i) {
+        Eigen::VectorXd qp = q, qm = q;
+        qp[i] += h;
+        qm[i] -= h;
+        const Eigen::Isometry3d Xp = tip_pose(chain, qp, probe);
+        const Eigen::Isometry3d Xm = tip_pose(chain, qm, probe);
+        const Eigen::Vector3d v = (Xp.translation() - Xm.translation()) / (2 * h);
+        // angular velocity from dR/dq R^T (skew-symmetric)
+        const Eigen::Matrix3d W = (Xp.linear() - Xm.linear()) / (2 * h) * X.linear().transpose();
+        const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
+        worst = std::max(worst, (J.col(i).head<3>() - v).cwiseAbs().maxCoeff());
+        worst = std::max(worst, (J.col(i).tail<3>() - w).cwiseAbs().maxCoeff());
+      }
+    }
+    CHECK(worst < 1e-8);
+  }
+}
+
+TEST_CASE("Chain: manipulability is the product of J's singular values", "[kinematics]") {
+  const Chain chain(ur5e());
+  ChainData data(chain);
+  std::mt19937 rng(23);
+  for (int n = 0; n < 20; ++n) {
+    const Eigen::VectorXd q = random_q(chain, rng);
+    const double w = manipulability(chain, q, data);
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Eigen::MatrixXd(data.J));
+    CHECK(w == Approx(svd.singularValues().prod()).epsilon(1e-9));
+  }
+  // wrist singularity: wrist_2 at 0 lines up wrist_1 and wrist_3
+  Eigen::VectorXd q(6);
+  q << 0.3, -1.2, 1.4, -0.7, 0.0, 0.5;
+  CHECK(manipulability(chain, q, data) < 1e-12);
+  q[4] = 1.0;
+  CHECK(manipulability(chain, q, data) > 1e-3);
+
+  // 5-DOF: sqrt(det(J^T J))
+  const Chain arm(so101());
+  ChainData small(arm);
+  const Eigen::VectorXd q5 = random_q(arm, rng);
+  const double w5 = manipulability(arm, q5, small);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Eigen::MatrixXd(small.J));
+  CHECK(w5 == Approx(svd.singularValues().prod()).epsilon(1e-9));
+}
+
+}  // namespace twinpick::control
