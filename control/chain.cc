@@ -28,8 +28,8 @@ std::string joint_type_name(JointType type) {
 
 Chain::Chain(const RobotDescription& robot, const std::string& tip)
     : source_(robot.source), root_link_(robot.root_link), tip_link_(tip) {
-  const std::string where = (source_.empty() ? robot.name : source_) + ": chain " + root_link_ +
-                            " -> " + tip + ": ";
+  const std::string where =
+      (source_.empty() ? robot.name : source_) + ": chain " + root_link_ + " -> " + tip + ": ";
   if (!robot.has_link(tip)) {
     std::string names;
     for (const auto& l : robot.links) names += (names.empty() ? "" : ", ") + l.name;
@@ -194,8 +194,9 @@ void jacobian_from_kinematics(const Chain& chain, ChainData& data) {
   }
 }
 
-const Eigen::Matrix<double, 6, Eigen::Dynamic>& jacobian(
-    const Chain& chain, const Eigen::Ref<const Eigen::VectorXd>& q, ChainData& data) {
+const Eigen::Matrix<double, 6, Eigen::Dynamic>& jacobian(const Chain& chain,
+                                                         const Eigen::Ref<const Eigen::VectorXd>& q,
+                                                         ChainData& data) {
   forward_kinematics(chain, q, data);
   jacobian_from_kinematics(chain, data);
   return data.J;

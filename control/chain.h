@@ -90,7 +90,7 @@ struct ChainData {
   std::vector<Eigen::Vector3d> p_BL;  // origin of each joint's child link (= joint origin) (n)
   std::vector<Eigen::Vector3d> z_B;   // each joint axis in B (n)
   Eigen::Isometry3d X_BT = Eigen::Isometry3d::Identity();  // tip pose
-  Eigen::Matrix<double, 6, Eigen::Dynamic> J;  // geometric Jacobian of the tip (6 x n):
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J;              // geometric Jacobian of the tip (6 x n):
                                                // rows 0-2 linear (m/s), 3-5 angular (rad/s), in B
 };
 
@@ -104,8 +104,9 @@ const Eigen::Isometry3d& tip_pose(const Chain& chain, const Eigen::Ref<const Eig
 Eigen::Isometry3d link_pose(const ChainData& data, int i);
 // The geometric Jacobian of the tip origin at q into data.J (runs forward_kinematics):
 // v_BT = J.topRows<3>() * qd, w_BT = J.bottomRows<3>() * qd, both in B.
-const Eigen::Matrix<double, 6, Eigen::Dynamic>& jacobian(
-    const Chain& chain, const Eigen::Ref<const Eigen::VectorXd>& q, ChainData& data);
+const Eigen::Matrix<double, 6, Eigen::Dynamic>& jacobian(const Chain& chain,
+                                                         const Eigen::Ref<const Eigen::VectorXd>& q,
+                                                         ChainData& data);
 // data.J from the kinematics already in data (after forward_kinematics at the same q).
 void jacobian_from_kinematics(const Chain& chain, ChainData& data);
 // Yoshikawa's manipulability sqrt(det(J J^T)) at q (for n < 6 the 6x6 determinant is 0, so

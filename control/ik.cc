@@ -106,8 +106,9 @@ void into_limits(const Chain& chain, Eigen::VectorXd& q) {
     const double lo = chain.lower()[i], hi = chain.upper()[i];
     if (q[i] >= lo && q[i] <= hi) continue;
     if (!chain.steps()[i].prismatic && hi - lo >= 2 * kPi) {
-      q[i] += 2 * kPi * (q[i] < lo ? std::ceil((lo - q[i]) / (2 * kPi))
-                                   : -std::ceil((q[i] - hi) / (2 * kPi)));
+      q[i] +=
+          2 * kPi *
+          (q[i] < lo ? std::ceil((lo - q[i]) / (2 * kPi)) : -std::ceil((q[i] - hi) / (2 * kPi)));
     }
     q[i] = std::min(std::max(q[i], lo), hi);
   }
@@ -147,6 +148,30 @@ struct SolveOutcome {
   int restarts = 0;
 };
 
+// one Gauss-Newton step from a converged data.q (kinematics in data.kin), kept if it lowers
+// the error: residuals end near 1e-12 instead of just under the tolerances
+void polish(const Chain& chain, const Eigen::Isometry3d& X_BT_target, const IkOptions& o,
+            bool limits, IkData& data, const TaskError& t, SolveOutcome& out) {
+  out.converged = true;
+  out.best = t;
+  data.q_best = data.q;
+  jacobian_from_kinematics(chain, data.kin);
+  task_jacobian(o.mode, o.axis_T, data.kin);
+  const auto& J = data.kin.J;
+  Matrix6d A = J * J.transpose();
+  A.diagonal().array() += 1e-12;
+  const Vector6d y = A.ldlt().solve(t.e);
+  data.dq.noalias() = J.transpose() * y;
+  data.q_trial = data.q + data.dq;
+  if (limits) into_limits(chain, data.q_trial);
+  forward_kinematics(chain, data.q_trial, data.kin);
+  const TaskError t_trial = task_error(X_BT_target, o.mode, o.axis_T, data.kin);
+  if (cost(t_trial) < cost(t) && converged(t_trial, o)) {
+    out.best = t_trial;
+    data.q_best = data.q_trial;
+  }
+}
+
 // Levenberg-Marquardt from data.q with random restarts; the best q ends in data.q_best
 SolveOutcome levenberg_marquardt(const Chain& chain, const Eigen::Isometry3d& X_BT_target,
                                  const IkOptions& o, bool limits, int budget, IkData& data) {
@@ -165,7 +190,7 @@ SolveOutcome levenberg_marquardt(const Chain& chain, const Eigen::Isometry3d& X_
         data.q_best = data.q;
       }
       if (converged(t, o)) {
-        out.converged = true;
+        polish(chain, X_BT_target, o, limits, data, t, out);
         return out;
       }
       ++out.iterations;
@@ -207,7 +232,7 @@ SolveOutcome levenberg_marquardt(const Chain& chain, const Eigen::Isometry3d& X_
       data.q_best = data.q;
     }
     if (converged(t, o)) {
-      out.converged = true;
+      polish(chain, X_BT_target, o, limits, data, t, out);
       return out;
     }
     if (out.iterations >= budget) break;
@@ -310,8 +335,8 @@ IkResult solve_ik(const Chain& chain, const Eigen::Isometry3d& X_BT_target,
   // why: does the target have a solution outside the limits?
   bool limited_chain = false;
   for (int i = 0; i < n; ++i) {
-    limited_chain = limited_chain || std::isfinite(chain.lower()[i]) ||
-                    std::isfinite(chain.upper()[i]);
+    limited_chain =
+        limited_chain || std::isfinite(chain.lower()[i]) || std::isfinite(chain.upper()[i]);
   }
   if (limited_chain) {
     data.q = q;

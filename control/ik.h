@@ -49,11 +49,11 @@ struct IkOptions {
                                                       // that must point along the target's
   double position_tolerance = 1e-6;                   // m
   double rotation_tolerance = 1e-5;                   // rad
-  int max_iterations = 1000;      // total over all restarts
-  int iterations_per_start = 20;  // before a random restart
-  double initial_damping = 0.1;   // Levenberg-Marquardt lambda (on J J^T, in m^2 / rad^2)
-  std::uint64_t seed = 1;         // restarts draw from a std::mt19937_64 seeded, every call,
-                                  // from this and the target: same inputs, same q
+  int max_iterations = 1000;                          // total over all restarts
+  int iterations_per_start = 20;                      // before a random restart
+  double initial_damping = 0.1;  // Levenberg-Marquardt lambda (on J J^T, in m^2 / rad^2)
+  std::uint64_t seed = 1;        // restarts draw from a std::mt19937_64 seeded, every call,
+                                 // from this and the target: same inputs, same q
   // On failure, find out why (a second solve without joint limits): kJointLimits vs
   // kUnreachable / kSingular / kIterationBudget. Off: every failure is kIterationBudget
   // unless the target is beyond the chain's reach (kUnreachable).

@@ -18,7 +18,8 @@ using testing::source_path;
 constexpr double kPi = 3.14159265358979323846;
 
 const RobotDescription& ur5e() {
-  static const RobotDescription robot = load_robot_description(source_path("models/ur5e/ur5e.urdf"));
+  static const RobotDescription robot =
+      load_robot_description(source_path("models/ur5e/ur5e.urdf"));
   return robot;
 }
 const RobotDescription& so101() {
@@ -56,9 +57,9 @@ TEST_CASE("Chain: UR5e joints, limits and tool offset", "[kinematics]") {
   REQUIRE(chain.dof() == 6);
   CHECK(chain.root_link() == "base_link");
   CHECK(chain.tip_link() == "tool0");
-  CHECK(chain.joint_names() ==
-        std::vector<std::string>{"shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-                                 "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"});
+  CHECK(chain.joint_names() == std::vector<std::string>{"shoulder_pan_joint", "shoulder_lift_joint",
+                                                        "elbow_joint", "wrist_1_joint",
+                                                        "wrist_2_joint", "wrist_3_joint"});
   CHECK(chain.joints()[5].child_link == "wrist_3_link");
   CHECK(chain.X_LT().isApprox(Eigen::Isometry3d::Identity(), 1e-15));
   CHECK(chain.lower()[2] == Approx(-kPi).margin(1e-12));

@@ -19,7 +19,8 @@ using testing::source_path;
 constexpr double kPi = 3.14159265358979323846;
 
 const RobotDescription& ur5e() {
-  static const RobotDescription robot = load_robot_description(source_path("models/ur5e/ur5e.urdf"));
+  static const RobotDescription robot =
+      load_robot_description(source_path("models/ur5e/ur5e.urdf"));
   return robot;
 }
 const RobotDescription& so101() {
