@@ -49,12 +49,12 @@ add_subdirectory(control)
 add_subdirectory(sim)
 add_subdirectory(hardware)
 add_subdirectory(apps/twinpick)
+add_subdirectory(bench)  # IK benchmarks, built only where Google Benchmark is installed
 
 include(cmake/Layering.cmake)
 twinpick_forbid_links(twinpick_perception mujoco::mujoco twinpick_control twinpick_sim twinpick_hardware twinpick_cell)
 twinpick_forbid_links(twinpick_control mujoco::mujoco twinpick_sim twinpick_hardware twinpick_cell)
 twinpick_forbid_links(twinpick_cell mujoco::mujoco twinpick_sim twinpick_hardware)
-add_subdirectory(bench)  # IK benchmarks, built only where Google Benchmark is installed
 twinpick_forbid_links(twinpick_hardware mujoco::mujoco twinpick_sim)
 twinpick_forbid_links(twinpick_sim twinpick_hardware)
 
