@@ -29,8 +29,8 @@ Eigen::Vector3d perpendicular(const Eigen::Vector3d& a) {
   return a.cross(other).normalized();
 }
 
-// The task error at the kinematics in `kin` (FK done): e (6 x 1, linear then angular, in B),
-// the two residuals, and, if J is given, the task Jacobian (rows of kin.J the mode constrains).
+// The task error at the kinematics in `kin` (FK done): e (6 x 1, linear then angular, in B;
+// the angular part is the rotation vector that would close the error) and the two residuals.
 struct TaskError {
   Vector6d e;
   double position_error;
@@ -175,7 +175,6 @@ void polish(const Chain& chain, const Eigen::Isometry3d& X_BT_target, const IkOp
 // Levenberg-Marquardt from data.q with random restarts; the best q ends in data.q_best
 SolveOutcome levenberg_marquardt(const Chain& chain, const Eigen::Isometry3d& X_BT_target,
                                  const IkOptions& o, bool limits, int budget, IkData& data) {
-  const int n = chain.dof();
   SolveOutcome out;
   out.best_cost = std::numeric_limits<double>::infinity();
   while (out.iterations < budget) {
@@ -238,7 +237,6 @@ SolveOutcome levenberg_marquardt(const Chain& chain, const Eigen::Isometry3d& X_
     if (out.iterations >= budget) break;
     ++out.restarts;
     random_configuration(chain, data.rng, data.q);
-    (void)n;
   }
   return out;
 }
