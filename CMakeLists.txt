@@ -20,6 +20,11 @@ target_compile_options(twinpick_warnings INTERFACE -Wall -Wextra -Wpedantic)
 if(TWINPICK_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # GCC's -Wmaybe-uninitialized gives false positives under ASan (libstdc++'s <regex> via
+  # catch.hpp); the plain build keeps the warning
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(twinpick_warnings INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 # --- dependencies: Debian bookworm packages only (scripts/setup installs them) ---

@@ -10,6 +10,15 @@ target_link_libraries(twinpick_test_support PUBLIC Catch2::Catch2 twinpick_perce
 target_compile_definitions(twinpick_test_support PUBLIC
   TWINPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}" TWINPICK_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
+# sanitizer build: Mesa's own leaks are suppressed (see sanitizers/lsan.supp) in every test and in
+# the processes it starts; ours still fail the test. UBSan needs no suppressions: it only checks
+# code compiled with -fsanitize, i.e. ours, and stops at the first error.
+set(twinpick_test_properties "")
+if(TWINPICK_SANITIZE)
+  set(twinpick_test_properties ENVIRONMENT
+      "LSAN_OPTIONS=suppressions='${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/lsan.supp'")
+endif()
+
 # One executable per source folder (tests mirror the source tree). Catch tags pick the ctest
 # label: [slow] -> slow, [scenario] -> scenario, everything else -> unit.
 function(twinpick_test_folder folder)
@@ -20,9 +29,18 @@ function(twinpick_test_folder folder)
   set(exe twinpick_${folder}_tests)
   add_executable(${exe} ${sources})
   target_link_libraries(${exe} PRIVATE twinpick_test_support ${ARGN} twinpick_warnings)
-  catch_discover_tests(${exe} TEST_SPEC "~[slow]~[scenario]" PROPERTIES LABELS unit)
-  catch_discover_tests(${exe} TEST_SPEC "[slow]" PROPERTIES LABELS slow)
-  catch_discover_tests(${exe} TEST_SPEC "[scenario]" PROPERTIES LABELS scenario)
+  if(TWINPICK_SANITIZE)
+    # keeps Mesa's DRI drivers loaded so that LeakSanitizer can see their state (see the file)
+    target_sources(${exe} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/keep_dri_drivers.cc)
+    target_link_libraries(${exe} PRIVATE ${CMAKE_DL_LIBS})
+    target_link_options(${exe} PRIVATE -Wl,--export-dynamic-symbol=dlopen)
+  endif()
+  catch_discover_tests(${exe} TEST_SPEC "~[slow]~[scenario]"
+                       PROPERTIES LABELS unit ${twinpick_test_properties})
+  catch_discover_tests(${exe} TEST_SPEC "[slow]"
+                       PROPERTIES LABELS slow ${twinpick_test_properties})
+  catch_discover_tests(${exe} TEST_SPEC "[scenario]"
+                       PROPERTIES LABELS scenario ${twinpick_test_properties})
 endfunction()
 
 twinpick_test_folder(perception twinpick_perception)
