@@ -31,8 +31,17 @@ perception::CameraModel Renderer::camera_model(const CameraSpec& c) {
 }
 
 Renderer::Renderer(const World& world, const Render& options) {
-  gl_ = make_gl_context(options.backend);
   const mjModel* m = world.model();
+  // checked before anything is allocated (a throwing constructor runs no destructor)
+  if (m->vis.global.offwidth < world.spec().offscreen_width ||
+      m->vis.global.offheight < world.spec().offscreen_height) {
+    throw GlContextError("render: the model's off-screen buffer " +
+                         std::to_string(m->vis.global.offwidth) + "x" +
+                         std::to_string(m->vis.global.offheight) + " is smaller than the " +
+                         std::to_string(world.spec().offscreen_width) + "x" +
+                         std::to_string(world.spec().offscreen_height) + " its cameras need");
+  }
+  gl_ = make_gl_context(options.backend);
   mjv_defaultScene(&scene_);
   mjv_makeScene(m, &scene_, 2 * m->ngeom + 200);
   mjv_defaultOption(&option_);
@@ -46,12 +55,6 @@ Renderer::Renderer(const World& world, const Render& options) {
     mjr_makeContext(copy, &truth_context_, mjFONTSCALE_100);
     mj_deleteModel(copy);
     separate_truth_context_ = true;
-  }
-  if (color_context_.offWidth < world.spec().offscreen_width ||
-      color_context_.offHeight < world.spec().offscreen_height) {
-    throw GlContextError("render: off-screen buffer " + std::to_string(color_context_.offWidth) +
-                         "x" + std::to_string(color_context_.offHeight) +
-                         " is smaller than needed");
   }
 }
 
