@@ -7,6 +7,6 @@ parcels:
   count: 50
   drop:
     region:
-      x: [0.30, 0.78]
+      x: [0.40, 0.82]
       y: [-0.40, 0.40]
-    height: [0.02, 0.45]
+    height: [0.02, 0.25]

@@ -193,3 +193,32 @@ TEST_CASE("discs settle flat on the table without sinking", "[scene]") {
 
 }  // namespace
 }  // namespace twinpick::sim
+
+namespace twinpick::sim {
+namespace {
+
+// the 50-parcel benchmark scene: dense clutter that still settles cleanly (about 10 s of wall).
+// A pile this high sheds a parcel over the table edge now and then, as a real dump does; the
+// ground truth says so (on_table false) and it may happen to at most 2 of 50.
+TEST_CASE("50 parcels settle into piles without interpenetrating", "[scene][slow]") {
+  Scenario s = load_scenario(testing::source_path("scenarios/dense_50.yaml"));
+  s.parcels.settle.cache = false;
+  World world(build_scene(s));
+  const SettleReport report = settle(world, s.parcels.settle, "");
+  INFO("settle: " << report.sim_time << " s simulated, " << report.wall_time << " s wall");
+  CHECK(report.converged);
+  const GroundTruth truth = compute_ground_truth(world, s);
+  int stacked = 0, exposed = 0, on_table = 0;
+  for (const auto& p : truth.parcels) {
+    stacked += !p.resting_on.empty();
+    exposed += p.fully_exposed;
+    on_table += p.on_table;
+  }
+  CHECK(on_table >= 48);
+  CHECK(stacked >= 5);
+  CHECK(exposed >= 10);
+  CHECK(truth.max_penetration < 0.003);
+}
+
+}  // namespace
+}  // namespace twinpick::sim
