@@ -5,6 +5,9 @@ add_library(twinpick_control
   chain.cc
   ik.cc
   ur_ik.cc
+  trajectory.cc
+  cartesian_path.cc
+  collision.cc
 )
 target_include_directories(twinpick_control PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(twinpick_control
