@@ -8,6 +8,9 @@ add_library(twinpick_control
   trajectory.cc
   cartesian_path.cc
   collision.cc
+  arm_driver.cc
+  control_loop.cc
+  ideal_arm.cc
 )
 target_include_directories(twinpick_control PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(twinpick_control

@@ -1,0 +1,59 @@
+#include "control/ideal_arm.h"
+
+#include <stdexcept>
+
+namespace twinpick::control {
+
+void ManualClock::sleep_until(double t) {
+  if (t > t_) t_ = t;
+}
+
+IdealArm::IdealArm(const Chain& chain, const Eigen::VectorXd& q0, Clock& clock, Options options)
+    : names_(chain.joint_names()),
+      lower_(chain.lower()),
+      upper_(chain.upper()),
+      clock_(clock),
+      options_(options),
+      q_(q0),
+      qd_(Eigen::VectorXd::Zero(chain.dof())) {
+  if (q0.size() != chain.dof()) {
+    throw std::invalid_argument("IdealArm: q0 has " + std::to_string(q0.size()) +
+                                " entries, the chain " + chain.source() + " has " +
+                                std::to_string(chain.dof()) + " joints");
+  }
+  q_ = q_.cwiseMax(lower_).cwiseMin(upper_);
+}
+
+JointState IdealArm::on_read(ToolState& tool) {
+  tool.kind = options_.tool;
+  tool.vacuum = options_.tool == ToolKind::kSuction && tool_command_.vacuum;
+  tool.sealed = tool.vacuum && options_.object_at_tool;
+  if (options_.tool == ToolKind::kJaw) {
+    const ToolCommand::Jaw jaw = tool_command_.jaw;
+    double target = jaw == ToolCommand::Jaw::kOpen     ? options_.jaw_open
+                    : jaw == ToolCommand::Jaw::kClosed ? options_.jaw_closed
+                                                       : tool_command_.jaw_position;
+    // closing onto the object stops the jaw on it
+    const bool closing = (target - options_.object_jaw_position) *
+                             (options_.jaw_open - options_.object_jaw_position) <
+                         0;
+    if (options_.object_at_tool && closing) target = options_.object_jaw_position;
+    tool.jaw_position = target;
+    tool.gripping = jaw == ToolCommand::Jaw::kClosed && options_.object_at_tool;
+  }
+  return {clock_.now(), q_, qd_, Eigen::VectorXd()};
+}
+
+void IdealArm::on_write(const ArmCommand& command) {
+  q_ = command.q.cwiseMax(lower_).cwiseMin(upper_);
+  if (command.qd.size() == 0) {
+    qd_.setZero();
+  } else {
+    // no velocity at a limit the position was clamped to
+    for (Eigen::Index i = 0; i < q_.size(); ++i)
+      qd_[i] = q_[i] == command.q[i] ? command.qd[i] : 0.0;
+  }
+  tool_command_ = command.tool;
+}
+
+}  // namespace twinpick::control
