@@ -10,7 +10,9 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "control/chain.h"

@@ -250,5 +250,27 @@ TEST_CASE("failures say why: unreachable sample, branch flip through the wrist s
   }
 }
 
+TEST_CASE("SO-101: a line out of reach fails with the sample that cannot be reached",
+          "[cartesian]") {
+  const Chain& chain = so101();
+  CartesianPlanner planner(chain);
+  CartesianOptions options;
+  options.ik.mode = IkMode::kPositionAxis;
+  options.max_joint_step = 0.5;  // let it run to the edge of reach
+  const Eigen::VectorXd q0 = vec({0.0, 0.2, 0.2, 1.15, 0.0});
+  const CartesianResult r = planner.move_by(q0, {0.5, 0.0, 0.0}, limits_from_chain(chain), options);
+  INFO(r.message);
+  CHECK_FALSE(r.ok());
+  CHECK((r.status == CartesianStatus::kUnreachable || r.status == CartesianStatus::kJointLimits));
+  CHECK(r.failed_sample > 0);
+  CHECK_THAT(r.message, Catch::Contains("sample " + std::to_string(r.failed_sample)));
+  CHECK(r.trajectory.empty());
+  // the same request gives the same answer, to the bit
+  const CartesianResult again =
+      planner.move_by(q0, {0.5, 0.0, 0.0}, limits_from_chain(chain), options);
+  CHECK(again.failed_sample == r.failed_sample);
+  CHECK(again.q == r.q);
+}
+
 }  // namespace
 }  // namespace twinpick::control
