@@ -17,12 +17,15 @@
 #include "control/ik.h"
 #include "control/robot_description.h"
 #include "control/ur_ik.h"
+#include "tests/support/arm_fixtures.h"
 
 namespace twinpick::control {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kPoses = 10000;
+
+using testing::random_q;
 
 const RobotDescription& ur5e() {
   static const RobotDescription robot =
@@ -33,14 +36,6 @@ const RobotDescription& so101() {
   static const RobotDescription robot =
       load_robot_description(std::string(TWINPICK_MODELS_DIR) + "/so101/so101.urdf");
   return robot;
-}
-
-Eigen::VectorXd random_q(const Chain& chain, std::mt19937& rng) {
-  Eigen::VectorXd q(chain.dof());
-  for (int i = 0; i < chain.dof(); ++i) {
-    q[i] = std::uniform_real_distribution<double>(chain.lower()[i], chain.upper()[i])(rng);
-  }
-  return q;
 }
 
 struct Case {
@@ -138,27 +133,26 @@ void BM_AnalyticUr5e(benchmark::State& state) {
       [&](std::size_t i, Eigen::VectorXd& q) { return ik.solve(c.targets[i], c.seeds[i], q); });
 }
 
+// run_case for the numeric solver with these options (their mode is also the residuals')
+void run_numeric_case(benchmark::State& state, const std::string& name, const Chain& chain,
+                      const Case& c, const IkOptions& options) {
+  IkData data(chain);
+  run_case(state, name, chain, c, options.mode, [&](std::size_t i, Eigen::VectorXd& q) {
+    return solve_ik(chain, c.targets[i], c.seeds[i], options, data, q);
+  });
+}
+
 void BM_NumericUr5eFullPose(benchmark::State& state) {
   const Chain chain(ur5e());
-  IkData data(chain);
-  const IkOptions options;
-  const Case c = full_pose_case(chain, 2);
-  run_case(state, "numeric UR5e (full pose)", chain, c, IkMode::kFullPose,
-           [&](std::size_t i, Eigen::VectorXd& q) {
-             return solve_ik(chain, c.targets[i], c.seeds[i], options, data, q);
-           });
+  run_numeric_case(state, "numeric UR5e (full pose)", chain, full_pose_case(chain, 2), IkOptions{});
 }
 
 void BM_NumericSo101TopDown(benchmark::State& state) {
   const Chain chain(so101());
-  IkData data(chain);
   IkOptions options;
   options.mode = IkMode::kPositionAxis;
-  const Case c = top_down_case(chain, 3);
-  run_case(state, "numeric SO-101 (position + z down)", chain, c, IkMode::kPositionAxis,
-           [&](std::size_t i, Eigen::VectorXd& q) {
-             return solve_ik(chain, c.targets[i], c.seeds[i], options, data, q);
-           });
+  run_numeric_case(state, "numeric SO-101 (position + z down)", chain, top_down_case(chain, 3),
+                   options);
 }
 
 void BM_ForwardKinematicsUr5e(benchmark::State& state) {

@@ -9,27 +9,14 @@
 #include "control/chain.h"
 #include "control/robot_description.h"
 #include "control/ur_ik.h"
-#include "tests/support/temp_dir.h"
+#include "tests/support/arm_fixtures.h"
 
 namespace twinpick::control {
 namespace {
 
-using testing::source_path;
-
-constexpr double kPi = 3.14159265358979323846;
-
-const Chain& ur5e() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/ur5e/ur5e.urdf"));
-  static const Chain chain(robot, "tool0");
-  return chain;
-}
-const Chain& so101() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/so101/so101.urdf"));
-  static const Chain chain(robot, "tool0");
-  return chain;
-}
+using testing::kPi;
+using testing::so101_chain;
+using testing::ur5e_chain;
 
 Eigen::VectorXd vec(std::initializer_list<double> v) {
   Eigen::VectorXd q(v.size());
@@ -101,7 +88,7 @@ CartesianOptions suction_options() {
 const Eigen::VectorXd kUrDown = vec({kPi, -kPi / 2, kPi / 2, -kPi / 2, -kPi / 2, 0.0});
 
 TEST_CASE("UR5e approach and retreat: on the line, continuous, within limits", "[cartesian]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   const UrIk ur(chain);
   const MotionLimits limits = limits_from_chain(chain);
   for (const UrIk* solver : {&ur, static_cast<const UrIk*>(nullptr)}) {
@@ -129,7 +116,7 @@ TEST_CASE("UR5e approach and retreat: on the line, continuous, within limits", "
 }
 
 TEST_CASE("UR5e lines at 1 m/s and 0.25 m/s: the speed caps hold", "[cartesian]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   const UrIk ur(chain);
   const MotionLimits limits = limits_from_chain(chain);
   CartesianPlanner planner(chain, &ur);
@@ -153,7 +140,7 @@ TEST_CASE("UR5e lines at 1 m/s and 0.25 m/s: the speed caps hold", "[cartesian]"
 }
 
 TEST_CASE("UR5e pose interpolation: position linear, orientation slerp", "[cartesian]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   const UrIk ur(chain);
   const MotionLimits limits = limits_from_chain(chain);
   CartesianPlanner planner(chain, &ur);
@@ -182,7 +169,7 @@ TEST_CASE("UR5e pose interpolation: position linear, orientation slerp", "[carte
 }
 
 TEST_CASE("SO-101 top-down approach: numeric IK, position + approach axis", "[cartesian]") {
-  const Chain& chain = so101();
+  const Chain& chain = so101_chain();
   const MotionLimits limits = limits_from_chain(chain, 0.5);
   CartesianPlanner planner(chain);
   CartesianOptions options;
@@ -216,7 +203,7 @@ TEST_CASE("SO-101 top-down approach: numeric IK, position + approach axis", "[ca
 
 TEST_CASE("failures say why: unreachable sample, branch flip through the wrist singularity",
           "[cartesian]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   const UrIk ur(chain);
   const MotionLimits limits = limits_from_chain(chain);
   CartesianPlanner planner(chain, &ur);
@@ -252,7 +239,7 @@ TEST_CASE("failures say why: unreachable sample, branch flip through the wrist s
 
 TEST_CASE("SO-101: a line out of reach fails with the sample that cannot be reached",
           "[cartesian]") {
-  const Chain& chain = so101();
+  const Chain& chain = so101_chain();
   CartesianPlanner planner(chain);
   CartesianOptions options;
   options.ik.mode = IkMode::kPositionAxis;

@@ -7,39 +7,17 @@
 #include <string>
 
 #include "control/robot_description.h"
-#include "tests/support/temp_dir.h"
+#include "tests/support/arm_fixtures.h"
 #include "tests/support/ur5e_dh.h"
 
 namespace twinpick::control {
 namespace {
 
-using testing::source_path;
-
-constexpr double kPi = 3.14159265358979323846;
-
-const RobotDescription& ur5e() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/ur5e/ur5e.urdf"));
-  return robot;
-}
-const RobotDescription& so101() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/so101/so101.urdf"));
-  return robot;
-}
-
-Eigen::VectorXd random_q(const Chain& chain, std::mt19937& rng) {
-  Eigen::VectorXd q(chain.dof());
-  for (int i = 0; i < chain.dof(); ++i) {
-    q[i] = std::uniform_real_distribution<double>(chain.lower()[i], chain.upper()[i])(rng);
-  }
-  return q;
-}
-
-double pose_error(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
-  return std::max((A.translation() - B.translation()).cwiseAbs().maxCoeff(),
-                  (A.linear() - B.linear()).cwiseAbs().maxCoeff());
-}
+using testing::kPi;
+using testing::pose_error;
+using testing::random_q;
+using testing::so101_description;
+using testing::ur5e_description;
 
 std::string error_of(const RobotDescription& robot, const std::string& tip) {
   try {
@@ -53,7 +31,7 @@ std::string error_of(const RobotDescription& robot, const std::string& tip) {
 }  // namespace
 
 TEST_CASE("Chain: UR5e joints, limits and tool offset", "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   REQUIRE(chain.dof() == 6);
   CHECK(chain.root_link() == "base_link");
   CHECK(chain.tip_link() == "tool0");
@@ -86,7 +64,7 @@ TEST_CASE("Chain: UR5e joints, limits and tool offset", "[kinematics]") {
 }
 
 TEST_CASE("Chain: SO-101 arm to tool0 skips the jaw, folds the fixed tool joint", "[kinematics]") {
-  const Chain chain(so101());
+  const Chain chain(so101_description());
   REQUIRE(chain.dof() == 5);
   CHECK(chain.joint_names() == std::vector<std::string>{"shoulder_pan", "shoulder_lift",
                                                         "elbow_flex", "wrist_flex", "wrist_roll"});
@@ -98,24 +76,24 @@ TEST_CASE("Chain: SO-101 arm to tool0 skips the jaw, folds the fixed tool joint"
   CHECK((data.X_BT.linear().col(2) - Eigen::Vector3d::UnitX()).norm() < 1e-12);
   CHECK((data.X_BT.linear().col(0) + Eigen::Vector3d::UnitZ()).norm() < 1e-12);
   // another tip: the jaw link includes the gripper joint
-  const Chain jaw(so101(), "jaw");
+  const Chain jaw(so101_description(), "jaw");
   CHECK(jaw.dof() == 6);
   CHECK(jaw.joint_names().back() == "gripper");
 }
 
 TEST_CASE("Chain: clear errors for a bad tip", "[kinematics]") {
-  const std::string unknown = error_of(ur5e(), "flange");
+  const std::string unknown = error_of(ur5e_description(), "flange");
   CHECK_THAT(unknown, Catch::Contains("ur5e.urdf"));
   CHECK_THAT(unknown, Catch::Contains("no link named 'flange'"));
   CHECK_THAT(unknown, Catch::Contains("wrist_3_link"));  // lists the links
-  const std::string none = error_of(ur5e(), "base_link");
+  const std::string none = error_of(ur5e_description(), "base_link");
   CHECK_THAT(none, Catch::Contains("no movable joint"));
   CHECK_THAT(none, Catch::Contains("base_link -> base_link"));
-  CHECK(error_of(ur5e(), "shoulder_link") == "(no error)");
+  CHECK(error_of(ur5e_description(), "shoulder_link") == "(no error)");
 }
 
 TEST_CASE("Chain: UR5e FK equals the standard DH product at 1,000 random q", "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   ChainData data(chain);
   std::mt19937 rng(3);
   double worst = 0;
@@ -129,7 +107,7 @@ TEST_CASE("Chain: UR5e FK equals the standard DH product at 1,000 random q", "[k
 TEST_CASE("Chain: the geometric Jacobian matches finite differences", "[kinematics]") {
   for (const char* arm : {"ur5e", "so101"}) {
     INFO(arm);
-    const Chain chain(std::string(arm) == "ur5e" ? ur5e() : so101());
+    const Chain chain(std::string(arm) == "ur5e" ? ur5e_description() : so101_description());
     ChainData data(chain), probe(chain);
     std::mt19937 rng(17);
     double worst = 0;
@@ -157,7 +135,7 @@ TEST_CASE("Chain: the geometric Jacobian matches finite differences", "[kinemati
 }
 
 TEST_CASE("Chain: manipulability is the product of J's singular values", "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   ChainData data(chain);
   std::mt19937 rng(23);
   for (int n = 0; n < 20; ++n) {
@@ -174,7 +152,7 @@ TEST_CASE("Chain: manipulability is the product of J's singular values", "[kinem
   CHECK(manipulability(chain, q, data) > 1e-3);
 
   // 5-DOF: sqrt(det(J^T J))
-  const Chain arm(so101());
+  const Chain arm(so101_description());
   ChainData small(arm);
   const Eigen::VectorXd q5 = random_q(arm, rng);
   const double w5 = manipulability(arm, q5, small);

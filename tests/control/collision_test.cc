@@ -12,27 +12,14 @@
 #include "control/robot_description.h"
 #include "control/trajectory.h"
 #include "control/ur_ik.h"
-#include "tests/support/temp_dir.h"
+#include "tests/support/arm_fixtures.h"
 
 namespace twinpick::control {
 namespace {
 
-using testing::source_path;
-
-constexpr double kPi = 3.14159265358979323846;
-
-const Chain& ur5e() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/ur5e/ur5e.urdf"));
-  static const Chain chain(robot, "tool0");
-  return chain;
-}
-const Chain& so101() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/so101/so101.urdf"));
-  static const Chain chain(robot, "tool0");
-  return chain;
-}
+using testing::kPi;
+using testing::so101_chain;
+using testing::ur5e_chain;
 
 Box make_box(const std::string& name, const Eigen::Vector3d& center, const Eigen::Vector3d& half,
              const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity()) {
@@ -106,7 +93,7 @@ TEST_CASE("open bin: the cavity is free, the walls and floor are solid", "[colli
 }
 
 TEST_CASE("UR5e: a path through the table is caught, a clear one passes", "[collision]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   const UrIk ur(chain);
   const MotionLimits limits = limits_from_chain(chain);
   CartesianPlanner planner(chain, &ur);
@@ -148,7 +135,7 @@ TEST_CASE("UR5e: a path through the table is caught, a clear one passes", "[coll
 }
 
 TEST_CASE("the grasped parcel and chosen pairs can be excluded", "[collision]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   const UrIk ur(chain);
   CartesianPlanner planner(chain, &ur);
   CartesianOptions options;
@@ -176,7 +163,7 @@ TEST_CASE("the grasped parcel and chosen pairs can be excluded", "[collision]") 
 }
 
 TEST_CASE("self collision: the folded UR5e wrist against its upper arm", "[collision]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   CollisionChecker checker(chain, arm_capsules(chain, "ur5e"), {});
   CollisionOptions co;
   Eigen::VectorXd q(6);
@@ -193,7 +180,7 @@ TEST_CASE("self collision: the folded UR5e wrist against its upper arm", "[colli
 
 TEST_CASE("SO-101: a joint move that sweeps the gripper through the table is caught",
           "[collision]") {
-  const Chain& chain = so101();
+  const Chain& chain = so101_chain();
   // the SO-101 stands on the table top (z = 0): the table starts 5 cm in front of it here
   const Box top = make_box("table", {0.35, 0.0, -0.02}, {0.3, 0.3, 0.02});
   CollisionChecker checker(chain, arm_capsules(chain, "so101"), {top});

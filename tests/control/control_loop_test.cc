@@ -7,21 +7,17 @@
 #include "control/chain.h"
 #include "control/ideal_arm.h"
 #include "control/robot_description.h"
-#include "tests/support/temp_dir.h"
+#include "tests/support/arm_fixtures.h"
 
 namespace twinpick::control {
 namespace {
 
 using Catch::Matchers::Contains;
-
-const Chain& ur5e() {
-  static const Chain chain(load_robot_description(testing::source_path("models/ur5e/ur5e.urdf")));
-  return chain;
-}
+using testing::ur5e_chain;
 
 struct Fixture {
   ManualClock clock{10.0};
-  IdealArm arm{ur5e(), Eigen::VectorXd::Zero(6), clock, {}};
+  IdealArm arm{ur5e_chain(), Eigen::VectorXd::Zero(6), clock, {}};
   Fixture() {
     arm.open();
     arm.enable();

@@ -6,17 +6,13 @@
 
 #include "control/chain.h"
 #include "control/robot_description.h"
-#include "tests/support/temp_dir.h"
+#include "tests/support/arm_fixtures.h"
 
 namespace twinpick::control {
 namespace {
 
 using Catch::Matchers::Contains;
-
-const Chain& ur5e() {
-  static const Chain chain(load_robot_description(testing::source_path("models/ur5e/ur5e.urdf")));
-  return chain;
-}
+using testing::ur5e_chain;
 
 Eigen::VectorXd home() {
   Eigen::VectorXd q(6);
@@ -28,7 +24,7 @@ ArmCommand hold(const Eigen::VectorXd& q) { return {q, Eigen::VectorXd(), ToolCo
 
 TEST_CASE("ideal arm: the lifecycle is enforced with clear messages", "[driver]") {
   ManualClock clock;
-  IdealArm arm(ur5e(), home(), clock, {});
+  IdealArm arm(ur5e_chain(), home(), clock, {});
   CHECK(arm.status().state == DriverState::kClosed);
   CHECK_THROWS_WITH(arm.read(), Contains("read()") && Contains("closed"));
   CHECK_THROWS_WITH(arm.enable(), Contains("enable()") && Contains("closed"));
@@ -51,7 +47,7 @@ TEST_CASE("ideal arm: the lifecycle is enforced with clear messages", "[driver]"
 
 TEST_CASE("ideal arm: wrong-size and non-finite commands are rejected", "[driver]") {
   ManualClock clock;
-  IdealArm arm(ur5e(), home(), clock, {});
+  IdealArm arm(ur5e_chain(), home(), clock, {});
   arm.open();
   arm.enable();
   CHECK_THROWS_AS(arm.write(hold(Eigen::VectorXd::Zero(5))), std::invalid_argument);
@@ -66,12 +62,13 @@ TEST_CASE("ideal arm: wrong-size and non-finite commands are rejected", "[driver
   CHECK_THROWS_WITH(arm.write(c), Contains("q[2] (elbow_joint) is not finite"));
   // a rejected command changed nothing
   CHECK(arm.read().q == home());
-  CHECK_THROWS_AS(IdealArm(ur5e(), Eigen::VectorXd::Zero(3), clock, {}), std::invalid_argument);
+  CHECK_THROWS_AS(IdealArm(ur5e_chain(), Eigen::VectorXd::Zero(3), clock, {}),
+                  std::invalid_argument);
 }
 
 TEST_CASE("ideal arm: q follows the command exactly, clamped into the limits", "[driver]") {
   ManualClock clock(1.5);
-  IdealArm arm(ur5e(), home(), clock, {});
+  IdealArm arm(ur5e_chain(), home(), clock, {});
   arm.open();
   arm.enable();
   ArmCommand c = hold(home());
@@ -82,16 +79,16 @@ TEST_CASE("ideal arm: q follows the command exactly, clamped into the limits", "
   const JointState s = arm.read();
   CHECK(s.t == 1.5);
   CHECK(s.q[1] == -2.0);
-  CHECK(s.q[2] == ur5e().upper()[2]);
+  CHECK(s.q[2] == ur5e_chain().upper()[2]);
   CHECK(s.qd[1] == 0.5);
   CHECK(s.qd[2] == 0.0);  // stopped at the limit
-  CHECK(ur5e().within_limits(s.q));
+  CHECK(ur5e_chain().within_limits(s.q));
 }
 
 TEST_CASE("ideal arm: the ideal tool holds when there is something to hold", "[driver]") {
   ManualClock clock;
   IdealArm::Options suction;
-  IdealArm cup(ur5e(), home(), clock, suction);
+  IdealArm cup(ur5e_chain(), home(), clock, suction);
   cup.open();
   cup.enable();
   cup.read();
@@ -107,7 +104,7 @@ TEST_CASE("ideal arm: the ideal tool holds when there is something to hold", "[d
 
   IdealArm::Options jaw;
   jaw.tool = ToolKind::kJaw;
-  IdealArm gripper(ur5e(), home(), clock, jaw);
+  IdealArm gripper(ur5e_chain(), home(), clock, jaw);
   gripper.open();
   gripper.enable();
   gripper.read();
@@ -124,7 +121,7 @@ TEST_CASE("ideal arm: the ideal tool holds when there is something to hold", "[d
 
 TEST_CASE("ideal arm: faults and the e-stop stop writes until cleared", "[driver]") {
   ManualClock clock;
-  IdealArm arm(ur5e(), home(), clock, {});
+  IdealArm arm(ur5e_chain(), home(), clock, {});
   arm.open();
   arm.enable();
   arm.inject_fault("wrist_2_joint: over temperature (82 C)");

@@ -8,38 +8,20 @@
 #include "control/chain.h"
 #include "control/robot_description.h"
 #include "control/ur_ik.h"
-#include "tests/support/temp_dir.h"
+#include "tests/support/arm_fixtures.h"
 #include "tests/support/ur5e_dh.h"
 
 namespace twinpick::control {
 namespace {
 
-using testing::source_path;
-
-constexpr double kPi = 3.14159265358979323846;
-
-const RobotDescription& ur5e() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/ur5e/ur5e.urdf"));
-  return robot;
-}
-const RobotDescription& so101() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/so101/so101.urdf"));
-  return robot;
-}
-
-Eigen::VectorXd random_q(const Chain& chain, std::mt19937& rng) {
-  Eigen::VectorXd q(chain.dof());
-  for (int i = 0; i < chain.dof(); ++i) {
-    q[i] = std::uniform_real_distribution<double>(chain.lower()[i], chain.upper()[i])(rng);
-  }
-  return q;
-}
+using testing::kPi;
+using testing::random_q;
+using testing::so101_description;
+using testing::ur5e_description;
 
 // the UR5e with every arm joint limited to +-limit (rad)
 RobotDescription ur5e_limited(double limit) {
-  RobotDescription robot = ur5e();
+  RobotDescription robot = ur5e_description();
   for (auto& j : robot.joints) {
     if (!j.movable()) continue;
     j.limits.lower = -limit;
@@ -69,7 +51,7 @@ double wrapped_distance(const Vector6d& a, const Eigen::VectorXd& b) {
 }  // namespace
 
 TEST_CASE("UrIk: reads UR's DH table from the UR5e URDF", "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   const UrIk ik(chain);
   CHECK(ik.dh().d1 == Approx(0.1625).margin(1e-12));
   CHECK(ik.dh().a2 == Approx(-0.425).margin(1e-12));
@@ -81,13 +63,14 @@ TEST_CASE("UrIk: reads UR's DH table from the UR5e URDF", "[kinematics]") {
   CHECK(ik.X_6T().isApprox(Eigen::Isometry3d::Identity(), 1e-12));
 
   // a tool further out is folded into X_6T; the 5-DOF arm is refused with a message
-  CHECK_THROWS_WITH(UrIk(Chain(so101())), Catch::Contains("5 movable joints (6 needed)"));
-  CHECK_THROWS_WITH(UrIk(Chain(so101(), "jaw")), Catch::Contains("not a UR-class arm"));
+  CHECK_THROWS_WITH(UrIk(Chain(so101_description())),
+                    Catch::Contains("5 movable joints (6 needed)"));
+  CHECK_THROWS_WITH(UrIk(Chain(so101_description(), "jaw")), Catch::Contains("not a UR-class arm"));
 }
 
 TEST_CASE("UrIk: all solutions reproduce the pose, q is among them (1,000 random q)",
           "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   const UrIk ik(chain);
   ChainData kin(chain);
   std::mt19937 rng(41);
@@ -133,7 +116,7 @@ TEST_CASE("UrIk: all solutions reproduce the pose, q is among them (1,000 random
 }
 
 TEST_CASE("UrIk: 8 distinct solutions well inside the workspace", "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   const UrIk ik(chain);
   ChainData kin(chain);
   // not every pose has 8 (the other shoulder branch may put the wrist out of the elbow's
@@ -151,7 +134,7 @@ TEST_CASE("UrIk: 8 distinct solutions well inside the workspace", "[kinematics]"
 }
 
 TEST_CASE("UrIk: failure reasons", "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   const UrIk ik(chain);
   Eigen::VectorXd q;
   Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
@@ -176,7 +159,7 @@ TEST_CASE("UrIk: failure reasons", "[kinematics]") {
 
 TEST_CASE("solve_ik: UR5e full pose from random seeds (1,000 random reachable poses)",
           "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   IkData data(chain);
   ChainData kin(chain);
   IkOptions options;
@@ -205,7 +188,7 @@ TEST_CASE("solve_ik: UR5e full pose from random seeds (1,000 random reachable po
 
 TEST_CASE("solve_ik: SO-101 top-down grasps, position + tool z down (1,000 targets)",
           "[kinematics]") {
-  const Chain chain(so101());
+  const Chain chain(so101_description());
   IkData data(chain);
   ChainData kin(chain);
   IkOptions options;
@@ -237,7 +220,7 @@ TEST_CASE("solve_ik: SO-101 top-down grasps, position + tool z down (1,000 targe
 }
 
 TEST_CASE("solve_ik: position only", "[kinematics]") {
-  const Chain chain(so101());
+  const Chain chain(so101_description());
   IkData data(chain);
   ChainData kin(chain);
   IkOptions options;
@@ -258,7 +241,7 @@ TEST_CASE("solve_ik: position only", "[kinematics]") {
 }
 
 TEST_CASE("solve_ik: failure reasons and determinism", "[kinematics]") {
-  const Chain chain(ur5e());
+  const Chain chain(ur5e_description());
   IkData data(chain);
   ChainData kin(chain);
   IkOptions options;

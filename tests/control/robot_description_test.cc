@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/arm_fixtures.h"
 #include "tests/support/temp_dir.h"
 #include "tests/support/ur5e_dh.h"
 
@@ -16,8 +17,10 @@ namespace {
 
 using testing::source_path;
 using testing::TempDir;
+using testing::write_file;
 
-constexpr double kPi = 3.14159265358979323846;
+using testing::kPi;
+using testing::pose_error;
 
 std::vector<std::string> movable_names(const RobotDescription& robot) {
   std::vector<std::string> names;
@@ -61,17 +64,6 @@ std::map<std::string, double> random_q(const RobotDescription& robot, std::mt199
     q[j.name] = std::uniform_real_distribution<double>(j.limits.lower, j.limits.upper)(rng);
   }
   return q;
-}
-
-double pose_error(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
-  return std::max((A.translation() - B.translation()).cwiseAbs().maxCoeff(),
-                  (A.linear() - B.linear()).cwiseAbs().maxCoeff());
-}
-
-std::string write_file(const TempDir& dir, const std::string& name, const std::string& text) {
-  const std::string path = (dir.path() / name).string();
-  std::ofstream(path) << text;
-  return path;
 }
 
 std::string error_of(const std::string& path) {

@@ -8,26 +8,15 @@
 
 #include "control/chain.h"
 #include "control/robot_description.h"
-#include "tests/support/temp_dir.h"
+#include "tests/support/arm_fixtures.h"
 
 namespace twinpick::control {
 namespace {
 
-using testing::source_path;
+using testing::so101_chain;
+using testing::ur5e_chain;
 
-const Chain& ur5e() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/ur5e/ur5e.urdf"));
-  static const Chain chain(robot, "tool0");
-  return chain;
-}
-const Chain& so101() {
-  static const RobotDescription robot =
-      load_robot_description(source_path("models/so101/so101.urdf"));
-  static const Chain chain(robot, "tool0");
-  return chain;
-}
-
+// uniform within the joint limits clipped to +-3 rad
 Eigen::VectorXd random_q(const Chain& chain, std::mt19937& rng) {
   Eigen::VectorXd q(chain.dof());
   for (int i = 0; i < chain.dof(); ++i) {
@@ -104,7 +93,7 @@ TEST_CASE("time scaling: limits reached, never exceeded, ends exact and at rest"
 TEST_CASE("random multi-joint moves keep every limit (dense sampling) and finish together",
           "[trajectory]") {
   std::mt19937 rng(7);
-  for (const Chain* chain : {&ur5e(), &so101()}) {
+  for (const Chain* chain : {&ur5e_chain(), &so101_chain()}) {
     const MotionLimits limits = limits_from_chain(*chain, 0.8, 1.0);
     for (int trial = 0; trial < 30; ++trial) {
       const Eigen::VectorXd q0 = random_q(*chain, rng), q1 = random_q(*chain, rng);
@@ -137,7 +126,7 @@ TEST_CASE("random multi-joint moves keep every limit (dense sampling) and finish
 }
 
 TEST_CASE("limits scale: half the velocity scale never makes a move faster", "[trajectory]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   std::mt19937 rng(3);
   const Eigen::VectorXd q0 = random_q(chain, rng), q1 = random_q(chain, rng);
   const double full = plan_joint_move(q0, q1, limits_from_chain(chain)).duration();
@@ -147,7 +136,7 @@ TEST_CASE("limits scale: half the velocity scale never makes a move faster", "[t
 }
 
 TEST_CASE("waypoints: the trajectory stops at each, in order", "[trajectory]") {
-  const Chain& chain = so101();
+  const Chain& chain = so101_chain();
   const MotionLimits limits = limits_from_chain(chain);
   std::mt19937 rng(11);
   std::vector<Eigen::VectorXd> waypoints;
@@ -168,7 +157,7 @@ TEST_CASE("waypoints: the trajectory stops at each, in order", "[trajectory]") {
 }
 
 TEST_CASE("a curved spline path keeps every limit, its curvature included", "[trajectory]") {
-  const Chain& chain = ur5e();
+  const Chain& chain = ur5e_chain();
   const MotionLimits limits = limits_from_chain(chain);
   std::mt19937 rng(5);
   const int m = 12;

@@ -8,19 +8,17 @@
 #include "sim/scene.h"
 #include "sim/suction.h"
 #include "sim/world.h"
+#include "tests/support/pick_fixtures.h"
 #include "tests/support/sim_fixtures.h"
 
 namespace twinpick::sim {
 namespace {
 
+using testing::one_parcel;
+using testing::place_parcel;
 using testing::small_scenario;
-using testing::with_world_xml;
-
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof(buf), "%.10g", v);
-  return buf;
-}
+using testing::smoothstep;
+using testing::with_support;
 
 Eigen::Isometry3d body_pose(const World& w, const std::string& body) {
   const int id = mj_name2id(w.model(), mjOBJ_BODY, body.c_str());
@@ -28,52 +26,10 @@ Eigen::Isometry3d body_pose(const World& w, const std::string& body) {
   return w.X_WB(id);
 }
 
+// testing::site_pose, for a site that must exist
 Eigen::Isometry3d site_pose(const World& w, const std::string& site) {
-  const int id = mj_name2id(w.model(), mjOBJ_SITE, site.c_str());
-  REQUIRE(id >= 0);
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    X.translation()[r] = w.data()->site_xpos[3 * id + r];
-    for (int c = 0; c < 3; ++c) X.linear()(r, c) = w.data()->site_xmat[9 * id + 3 * r + c];
-  }
-  return X;
-}
-
-// one parcel of exactly `size` and `mass`
-Scenario one_parcel(Scenario s, const Eigen::Vector3d& size, double mass) {
-  s.parcels.count = 1;
-  s.parcels.size.x = {size.x(), size.x()};
-  s.parcels.size.y = {size.y(), size.y()};
-  s.parcels.size.z = {size.z(), size.z()};
-  s.parcels.mass = Range{mass, mass};
-  s.parcels.labels.mode = LabelMode::kNone;
-  return s;
-}
-
-// the scene plus a support column whose top is at z_top under (x, y)
-SceneSpec with_support(const Scenario& s, double x, double y, double z_top) {
-  return with_world_xml(build_scene(s),
-                        "    <geom name=\"support\" type=\"box\" size=\"0.012 0.012 " +
-                            num(z_top / 2) + "\" pos=\"" + num(x) + " " + num(y) + " " +
-                            num(z_top / 2) + "\" rgba=\"0.3 0.3 0.3 1\"/>\n");
-}
-
-// puts parcel 0 at X_WP with zero velocity
-void place_parcel(World& w, const Eigen::Isometry3d& X_WP) {
-  std::vector<double> q = w.qpos();
-  const int a = w.parcel_qpos(0);
-  const Eigen::Quaterniond quat(X_WP.linear());
-  for (int k = 0; k < 3; ++k) q[a + k] = X_WP.translation()[k];
-  q[a + 3] = quat.w();
-  q[a + 4] = quat.x();
-  q[a + 5] = quat.y();
-  q[a + 6] = quat.z();
-  w.set_state(q);
-}
-
-double smoothstep(double x) {
-  x = std::clamp(x, 0.0, 1.0);
-  return x * x * x * (10 - 15 * x + 6 * x * x);
+  REQUIRE(mj_name2id(w.model(), mjOBJ_SITE, site.c_str()) >= 0);
+  return testing::site_pose(w, site);
 }
 
 struct Hold {

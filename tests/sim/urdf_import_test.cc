@@ -18,16 +18,19 @@
 
 #include "control/robot_description.h"
 #include "sim/world.h"
+#include "tests/support/arm_fixtures.h"
 #include "tests/support/temp_dir.h"
 #include "tests/support/ur5e_dh.h"
 
 namespace twinpick::sim {
 namespace {
 
+using testing::kPi;
+using testing::pose_error;
 using testing::source_path;
 using testing::TempDir;
-
-constexpr double kPi = 3.14159265358979323846;
+using testing::ur5e_dh;
+using testing::write_file;
 
 // compiles MJCF text the way a scene would (from memory)
 ModelPtr load_mjcf(const std::string& mjcf) {
@@ -52,13 +55,6 @@ Eigen::Isometry3d body_pose(const mjModel* m, const mjData* d, const char* body)
     for (int c = 0; c < 3; ++c) X.linear()(r, c) = d->xmat[9 * b + 3 * r + c];  // row-major
   return X;
 }
-
-double pose_error(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
-  return std::max((A.translation() - B.translation()).cwiseAbs().maxCoeff(),
-                  (A.linear() - B.linear()).cwiseAbs().maxCoeff());
-}
-
-using testing::ur5e_dh;
 
 // X_root_tip from the description: X_PJ * Rot(axis, q) over every joint from the root to `tip`
 Eigen::Isometry3d chain_pose(const control::RobotDescription& robot, const std::string& tip,
@@ -104,12 +100,6 @@ int ncon_at(const mjModel* m, const std::vector<double>& q, std::string* which) 
   mj_forward(m, d.get());
   *which = contacts(m, d.get());
   return d->ncon;
-}
-
-std::string write_file(const TempDir& dir, const std::string& name, const std::string& text) {
-  const std::string path = (dir.path() / name).string();
-  std::ofstream(path) << text;
-  return path;
 }
 
 std::string error_of(const std::string& path) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 namespace twinpick::testing {
@@ -21,5 +22,13 @@ class TempDir {
 
 // Absolute path of a file in the source tree, e.g. source_path("scenarios/default.yaml").
 std::string source_path(const std::string& relative);
+
+// Writes `text` to the file `name` in `dir`; returns its path.
+inline std::string write_file(const TempDir& dir, const std::string& name,
+                              const std::string& text) {
+  const std::string path = (dir.path() / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
 
 }  // namespace twinpick::testing
