@@ -707,9 +707,15 @@ class Builder {
       }
     }
     // armature (reflected rotor inertia): a URDF has no field for it
+    // MuJoCo saves the imported ranges with 6 digits (2 pi -> 6.28319, wider than the URDF):
+    // put the URDF's exact limits back, so the model's ranges are the one source of truth
     for_each_element(world, "joint", [&](tinyxml2::XMLElement* j) {
       const char* name = j->Attribute("name");
       if (!name) return;
+      if (const auto* jd = description_.joint(name);
+          jd && j->Attribute("range") && std::isfinite(jd->limits.lower)) {
+        j->SetAttribute("range", (num(jd->limits.lower) + " " + num(jd->limits.upper)).c_str());
+      }
       for (std::size_t i = 0; i < r.joints.size(); ++i)
         if (r.joints[i] == name && i < arm_.armature.size())
           j->SetAttribute("armature", num(arm_.armature[i]).c_str());

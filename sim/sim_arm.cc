@@ -5,8 +5,6 @@
 #include <limits>
 #include <stdexcept>
 
-#include "control/robot_description.h"
-
 namespace twinpick::sim {
 
 namespace {
@@ -49,21 +47,15 @@ SimArm::SimArm(World& world, SimClock& clock)
   upper_.resize(n);
   kv_over_kp_.resize(n);
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  const control::RobotDescription urdf = control::load_robot_description(robot.urdf_path);
   for (Eigen::Index i = 0; i < n; ++i) {
     const int j = find(m, mjOBJ_JOINT, names_[i], "joint");
     const int a = find(m, mjOBJ_ACTUATOR, names_[i], "actuator");
     qpos_.push_back(m->jnt_qposadr[j]);
     dofs_.push_back(m->jnt_dofadr[j]);
     actuators_.push_back(a);
+    // the scene carries the URDF's exact ranges (sim/scene.cc restores them after the import)
     lower_[i] = m->jnt_limited[j] ? m->jnt_range[2 * j] : -kInf;
     upper_[i] = m->jnt_limited[j] ? m->jnt_range[2 * j + 1] : kInf;
-    // the URDF's limits where they are tighter (MuJoCo's import rounds ranges to 6 digits:
-    // 6.28319 > 2 pi)
-    if (const control::JointDescription* jd = urdf.joint(names_[i])) {
-      lower_[i] = std::max(lower_[i], jd->limits.lower);
-      upper_[i] = std::min(upper_[i], jd->limits.upper);
-    }
     // the servo: force = kp (ctrl - q) - kv qd, so ctrl = q* + kv/kp qd* tracks (q*, qd*)
     const double kp = m->actuator_gainprm[a * mjNGAIN];
     const double kv = -m->actuator_biasprm[a * mjNBIAS + 2];
@@ -80,10 +72,6 @@ SimArm::SimArm(World& world, SimClock& clock)
     jaw_actuator_ = find(m, mjOBJ_ACTUATOR, robot.gripper_joint, "gripper actuator");
     jaw_lower_ = m->jnt_limited[j] ? m->jnt_range[2 * j] : -kInf;
     jaw_upper_ = m->jnt_limited[j] ? m->jnt_range[2 * j + 1] : kInf;
-    if (const control::JointDescription* jd = urdf.joint(robot.gripper_joint)) {
-      jaw_lower_ = std::max(jaw_lower_, jd->limits.lower);
-      jaw_upper_ = std::min(jaw_upper_, jd->limits.upper);
-    }
   }
   hook_ = clock_.add_hook([this] { before_step(); });
 }

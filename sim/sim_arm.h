@@ -54,8 +54,8 @@ class SimArm : public control::ArmDriver {
 
   const std::vector<std::string>& joint_names() const override { return names_; }
   control::ToolKind tool_kind() const override { return tool_kind_; }
-  // Position limits of the arm joints (n; +-inf for unlimited joints): the URDF's, or the
-  // model's where tighter. write() clamps every target into them.
+  // Position limits of the arm joints (n; +-inf for unlimited joints): the model's, which the
+  // scene builder sets to the URDF's exact values. write() clamps every target into them.
   const Eigen::VectorXd& lower() const { return lower_; }
   const Eigen::VectorXd& upper() const { return upper_; }
 

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <functional>
 
+#include "control/robot_description.h"
 #include "sim/ground_truth.h"
 #include "sim/settle.h"
 #include "sim/world.h"
@@ -218,6 +219,34 @@ TEST_CASE("50 parcels settle into piles without interpenetrating", "[scene][slow
   CHECK(stacked >= 5);
   CHECK(exposed >= 10);
   CHECK(truth.max_penetration < 0.003);
+}
+
+}  // namespace
+}  // namespace twinpick::sim
+
+namespace twinpick::sim {
+namespace {
+
+// MuJoCo's URDF import saves ranges with 6 digits (2 pi -> 6.28319); the scene restores them
+TEST_CASE("the scene's joint ranges are the URDF's, exactly", "[scene]") {
+  for (const char* model : {"ur5e", "so101"}) {
+    Scenario s = small_scenario(0);
+    s.robot.model = model;
+    if (std::string(model) == "so101") {
+      s.robot.tool = ToolKind::kJaw;
+      s.cameras.clear();
+    }
+    const World world(build_scene(s));
+    const auto urdf = control::load_robot_description(world.spec().robot.urdf_path);
+    for (const auto& j : urdf.joints) {
+      if (!j.movable()) continue;
+      INFO(model << " " << j.name);
+      const int id = mj_name2id(world.model(), mjOBJ_JOINT, j.name.c_str());
+      REQUIRE(id >= 0);
+      CHECK(world.model()->jnt_range[2 * id] == j.limits.lower);
+      CHECK(world.model()->jnt_range[2 * id + 1] == j.limits.upper);
+    }
+  }
 }
 
 }  // namespace
