@@ -24,7 +24,6 @@ class Rng {
     const double u2 = uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
   }
-  std::uint64_t bits() { return engine_(); }
 
  private:
   std::mt19937_64 engine_;

@@ -240,7 +240,6 @@ class Builder {
       }
       x << "  </equality>\n";
     }
-    if (!sensors_.str().empty()) x << "  <sensor>\n" << sensors_.str() << "  </sensor>\n";
     x << "</mujoco>\n";
     spec_.mjcf = x.str();
     return std::move(spec_);
@@ -402,7 +401,6 @@ class Builder {
       const Camera& c = s_.cameras[ci];
       const std::string path = "cameras[" + std::to_string(ci) + "]";
       CameraSpec base;
-      base.rig = c.name;
       base.kind = c.kind;
       base.width = c.width;
       base.height = c.height;
@@ -808,7 +806,6 @@ class Builder {
     tinyxml2::XMLDocument tool;
     tool.Parse(t.str().c_str());
     flange->InsertEndChild(tool.FirstChildElement()->DeepClone(doc));
-    sensors_ << "    <touch name=\"suction_touch\" site=\"tcp\"/>\n";
   }
 
   // ---- parcels ----
@@ -880,7 +877,6 @@ class Builder {
   cv::Mat atlas_;
   int atlas_cell_ = 0, atlas_cols_ = 1, atlas_rows_ = 1, atlas_used_ = 0;
   std::ostringstream actuators_;
-  std::ostringstream sensors_;
 };
 
 }  // namespace

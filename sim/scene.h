@@ -36,7 +36,6 @@ struct ParcelSpec {
 // A camera as placed in the model. Stereo rigs appear as two of these.
 struct CameraSpec {
   std::string name;  // MuJoCo camera name, e.g. "stereo_left"
-  std::string rig;   // scenario camera name, e.g. "stereo"
   CameraKind kind = CameraKind::kFixed;
   std::string parent_link;  // wrist cameras: the robot link it rides on
   int width = 0;
