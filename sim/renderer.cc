@@ -124,7 +124,8 @@ RenderedView Renderer::render(World& world, const CameraSpec& c, bool truth,
   const bool distorted = w != c.width || h != c.height || c.k1 != 0.0 || c.k2 != 0.0;
 
   auto t0 = std::chrono::steady_clock::now();
-  std::vector<unsigned char> rgb(static_cast<std::size_t>(w) * h * 3);
+  std::vector<unsigned char>& rgb = rgb_buffer_;
+  rgb.resize(static_cast<std::size_t>(w) * h * 3);
   draw(world, cam, &color_context_, w, h, false);
   mjr_readPixels(rgb.data(), nullptr, mjrRect{0, 0, w, h}, &color_context_);
   cv::Mat canvas(h, w, CV_8UC3, rgb.data());
@@ -152,8 +153,10 @@ RenderedView Renderer::render(World& world, const CameraSpec& c, bool truth,
   if (truth) {
     t0 = std::chrono::steady_clock::now();
     mjrContext* con = separate_truth_context_ ? &truth_context_ : &color_context_;
-    std::vector<unsigned char> ids(static_cast<std::size_t>(w) * h * 3);
-    std::vector<float> depth_buffer(static_cast<std::size_t>(w) * h);
+    std::vector<unsigned char>& ids = rgb_buffer_;  // the colour pass is done with it
+    std::vector<float>& depth_buffer = depth_buffer_;
+    ids.resize(static_cast<std::size_t>(w) * h * 3);
+    depth_buffer.resize(static_cast<std::size_t>(w) * h);
     draw(world, cam, con, w, h, true);
     mjr_readPixels(ids.data(), depth_buffer.data(), mjrRect{0, 0, w, h}, con);
     const mjModel* m = world.model();
@@ -207,10 +210,10 @@ cv::Mat Renderer::render_overview(World& world, const Eigen::Vector3d& lookat, d
   cam.azimuth = azimuth_deg;
   cam.elevation = elevation_deg;
   draw(world, cam, &color_context_, width, height, false);
-  std::vector<unsigned char> rgb(static_cast<std::size_t>(width) * height * 3);
-  mjr_readPixels(rgb.data(), nullptr, mjrRect{0, 0, width, height}, &color_context_);
+  rgb_buffer_.resize(static_cast<std::size_t>(width) * height * 3);
+  mjr_readPixels(rgb_buffer_.data(), nullptr, mjrRect{0, 0, width, height}, &color_context_);
   cv::Mat bgr;
-  cv::cvtColor(cv::Mat(height, width, CV_8UC3, rgb.data()), bgr, cv::COLOR_RGB2BGR);
+  cv::cvtColor(cv::Mat(height, width, CV_8UC3, rgb_buffer_.data()), bgr, cv::COLOR_RGB2BGR);
   cv::flip(bgr, bgr, 0);
   return bgr;
 }

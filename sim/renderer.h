@@ -15,6 +15,7 @@
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "perception/camera.h"
 #include "sim/gl_context.h"
@@ -77,6 +78,9 @@ class Renderer {
   mjrContext truth_context_;
   bool separate_truth_context_ = false;
   std::map<std::string, Distortion> distortion_;
+  // read-back buffers, reused frame to frame (a 1280x720 frame is 2.8 MB of RGB + 3.7 MB depth)
+  std::vector<unsigned char> rgb_buffer_;
+  std::vector<float> depth_buffer_;
   RenderTimings timings_;
 };
 
