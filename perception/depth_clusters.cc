@@ -1,0 +1,789 @@
+#include "perception/depth_clusters.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "perception/grasp.h"
+
+namespace twinpick::perception {
+
+// the rectified pair at the working scale: remap tables from the raw images shrunk by `scale`
+// into the rectified images shrunk by `scale`, and that geometry's pinhole
+struct DepthClustersPipeline::Rig {
+  RectifiedStereo full;
+  int scale = 1;
+  cv::Size size;                  // working image size
+  cv::Mat map_l1, map_l2, map_r1, map_r2;  // fixed-point remap tables (cv::convertMaps)
+  double f = 0.0, cx = 0.0, cy = 0.0;      // px at the working scale
+};
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string fmt(double v, int precision = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+void append(std::vector<double>* key, const Eigen::Isometry3d& X) {
+  for (int i = 0; i < 16; ++i) key->push_back(X.matrix().data()[i]);
+}
+
+void append(std::vector<double>* key, const CameraModel& m) {
+  key->push_back(m.size.width);
+  key->push_back(m.size.height);
+  for (int i = 0; i < 9; ++i) key->push_back(m.K.val[i]);
+  cv::Mat dist;
+  m.dist.convertTo(dist, CV_64F);
+  for (int i = 0; i < static_cast<int>(dist.total()); ++i) key->push_back(dist.at<double>(i));
+}
+
+// shrinks a full-resolution remap table to `scale` (destination pixel centres at the block
+// centres) and converts its values to source coordinates of the raw image shrunk by `scale`
+cv::Mat shrink_map(const cv::Mat& map, int scale, const cv::Size& size) {
+  if (scale == 1) return map.clone();
+  cv::Mat small;
+  cv::resize(map, small, size, 0, 0, cv::INTER_AREA);
+  small = (small + 0.5) / scale - 0.5;
+  return small;
+}
+
+bool valid_point(const cv::Vec3f& p) { return !std::isnan(p[0]); }
+
+Eigen::Vector3d to_eigen(const cv::Vec3f& p) { return {p[0], p[1], p[2]}; }
+
+// least-squares plane through points: centroid and unit normal (smallest eigenvector)
+struct PlaneFit {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d axis_major = Eigen::Vector3d::UnitX();
+  double rms = 0.0;
+};
+
+PlaneFit fit_plane(const std::vector<Eigen::Vector3d>& pts) {
+  PlaneFit fit;
+  if (pts.size() < 3) return fit;
+  for (const auto& p : pts) fit.centroid += p;
+  fit.centroid /= static_cast<double>(pts.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) {
+    const Eigen::Vector3d q = p - fit.centroid;
+    cov += q * q.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  fit.normal = es.eigenvectors().col(0);
+  fit.axis_major = es.eigenvectors().col(2);
+  fit.rms = std::sqrt(std::max(0.0, es.eigenvalues()(0)) / static_cast<double>(pts.size()));
+  return fit;
+}
+
+// one face: its pixels' points and its plane
+struct Face {
+  std::vector<int> pixels;  // row-major indices into the working image
+  PlaneFit plane;
+  bool alive = true;
+};
+
+// a rectangle fitted to a face's points in its own plane
+struct FaceRect {
+  bool ok = false;
+  std::array<Eigen::Vector3d, 4> corners_W;
+  double long_side = 0.0, short_side = 0.0;  // m
+  double fill = 0.0;                         // face area / rectangle area
+};
+
+// union-find over face ids
+int find_root(std::vector<int>* parent, int i) {
+  while ((*parent)[i] != i) {
+    (*parent)[i] = (*parent)[(*parent)[i]];
+    i = (*parent)[i];
+  }
+  return i;
+}
+
+// `close`: gaps up to 2 * close cells inside the face count as face (a strip without points)
+FaceRect fit_rect(const std::vector<Eigen::Vector3d>& pts, const PlaneFit& plane, double spacing,
+                  int close) {
+  FaceRect out;
+  if (pts.size() < 10 || spacing <= 0.0) return out;
+  const Eigen::Vector3d n = plane.normal;
+  Eigen::Vector3d e1 = plane.axis_major - n * n.dot(plane.axis_major);
+  if (e1.norm() < 1e-9) return out;
+  e1.normalize();
+  const Eigen::Vector3d e2 = n.cross(e1);
+  // in-plane coordinates in units of the point spacing (a raster of about one point per cell)
+  std::vector<cv::Point2f> uv;
+  uv.reserve(pts.size());
+  for (const auto& p : pts) {
+    const Eigen::Vector3d q = p - plane.centroid;
+    uv.emplace_back(static_cast<float>(q.dot(e1) / spacing), static_cast<float>(q.dot(e2) / spacing));
+  }
+  const cv::RotatedRect rr = cv::minAreaRect(uv);
+  // robust extents along the rectangle's axes (a few stray points must not stretch it)
+  const double a = rr.angle * CV_PI / 180.0;
+  const Eigen::Vector2d ax(std::cos(a), std::sin(a)), ay(-std::sin(a), std::cos(a));
+  std::vector<double> sx, sy;
+  sx.reserve(uv.size());
+  sy.reserve(uv.size());
+  for (const auto& q : uv) {
+    const Eigen::Vector2d v(q.x, q.y);
+    sx.push_back(v.dot(ax));
+    sy.push_back(v.dot(ay));
+  }
+  const auto quantile = [](std::vector<double>* v, double q) {
+    const size_t k = std::min(v->size() - 1, static_cast<size_t>(q * (v->size() - 1) + 0.5));
+    std::nth_element(v->begin(), v->begin() + static_cast<long>(k), v->end());
+    return (*v)[k];
+  };
+  const double q = 0.003;
+  // a point stands for a cell of one spacing: the face reaches half a cell past its outermost
+  // point centres
+  const double x0 = quantile(&sx, q) - 0.5, x1 = quantile(&sx, 1 - q) + 0.5;
+  const double y0 = quantile(&sy, q) - 0.5, y1 = quantile(&sy, 1 - q) + 0.5;
+  if (x1 - x0 <= 1 || y1 - y0 <= 1) return out;
+  // fill: rasterized face area (closed, to fill sampling holes) over the rectangle's area
+  const int w = static_cast<int>(std::ceil(x1 - x0)) + 2, h = static_cast<int>(std::ceil(y1 - y0)) + 2;
+  if (w > 4000 || h > 4000) return out;
+  cv::Mat raster = cv::Mat::zeros(h, w, CV_8U);
+  // (sx, sy were reordered by nth_element: project again)
+  for (const auto& p2 : uv) {
+    const Eigen::Vector2d v(p2.x, p2.y);
+    const int cx = static_cast<int>(v.dot(ax) - x0 + 0.5), cy = static_cast<int>(v.dot(ay) - y0 + 0.5);
+    if (cx >= 0 && cy >= 0 && cx < w && cy < h) raster.at<uchar>(cy, cx) = 255;
+  }
+  cv::morphologyEx(raster, raster, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * close + 1, 2 * close + 1)));
+  out.fill = cv::countNonZero(raster) / ((x1 - x0) * (y1 - y0));
+  const double corners[4][2] = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d c = corners[i][0] * ax + corners[i][1] * ay;
+    out.corners_W[i] = plane.centroid + spacing * (c.x() * e1 + c.y() * e2);
+  }
+  const double lx = (x1 - x0) * spacing, ly = (y1 - y0) * spacing;
+  out.long_side = std::max(lx, ly);
+  out.short_side = std::min(lx, ly);
+  out.ok = true;
+  return out;
+}
+
+}  // namespace
+
+TablePlane fit_table_plane(const cv::Mat& points_W, double table_z,
+                           const DepthClustersParams& params) {
+  TablePlane out;
+  // a sparse sample keeps RANSAC cheap; the refinement uses every inlier of the sample
+  std::vector<Eigen::Vector3d> pts;
+  const int step = std::max(1, static_cast<int>(std::sqrt(points_W.total() / 20000.0)));
+  for (int y = 0; y < points_W.rows; y += step) {
+    const cv::Vec3f* row = points_W.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < points_W.cols; x += step)
+      if (valid_point(row[x])) pts.push_back(to_eigen(row[x]));
+  }
+  if (pts.size() < 100) return out;
+  Eigen::Vector2d xy_mean = Eigen::Vector2d::Zero();
+  for (const auto& p : pts) xy_mean += p.head<2>();
+  xy_mean /= static_cast<double>(pts.size());
+  std::mt19937 rng(12345u);
+  std::uniform_int_distribution<size_t> pick(0, pts.size() - 1);
+  const double tilt_cos = std::cos(params.plane_max_tilt_deg * CV_PI / 180.0);
+  int best = 0;
+  Eigen::Vector3d best_n = Eigen::Vector3d::UnitZ();
+  double best_d = 0.0;
+  for (int it = 0; it < params.plane_iterations; ++it) {
+    const Eigen::Vector3d& a = pts[pick(rng)];
+    const Eigen::Vector3d& b = pts[pick(rng)];
+    const Eigen::Vector3d& c = pts[pick(rng)];
+    Eigen::Vector3d n = (b - a).cross(c - a);
+    if (n.norm() < 1e-9) continue;
+    n.normalize();
+    if (n.z() < 0) n = -n;
+    // only near-horizontal planes can be the table
+    if (n.z() < tilt_cos) continue;
+    const double d = -n.dot(a);
+    // the table is where the cell says it is, within the offset a calibration may be off by
+    const double z_mean = -(d + n.head<2>().dot(xy_mean)) / n.z();
+    if (std::abs(z_mean - table_z) > params.plane_max_offset) continue;
+    int count = 0;
+    for (const auto& p : pts)
+      if (std::abs(n.dot(p) + d) < params.plane_threshold) ++count;
+    if (count > best) {
+      best = count;
+      best_n = n;
+      best_d = d;
+    }
+  }
+  if (best < std::max(50.0, params.plane_min_fraction * static_cast<double>(pts.size()))) return out;
+  std::vector<Eigen::Vector3d> inliers;
+  for (const auto& p : pts)
+    if (std::abs(best_n.dot(p) + best_d) < params.plane_threshold) inliers.push_back(p);
+  const PlaneFit fit = fit_plane(inliers);
+  out.n_W = fit.normal.z() < 0 ? -fit.normal : fit.normal;
+  out.d = -out.n_W.dot(fit.centroid);
+  out.rms = fit.rms;
+  out.inliers = static_cast<int>(inliers.size());
+  out.found = true;
+  return out;
+}
+
+std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat& grey,
+                                          const TablePlane& table, const Eigen::Vector3d& p_W_viewer,
+                                          const DepthClustersParams& params) {
+  std::vector<ParcelDetection> out;
+  if (points_W.empty() || points_W.type() != CV_32FC3) return out;
+  const int rows = points_W.rows, cols = points_W.cols;
+  const int n_px = rows * cols;
+  const cv::Vec3f* pts = points_W.ptr<cv::Vec3f>(0);
+  CV_Assert(points_W.isContinuous());
+
+  // heights above the table; no point counts as table height (it borders every face)
+  cv::Mat height(rows, cols, CV_32F);
+  float* h = height.ptr<float>(0);
+  for (int i = 0; i < n_px; ++i)
+    h[i] = valid_point(pts[i]) ? static_cast<float>(table.height(to_eigen(pts[i]))) : 0.0f;
+  cv::Mat hi, lo, step;
+  const cv::Mat k3 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
+  cv::dilate(height, hi, k3);
+  cv::erode(height, lo, k3);
+  step = hi - lo;
+  // a tilted face has a height range too: subtract the local slope (from a smoothed height),
+  // which a step edge does not explain
+  cv::Mat smooth, gx, gy;
+  cv::blur(height, smooth, cv::Size(5, 5));
+  cv::Sobel(smooth, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(smooth, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  step -= 2.0 * (cv::abs(gx) + cv::abs(gy));
+  // normals from the smoothed cloud (masked box filter, so missing points do not pull it);
+  // a crease (top face to side face) is where the normal turns
+  cv::Mat normals(rows, cols, CV_32FC3, cv::Scalar(0, 0, 0));
+  {
+    cv::Mat filled(rows, cols, CV_32FC3), mask(rows, cols, CV_32F);
+    for (int i = 0; i < n_px; ++i) {
+      const bool v = valid_point(pts[i]);
+      filled.at<cv::Vec3f>(i) = v ? pts[i] : cv::Vec3f(0, 0, 0);
+      mask.at<float>(i) = v ? 1.0f : 0.0f;
+    }
+    cv::blur(filled, filled, cv::Size(5, 5));
+    cv::blur(mask, mask, cv::Size(5, 5));
+    const int r = 2;
+    for (int y = r; y < rows - r; ++y) {
+      for (int x = r; x < cols - r; ++x) {
+        const int i = y * cols + x;
+        const int js[4] = {i - r, i + r, i - r * cols, i + r * cols};
+        bool ok = valid_point(pts[i]);
+        for (int j : js) ok = ok && mask.at<float>(j) > 0.5f;
+        if (!ok) continue;
+        const auto P = [&](int j) {
+          const cv::Vec3f v = filled.at<cv::Vec3f>(j) / mask.at<float>(j);
+          return Eigen::Vector3f(v[0], v[1], v[2]);
+        };
+        Eigen::Vector3f n = (P(js[1]) - P(js[0])).cross(P(js[3]) - P(js[2]));
+        if (n.norm() < 1e-12f) continue;
+        n.normalize();
+        if (n.dot(table.n_W.cast<float>()) < 0) n = -n;
+        normals.at<cv::Vec3f>(i) = cv::Vec3f(n.x(), n.y(), n.z());
+      }
+    }
+  }
+  const float crease_cos = static_cast<float>(std::cos(params.crease_deg * CV_PI / 180.0));
+  const auto crease = [&](int x, int y) {
+    const int i = y * cols + x;
+    const cv::Vec3f n0 = normals.at<cv::Vec3f>(i);
+    if (n0.dot(n0) < 0.5f) return false;
+    const int r = 2;
+    const int js[4] = {x >= r ? i - r : -1, x + r < cols ? i + r : -1, y >= r ? i - r * cols : -1,
+                       y + r < rows ? i + r * cols : -1};
+    for (int j : js) {
+      if (j < 0) continue;
+      const cv::Vec3f n1 = normals.at<cv::Vec3f>(j);
+      if (n1.dot(n1) > 0.5f && n0.dot(n1) < crease_cos) return true;
+    }
+    return false;
+  };
+  cv::Mat colour_edges;
+  if (!grey.empty() && grey.size() == points_W.size() && params.colour_edge > 0) {
+    cv::Canny(grey, colour_edges, params.colour_edge / 2, params.colour_edge, 3, true);
+  }
+  const auto parcel = [&](int i) { return valid_point(pts[i]) && h[i] > params.min_height; };
+
+  // cores: parcel points off every height step and colour edge
+  cv::Mat core = cv::Mat::zeros(rows, cols, CV_8U);
+  const float* st = step.ptr<float>(0);
+  for (int i = 0; i < n_px; ++i) {
+    const bool edge = !colour_edges.empty() && colour_edges.data[i];
+    if (parcel(i) && st[i] < params.edge_step && !edge && !crease(i % cols, i / cols))
+      core.data[i] = 1;
+  }
+  cv::Mat labels;
+  const int n_labels = cv::connectedComponents(core, labels, 4, CV_32S);
+  int* lab = labels.ptr<int>(0);
+
+  std::vector<Face> faces(static_cast<size_t>(n_labels));
+  for (int i = 0; i < n_px; ++i)
+    if (lab[i] > 0) faces[static_cast<size_t>(lab[i])].pixels.push_back(i);
+  const auto points_of = [&](const std::vector<int>& pix) {
+    std::vector<Eigen::Vector3d> v;
+    v.reserve(pix.size());
+    for (int i : pix) v.push_back(to_eigen(pts[i]));
+    return v;
+  };
+  constexpr int kMinPixels = 12;
+  constexpr int kMergeGap = 12;  // px without points (or unassigned) between two pieces
+  constexpr int kClose = 3;      // raster cells closed when measuring a face's fill
+  constexpr int kGrowRings = 4;  // px the faces grow back over the edge bands
+  for (int l = 1; l < n_labels; ++l) {
+    Face& f = faces[static_cast<size_t>(l)];
+    if (static_cast<int>(f.pixels.size()) < kMinPixels) {
+      for (int i : f.pixels) lab[i] = 0;
+      f.alive = false;
+      continue;
+    }
+    f.plane = fit_plane(points_of(f.pixels));
+  }
+
+  // grow faces back over the edge bands: an unassigned parcel pixel joins the neighbouring face
+  // whose plane it lies on (nearest plane wins), a few rings deep
+  for (int ring = 0; ring < kGrowRings; ++ring) {
+    std::vector<std::pair<int, int>> joins;
+    for (int y = 0; y < rows; ++y) {
+      for (int x = 0; x < cols; ++x) {
+        const int i = y * cols + x;
+        if (lab[i] != 0 || !parcel(i)) continue;
+        const Eigen::Vector3d p = to_eigen(pts[i]);
+        int best = 0;
+        double best_dist = params.grow_tolerance;
+        const int nb[4] = {x > 0 ? i - 1 : -1, x + 1 < cols ? i + 1 : -1, y > 0 ? i - cols : -1,
+                           y + 1 < rows ? i + cols : -1};
+        for (int j : nb) {
+          if (j < 0 || lab[j] <= 0) continue;
+          const PlaneFit& pl = faces[static_cast<size_t>(lab[j])].plane;
+          const double dist = std::abs(pl.normal.dot(p - pl.centroid));
+          if (dist < best_dist) {
+            best_dist = dist;
+            best = lab[j];
+          }
+        }
+        if (best > 0) joins.emplace_back(i, best);
+      }
+    }
+    if (joins.empty()) break;
+    for (const auto& [i, l] : joins) {
+      lab[i] = l;
+      faces[static_cast<size_t>(l)].pixels.push_back(i);
+    }
+  }
+
+  // point spacing on the faces (m): mean distance between horizontal neighbours of one face
+  double spacing_sum = 0.0;
+  long spacing_n = 0;
+  for (int y = 0; y < rows; y += 2) {
+    for (int x = 0; x + 1 < cols; ++x) {
+      const int i = y * cols + x;
+      if (lab[i] > 0 && lab[i + 1] == lab[i]) {
+        const double dd = (to_eigen(pts[i]) - to_eigen(pts[i + 1])).norm();
+        if (dd < 0.02) {
+          spacing_sum += dd;
+          ++spacing_n;
+        }
+      }
+    }
+  }
+  if (spacing_n == 0) return out;
+  const double spacing = spacing_sum / static_cast<double>(spacing_n);
+
+  // merge pieces that one colour edge (tape, label, shadow) cut apart: neighbours on one plane
+  // whose union is one rectangle
+  std::map<std::pair<int, int>, int> contact;  // (a < b) -> shared boundary length, px
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < cols; ++x) {
+      const int i = y * cols + x;
+      if (lab[i] <= 0) continue;
+      // the next face right and down, across a gap of a few pixels without points (a
+      // textureless strip of tape)
+      for (int dir = 0; dir < 2; ++dir) {
+        for (int k = 1; k <= kMergeGap + 1; ++k) {
+          const int xx = dir == 0 ? x + k : x, yy = dir == 0 ? y : y + k;
+          if (xx >= cols || yy >= rows) break;
+          const int j = yy * cols + xx;
+          if (lab[j] == 0 && valid_point(pts[j]) && !parcel(j)) break;  // table between them
+          if (lab[j] == 0) continue;
+          if (lab[j] > 0 && lab[j] != lab[i])
+            ++contact[{std::min(lab[i], lab[j]), std::max(lab[i], lab[j])}];
+          break;
+        }
+      }
+    }
+  }
+  std::vector<std::pair<int, std::pair<int, int>>> pairs;
+  for (const auto& [ab, len] : contact) pairs.push_back({len, ab});
+  std::sort(pairs.begin(), pairs.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<int> parent(static_cast<size_t>(n_labels));
+  std::iota(parent.begin(), parent.end(), 0);
+  const double coplanar_cos = std::cos(8.0 * CV_PI / 180.0);
+  for (const auto& [len, ab] : pairs) {
+    if (len < 3) continue;
+    const int a = find_root(&parent, ab.first), b = find_root(&parent, ab.second);
+    if (a == b) continue;
+    Face& fa = faces[static_cast<size_t>(a)];
+    Face& fb = faces[static_cast<size_t>(b)];
+    if (std::abs(fa.plane.normal.dot(fb.plane.normal)) < coplanar_cos) continue;
+    if (std::abs(fa.plane.normal.dot(fb.plane.centroid - fa.plane.centroid)) > params.grow_tolerance ||
+        std::abs(fb.plane.normal.dot(fa.plane.centroid - fb.plane.centroid)) > params.grow_tolerance)
+      continue;
+    std::vector<int> pix = fa.pixels;
+    pix.insert(pix.end(), fb.pixels.begin(), fb.pixels.end());
+    const std::vector<Eigen::Vector3d> up = points_of(pix);
+    const PlaneFit pu = fit_plane(up);
+    const FaceRect r = fit_rect(up, pu, spacing, kMergeGap / 2 + 1);
+    if (!r.ok || r.fill < params.merge_fill || r.long_side > params.max_side) continue;
+    parent[static_cast<size_t>(b)] = a;
+    fa.pixels = std::move(pix);
+    fa.plane = pu;
+    fb.alive = false;
+  }
+
+  // one rectangle per surviving face
+  const double tilt_cos = std::cos(params.max_face_tilt_deg * CV_PI / 180.0);
+  const double min_area_px = 0.7 * (params.min_side / spacing) * (params.min_side / spacing);
+  for (int l = 1; l < n_labels; ++l) {
+    const Face& f = faces[static_cast<size_t>(l)];
+    if (!f.alive || find_root(&parent, l) != l) continue;
+    if (static_cast<double>(f.pixels.size()) < min_area_px) continue;
+    const std::vector<Eigen::Vector3d> fp = points_of(f.pixels);
+    PlaneFit pl = fit_plane(fp);
+    if (pl.normal.dot(p_W_viewer - pl.centroid) < 0) pl.normal = -pl.normal;
+    if (std::abs(pl.normal.dot(table.n_W)) < tilt_cos) continue;
+    if (pl.rms > params.max_plane_rms) continue;
+    const FaceRect r = fit_rect(fp, pl, spacing, kClose);
+    if (!r.ok || r.fill < params.min_fill || r.short_side < params.min_side ||
+        r.long_side > params.max_side)
+      continue;
+    ParcelDetection det;
+    try {
+      det = detection_from_corners(r.corners_W, p_W_viewer);
+    } catch (const std::invalid_argument&) {
+      continue;
+    }
+    det.size.z() = table.height(det.X_WP.translation());
+    det.score = std::clamp(r.fill, 0.0, 1.0);
+    out.push_back(det);
+  }
+
+  // two faces meeting at a corner with normals far apart are the top and a side of one tilted
+  // parcel: keep the flatter one
+  std::vector<bool> keep(out.size(), true);
+  for (size_t a = 0; a < out.size(); ++a) {
+    for (size_t b = 0; b < out.size(); ++b) {
+      if (a == b || !keep[a] || !keep[b]) continue;
+      const Eigen::Vector3d na = out[a].X_WP.linear().col(2), nb = out[b].X_WP.linear().col(2);
+      // a piece inside a face on its plane (a label the merge missed): keep the face
+      const Eigen::Vector3d c = out[a].X_WP.inverse() * out[b].X_WP.translation();
+      if (std::abs(c.z()) < params.grow_tolerance && std::abs(c.x()) < out[a].size.x() / 2 &&
+          std::abs(c.y()) < out[a].size.y() / 2 &&
+          out[b].size.x() * out[b].size.y() < out[a].size.x() * out[a].size.y()) {
+        keep[b] = false;
+        continue;
+      }
+      if (na.dot(nb) > std::cos(35.0 * CV_PI / 180.0)) continue;
+      bool shared = false;
+      for (const auto& ca : out[a].corners_W)
+        for (const auto& cb : out[b].corners_W) shared = shared || (ca - cb).norm() < 0.02;
+      if (shared) keep[na.dot(table.n_W) < nb.dot(table.n_W) ? a : b] = false;
+    }
+  }
+  for (size_t k = out.size(); k-- > 0;)
+    if (!keep[k]) out.erase(out.begin() + static_cast<long>(k));
+
+  // a face is not fully exposed when another face rises above it inside its outline
+  for (auto& a : out) {
+    const Eigen::Isometry3d X_PW = a.X_WP.inverse();
+    for (const auto& b : out) {
+      if (&a == &b) continue;
+      const Eigen::Vector3d c = X_PW * b.X_WP.translation();
+      if (c.z() > 0.015 && std::abs(c.x()) < a.size.x() / 2 && std::abs(c.y()) < a.size.y() / 2)
+        a.fully_exposed = false;
+    }
+  }
+  return out;
+}
+
+DepthClustersPipeline::DepthClustersPipeline(DepthClustersParams params)
+    : params_(std::move(params)) {
+  if (params_.downscale != 1 && params_.downscale != 2 && params_.downscale != 4)
+    throw std::invalid_argument("depth_clusters: downscale must be 1, 2 or 4");
+  if (params_.sgbm_block < 1 || params_.sgbm_block % 2 == 0)
+    throw std::invalid_argument("depth_clusters: sgbm_block must be odd and positive");
+}
+
+std::vector<std::string> DepthClustersPipeline::cameras() const {
+  return {params_.rig + "_left", params_.rig + "_right"};
+}
+
+std::shared_ptr<const DepthClustersPipeline::Rig> DepthClustersPipeline::rig_for(
+    const CalibratedCamera& left, const CalibratedCamera& right, const StereoPair& pair) const {
+  std::vector<double> key;
+  append(&key, left.model);
+  append(&key, right.model);
+  append(&key, left.X_WC);
+  append(&key, pair.X_LR);
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    if (cache_rig_ && key == cache_key_) return cache_rig_;
+  }
+  auto rig = std::make_shared<Rig>();
+  rig->full = make_rectified_stereo(left, right, pair);
+  const int s = params_.downscale;
+  rig->scale = s;
+  rig->size = cv::Size(rig->full.size.width / s, rig->full.size.height / s);
+  rig->f = rig->full.f / s;
+  rig->cx = (rig->full.cx + 0.5) / s - 0.5;
+  rig->cy = (rig->full.cy + 0.5) / s - 0.5;
+  cv::convertMaps(shrink_map(rig->full.map_lx, s, rig->size), shrink_map(rig->full.map_ly, s, rig->size),
+                  rig->map_l1, rig->map_l2, CV_16SC2);
+  cv::convertMaps(shrink_map(rig->full.map_rx, s, rig->size), shrink_map(rig->full.map_ry, s, rig->size),
+                  rig->map_r1, rig->map_r2, CV_16SC2);
+  std::lock_guard<std::mutex> lock(cache_mutex_);
+  cache_key_ = std::move(key);
+  cache_rig_ = rig;
+  return rig;
+}
+
+PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const {
+  const auto t_start = std::chrono::steady_clock::now();
+  PerceptionResult result;
+  result.pipeline = name();
+  if (!input.calibration) throw std::invalid_argument("depth_clusters: no calibration given");
+  const auto finish = [&]() {
+    result.timings_ms["total"] = ms_since(t_start);
+    return result;
+  };
+
+  // the pair, its cameras and their frames
+  const StereoPair* pair = input.calibration->pair(params_.rig);
+  if (!pair) {
+    result.flags.push_back("calibration_mismatch: no stereo pair '" + params_.rig + "'");
+    return finish();
+  }
+  const CalibratedCamera* cam_l = input.calibration->camera(pair->left);
+  const CalibratedCamera* cam_r = input.calibration->camera(pair->right);
+  if (!cam_l || !cam_r) {
+    result.flags.push_back("calibration_mismatch: stereo pair '" + params_.rig +
+                           "' names uncalibrated cameras");
+    return finish();
+  }
+  const Frame* f_l = input.frame(pair->left);
+  const Frame* f_r = input.frame(pair->right);
+  if (!f_l || f_l->bgr.empty()) result.flags.push_back("no_frame: " + pair->left);
+  if (!f_r || f_r->bgr.empty()) result.flags.push_back("no_frame: " + pair->right);
+  if (!result.flags.empty()) return finish();
+  for (const auto& [f, cam] : {std::pair{f_l, cam_l}, std::pair{f_r, cam_r}}) {
+    if (f->bgr.size() != cam->model.size) {
+      result.flags.push_back("calibration_mismatch: " + f->camera + " image is " +
+                             std::to_string(f->bgr.cols) + "x" + std::to_string(f->bgr.rows) +
+                             ", calibrated " + std::to_string(cam->model.size.width) + "x" +
+                             std::to_string(cam->model.size.height));
+    }
+  }
+  if (!result.flags.empty()) return finish();
+  std::shared_ptr<const Rig> rig;
+  try {
+    rig = rig_for(*cam_l, *cam_r, *pair);
+  } catch (const std::exception& e) {
+    result.flags.push_back(std::string("calibration_mismatch: ") + e.what());
+    return finish();
+  }
+
+  // grey, exposure, shrink, rectify
+  auto t = std::chrono::steady_clock::now();
+  cv::Mat grey_l, grey_r;
+  const auto to_grey = [](const cv::Mat& in, cv::Mat* out) {
+    if (in.channels() == 3) cv::cvtColor(in, *out, cv::COLOR_BGR2GRAY);
+    else if (in.channels() == 4) cv::cvtColor(in, *out, cv::COLOR_BGRA2GRAY);
+    else *out = in;
+    if (out->depth() != CV_8U) out->convertTo(*out, CV_8U);
+  };
+  to_grey(f_l->bgr, &grey_l);
+  to_grey(f_r->bgr, &grey_r);
+  const double mean = cv::mean(grey_l)[0];
+  const double saturated = cv::countNonZero(grey_l >= 250) / static_cast<double>(grey_l.total());
+  if (mean < params_.min_mean_grey) {
+    result.flags.push_back("underexposed: mean grey " + fmt(mean, 1));
+    return finish();
+  }
+  if (saturated > params_.max_saturated) {
+    result.flags.push_back("overexposed: " + fmt(100 * saturated, 0) + "% saturated");
+    return finish();
+  }
+  if (rig->scale > 1) {
+    cv::resize(grey_l, grey_l, rig->size, 0, 0, cv::INTER_AREA);
+    cv::resize(grey_r, grey_r, rig->size, 0, 0, cv::INTER_AREA);
+  }
+  cv::Mat rect_l, rect_r;
+  cv::remap(grey_l, rect_l, rig->map_l1, rig->map_l2, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::remap(grey_r, rect_r, rig->map_r1, rig->map_r2, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  result.timings_ms["rectify"] = ms_since(t);
+
+  // disparity range: from the table (farthest) to max_height above it (nearest), over the image
+  t = std::chrono::steady_clock::now();
+  const RectifiedStereo& full = rig->full;
+  double z_far = 0.0, z_near = std::numeric_limits<double>::infinity();
+  const cv::Point2d probes[5] = {{0, 0},
+                                 {full.size.width - 1.0, 0},
+                                 {0, full.size.height - 1.0},
+                                 {full.size.width - 1.0, full.size.height - 1.0},
+                                 {full.cx, full.cy}};
+  for (const auto& uv : probes) {
+    const double zf = plane_depth(full, uv, input.table_z);
+    const double zn = plane_depth(full, uv, input.table_z + params_.max_height);
+    if (zf > 0) z_far = std::max(z_far, zf);
+    if (zn > 0) z_near = std::min(z_near, zn);
+  }
+  if (z_far <= 0.0 || !std::isfinite(z_near) || z_near >= z_far) {
+    result.flags.push_back("calibration_mismatch: the stereo pair does not see the table plane z=" +
+                           fmt(input.table_z));
+    return finish();
+  }
+  // the table is bounded by the image corners; beyond it (floor) nothing needs matching
+  const auto [d_min_full, d_max_full] = disparity_range(full, z_near, z_far, 4 * rig->scale);
+  const int s = rig->scale;
+  const int d_min = d_min_full / s;
+  const int num = std::max(16, ((d_max_full / s - d_min + 1) + 15) / 16 * 16);
+  if (d_min + num >= rig->size.width / 2) {
+    result.flags.push_back("calibration_mismatch: disparity range " + std::to_string(d_min) + ".." +
+                           std::to_string(d_min + num) + " px exceeds the image");
+    return finish();
+  }
+  const int blk = params_.sgbm_block;
+  auto sgbm = cv::StereoSGBM::create(d_min, num, blk, params_.sgbm_p1 * blk * blk,
+                                     params_.sgbm_p2 * blk * blk, params_.sgbm_disp12_max_diff, 31,
+                                     params_.sgbm_uniqueness, params_.sgbm_speckle_window,
+                                     params_.sgbm_speckle_range, cv::StereoSGBM::MODE_SGBM_3WAY);
+  cv::Mat disp;
+  sgbm->compute(rect_l, rect_r, disp);
+  if (params_.median >= 3) cv::medianBlur(disp, disp, std::min(params_.median, 5));
+  result.timings_ms["disparity"] = ms_since(t);
+
+  // textureless pixels (a plain table) match anywhere: no point there
+  cv::Mat textured;
+  if (params_.min_texture > 0) {
+    cv::Mat g, mu, mu2;
+    rect_l.convertTo(g, CV_32F);
+    const cv::Size win(2 * params_.texture_radius + 1, 2 * params_.texture_radius + 1);
+    cv::boxFilter(g, mu, CV_32F, win);
+    cv::boxFilter(g.mul(g), mu2, CV_32F, win);
+    textured = (mu2 - mu.mul(mu)) >= params_.min_texture * params_.min_texture;
+  }
+  result.timings_ms["disparity"] = ms_since(t);
+
+  // organized cloud in W
+  t = std::chrono::steady_clock::now();
+  cv::Mat points(rig->size, CV_32FC3);
+  const Eigen::Matrix3d R = full.X_WR.linear();
+  const Eigen::Vector3d o = full.X_WR.translation();
+  const double fb = rig->f * full.baseline;
+  // a disparity at the bottom of the search range is a textureless match, not a measurement
+  const int invalid_below = (d_min + 1) * 16;
+  int valid = 0;
+  for (int y = 0; y < disp.rows; ++y) {
+    const short* drow = disp.ptr<short>(y);
+    cv::Vec3f* prow = points.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < disp.cols; ++x) {
+      if (drow[x] < invalid_below || drow[x] <= 0 || (!textured.empty() && !textured.at<uchar>(y, x))) {
+        prow[x] = cv::Vec3f(kNaN, kNaN, kNaN);
+        continue;
+      }
+      const double d = drow[x] / 16.0;
+      const double z = fb / d;
+      const Eigen::Vector3d p = R * Eigen::Vector3d((x - rig->cx) * z / rig->f, (y - rig->cy) * z / rig->f, z) + o;
+      prow[x] = cv::Vec3f(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+      ++valid;
+    }
+  }
+  result.timings_ms["cloud"] = ms_since(t);
+  // matching failed where there was texture to match (a plain scene gives few points by itself)
+  const double textured_px = textured.empty() ? static_cast<double>(points.total())
+                                              : std::max(1, cv::countNonZero(textured));
+  const double valid_fraction = valid / textured_px;
+  if (textured_px > 0.01 * points.total() && valid_fraction < params_.min_valid_fraction) {
+    result.flags.push_back("no_disparity: " + fmt(100 * valid_fraction, 0) +
+                           "% of the textured pixels matched");
+    return finish();
+  }
+
+  // table plane
+  t = std::chrono::steady_clock::now();
+  TablePlane table = fit_table_plane(points, input.table_z, params_);
+  result.timings_ms["plane"] = ms_since(t);
+  // points well below the table: the cloud is scaled or shifted (wrong calibration)
+  int below = 0;
+  for (int i = 0; i < static_cast<int>(points.total()); ++i) {
+    const cv::Vec3f& p = points.at<cv::Vec3f>(i);
+    if (valid_point(p) && p[2] < input.table_z - params_.plane_max_offset) ++below;
+  }
+  if (below > params_.max_below_fraction * valid) {
+    result.flags.push_back("calibration_mismatch: " + fmt(100.0 * below / valid, 0) +
+                           "% of the stereo points lie below the table (z=" + fmt(input.table_z) + ")");
+    return finish();
+  }
+  if (!table.found) {
+    // a horizontal plane holding much of the cloud away from table_z is the table misplaced
+    DepthClustersParams wide = params_;
+    wide.plane_max_offset = params_.max_height + 0.5;
+    wide.plane_min_fraction = 0.25;
+    const TablePlane elsewhere = fit_table_plane(points, input.table_z, wide);
+    if (elsewhere.found) {
+      result.flags.push_back("calibration_mismatch: table plane measured at z=" +
+                             fmt(-elsewhere.d / elsewhere.n_W.z()) + " m (expected z=" +
+                             fmt(input.table_z) + ")");
+      return finish();
+    }
+    // a plain table gives few points (no texture): then the cell's nominal table is the plane
+    table.n_W = Eigen::Vector3d::UnitZ();
+    table.d = -input.table_z;
+    table.found = true;
+  }
+  const Eigen::Vector3d nadir = full.X_WC_left.translation();
+  const double plane_z = -(table.d + table.n_W.x() * nadir.x() + table.n_W.y() * nadir.y()) / table.n_W.z();
+  const double tilt = std::acos(std::clamp(table.n_W.z(), -1.0, 1.0)) * 180.0 / CV_PI;
+  if (std::abs(plane_z - input.table_z) > params_.plane_max_offset) {
+    result.flags.push_back("calibration_mismatch: table plane measured at z=" + fmt(plane_z) +
+                           " m, tilt " + fmt(tilt, 1) + " deg (expected z=" + fmt(input.table_z) + ")");
+    return finish();
+  }
+
+  // faces
+  t = std::chrono::steady_clock::now();
+  result.parcels = detect_faces(points, rect_l, table, nadir, params_);
+  result.timings_ms["faces"] = ms_since(t);
+  const Eigen::Isometry3d X_CW = cam_l->X_WC.inverse();
+  for (auto& det : result.parcels) {
+    det.camera = pair->left;
+    det.range = (X_CW * det.X_WP.translation()).z();
+    for (const auto& c : det.corners_W) {
+      cv::Point2d uv;
+      if (project(cam_l->model, cam_l->X_WC, c, &uv))
+        det.outline_px.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    }
+  }
+  if (result.parcels.empty()) result.flags.push_back("empty_scene");
+  return finish();
+}
+
+}  // namespace twinpick::perception

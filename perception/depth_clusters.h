@@ -1,0 +1,119 @@
+// depth_clusters: the 3-D baseline. Dense SGBM disparity on a calibrated stereo pair (at a reduced
+// resolution, disparity range derived from the rig and the table) -> organized point cloud in W ->
+// table plane by RANSAC -> heights above it -> faces cut by height steps and colour edges ->
+// a rectangle fitted to each face in its own plane -> ParcelDetection with grasp.
+//
+// Stacked parcels separate by the height step between their tops; touching parcels of the same
+// height by the colour edge between them, kept only where the pieces on either side are not one
+// rectangle together (tape and labels are edges inside one face, so those pieces merge back).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "perception/pipeline.h"
+#include "perception/stereo.h"
+
+namespace twinpick::perception {
+
+struct DepthClustersParams {
+  std::string rig = "stereo";  // stereo pair in the calibration (frames "<left>", "<right>")
+
+  // disparity (SGBM on images shrunk by `downscale`; block, speckle sizes are at that scale)
+  int downscale = 2;            // 1, 2 or 4
+  double max_height = 0.40;     // m above the table the disparity range must reach
+  int sgbm_block = 5;           // px, odd
+  int sgbm_p1 = 8;              // smoothness penalties, per block pixel: P = p * block^2
+  int sgbm_p2 = 48;
+  int sgbm_uniqueness = 5;      // %
+  int sgbm_speckle_window = 60; // px; 0 disables the speckle filter
+  int sgbm_speckle_range = 2;   // px of disparity within one speckle
+  int sgbm_disp12_max_diff = 1; // px, left-right consistency
+  double min_texture = 1.0;     // grey levels: pixels whose local std dev is lower get no point
+  int texture_radius = 2;       // px, window (2r+1)^2 of that std dev
+  int median = 5;               // px, median filter on the disparity (0 = off)
+
+  // table plane (RANSAC over the point cloud)
+  double plane_threshold = 0.006;  // m, inlier distance
+  int plane_iterations = 150;
+  double plane_max_tilt_deg = 8.0;  // the plane's normal vs W z, deg
+  double plane_max_offset = 0.03;   // m, |plane height - table_z| (the plane is searched there)
+  double plane_min_fraction = 0.005; // of the cloud's points: fewer inliers, the nominal table
+                                     // z = table_z is used (a plain table has little texture)
+  double max_below_fraction = 0.10;  // points deeper than plane_max_offset under the table:
+                                     // more, "calibration_mismatch"
+
+  // faces
+  double min_height = 0.02;    // m above the plane: lower points are table
+  double edge_step = 0.010;    // m, height range in a 3x3 window that cuts faces
+  double crease_deg = 15.0;    // deg, normal turn (over 4 px) that cuts faces
+  double colour_edge = 40.0;   // Canny high threshold on the rectified grey image (low = 1/2)
+  double grow_tolerance = 0.006;  // m, edge pixels join a face within this distance to its plane
+  double min_side = 0.035;     // m, shortest accepted rectangle side
+  double max_side = 0.40;      // m, longest accepted rectangle side
+  double min_fill = 0.80;      // face area / rectangle area to accept a face
+  double merge_fill = 0.90;    // two pieces merge when their union fills its rectangle this well
+  double max_plane_rms = 0.006;  // m, residual of the face's plane fit
+  double max_face_tilt_deg = 50.0;  // face normal vs W z
+
+  // light
+  double min_mean_grey = 18.0;      // below: "underexposed" (empty result)
+  double max_saturated = 0.40;      // fraction of pixels >= 250: "overexposed" (empty result)
+  double min_valid_fraction = 0.2;  // of the textured pixels with a disparity: below, "no_disparity"
+};
+
+// A table plane n . p_W + d = 0 in W, n pointing up.
+struct TablePlane {
+  Eigen::Vector3d n_W = Eigen::Vector3d::UnitZ();
+  double d = 0.0;         // m
+  double rms = 0.0;       // m, inlier residual
+  int inliers = 0;
+  bool found = false;
+  double height(const Eigen::Vector3d& p_W) const { return n_W.dot(p_W) + d; }
+};
+
+// Fits the table plane in an organized cloud (CV_32FC3, metres in W, NaN = no point): RANSAC
+// (fixed seed) over near-horizontal planes within plane_max_offset of z = table_z, then least
+// squares on the inliers. found = false when fewer than 100 valid points or no such plane gathers
+// plane_min_fraction of them.
+TablePlane fit_table_plane(const cv::Mat& points_W, double table_z,
+                           const DepthClustersParams& params);
+
+// The clustering and box-fit stage on its own: an organized cloud in W (CV_32FC3, NaN = none) and
+// the grey image it was measured in (CV_8U, same size, may be empty: no colour edges), the table
+// plane, and the viewer's position in W (for the faces' orientation). Detections carry no camera
+// or outline; `result` gets flags and timings. Invalid faces are dropped silently.
+std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat& grey,
+                                          const TablePlane& table, const Eigen::Vector3d& p_W_viewer,
+                                          const DepthClustersParams& params);
+
+class DepthClustersPipeline : public Pipeline {
+ public:
+  explicit DepthClustersPipeline(DepthClustersParams params = {});
+  std::string name() const override { return "depth_clusters"; }
+  // "<rig>_left", "<rig>_right" (the pair's cameras when the calibration names others)
+  std::vector<std::string> cameras() const override;
+  // Flags: "calibration_mismatch: ..." (no such pair, sizes, table plane elsewhere),
+  // "no_frame: <camera>", "underexposed", "overexposed", "no_disparity: ...", "empty_scene".
+  // Detections: camera = the left camera, outline_px in its raw image, range = face depth.
+  PerceptionResult run(const PerceptionInput& input) const override;
+
+  const DepthClustersParams& params() const { return params_; }
+
+  struct Rig;  // rectification at the working scale (cached per calibration)
+
+ private:
+  std::shared_ptr<const Rig> rig_for(const CalibratedCamera& left, const CalibratedCamera& right,
+                                     const StereoPair& pair) const;
+
+  DepthClustersParams params_;
+  mutable std::mutex cache_mutex_;
+  mutable std::vector<double> cache_key_;
+  mutable std::shared_ptr<const Rig> cache_rig_;
+};
+
+}  // namespace twinpick::perception

@@ -1,0 +1,250 @@
+// depth_clusters without the renderer: ray-cast organized clouds of boxes on a table for the
+// plane and face stages, and the pipeline's flags for inputs it must refuse.
+#include "perception/depth_clusters.h"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace twinpick::perception {
+namespace {
+
+// an axis-aligned box resting on z = table_z: footprint centre (x, y), sizes, height
+struct Box {
+  double x, y, sx, sy, h;
+};
+
+constexpr double kTableZ = 0.0;
+const Eigen::Vector3d kViewer(0.5, 0.0, 1.15);
+
+// ray-casts a downward pinhole camera at kViewer (640x360, f = 434 px, image x along -y W,
+// image y along -x W) onto the table and the boxes; Gaussian noise `sigma` (m) along z
+cv::Mat cast_cloud(const std::vector<Box>& boxes, double sigma = 0.0, bool table = true) {
+  const int w = 640, h = 360;
+  const double f = 434.0, cx = (w - 1) / 2.0, cy = (h - 1) / 2.0;
+  cv::Mat pts(h, w, CV_32FC3);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, sigma > 0 ? sigma : 1.0);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const Eigen::Vector3d dir(-(v - cy) / f, -(u - cx) / f, -1.0);
+      double best = table ? (kViewer.z() - kTableZ) : std::numeric_limits<double>::infinity();
+      for (const auto& b : boxes) {
+        // slab intersection with the box [x +- sx/2] x [y +- sy/2] x [0, h]
+        const Eigen::Vector3d lo(b.x - b.sx / 2, b.y - b.sy / 2, kTableZ);
+        const Eigen::Vector3d hi(b.x + b.sx / 2, b.y + b.sy / 2, kTableZ + b.h);
+        double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
+        for (int k = 0; k < 3; ++k) {
+          if (std::abs(dir(k)) < 1e-12) {
+            if (kViewer(k) < lo(k) || kViewer(k) > hi(k)) t0 = t1 + 1;
+            continue;
+          }
+          double a = (lo(k) - kViewer(k)) / dir(k), c = (hi(k) - kViewer(k)) / dir(k);
+          if (a > c) std::swap(a, c);
+          t0 = std::max(t0, a);
+          t1 = std::min(t1, c);
+        }
+        if (t0 <= t1 && t0 < best) best = t0;
+      }
+      if (!std::isfinite(best)) {
+        pts.at<cv::Vec3f>(v, u) = cv::Vec3f(nan, nan, nan);
+        continue;
+      }
+      Eigen::Vector3d p = kViewer + best * dir;
+      if (sigma > 0) p += dir.normalized() * noise(rng);
+      pts.at<cv::Vec3f>(v, u) = cv::Vec3f(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                          static_cast<float>(p.z()));
+    }
+  }
+  return pts;
+}
+
+TablePlane nominal_table() {
+  TablePlane t;
+  t.n_W = Eigen::Vector3d::UnitZ();
+  t.d = -kTableZ;
+  t.found = true;
+  return t;
+}
+
+// the detection whose centre is nearest (x, y), and its distance
+const ParcelDetection* nearest(const std::vector<ParcelDetection>& dets, double x, double y,
+                               double* dist) {
+  const ParcelDetection* best = nullptr;
+  *dist = 1e9;
+  for (const auto& d : dets) {
+    const double e = (d.X_WP.translation().head<2>() - Eigen::Vector2d(x, y)).norm();
+    if (e < *dist) {
+      *dist = e;
+      best = &d;
+    }
+  }
+  return best;
+}
+
+TEST_CASE("depth_clusters: the table plane is found near table_z, not elsewhere",
+          "[depth_clusters]") {
+  const DepthClustersParams params;
+  const cv::Mat cloud = cast_cloud({{0.5, 0.05, 0.15, 0.10, 0.06}}, 0.001);
+  const TablePlane t = fit_table_plane(cloud, 0.01, params);  // cell says 1 cm higher: within reach
+  REQUIRE(t.found);
+  CHECK(t.n_W.z() > std::cos(0.5 * CV_PI / 180.0));
+  CHECK(std::abs(-t.d - kTableZ) < 0.001);
+  // a table expected 10 cm off has no plane within plane_max_offset
+  CHECK_FALSE(fit_table_plane(cloud, 0.10, params).found);
+  // no points at all
+  cv::Mat empty(360, 640, CV_32FC3, cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
+  CHECK_FALSE(fit_table_plane(empty, 0.0, params).found);
+}
+
+TEST_CASE("depth_clusters: touching parcels of different heights separate at the step",
+          "[depth_clusters]") {
+  // two boxes side by side with no gap, tops 30 mm apart
+  const std::vector<Box> boxes = {{0.45, 0.00, 0.16, 0.12, 0.05}, {0.45, 0.12, 0.14, 0.12, 0.08}};
+  const auto dets = detect_faces(cast_cloud(boxes, 0.0005), cv::Mat(), nominal_table(), kViewer,
+                                 DepthClustersParams{});
+  REQUIRE(dets.size() == 2);
+  for (const auto& b : boxes) {
+    double e = 0;
+    const ParcelDetection* d = nearest(dets, b.x, b.y, &e);
+    REQUIRE(d);
+    CHECK(e < 0.004);
+    CHECK(std::abs(d->X_WP.translation().z() - b.h) < 0.003);
+    // faces grow back over only part of their edge band: about 1 cm short on exact data
+    CHECK(d->size.x() == Approx(std::max(b.sx, b.sy) - 0.009).margin(0.006));
+    CHECK(d->size.y() == Approx(std::min(b.sx, b.sy) - 0.009).margin(0.006));
+    CHECK(d->grasp.normal_W.z() > 0.99);
+  }
+}
+
+TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
+          "[depth_clusters]") {
+  const std::vector<Box> boxes = {{0.50, 0.00, 0.20, 0.15, 0.05}, {0.50, 0.00, 0.07, 0.06, 0.10}};
+  const auto dets = detect_faces(cast_cloud(boxes), cv::Mat(), nominal_table(), kViewer,
+                                 DepthClustersParams{});
+  REQUIRE(dets.size() == 2);
+  double e = 0;
+  const ParcelDetection* top = nearest(dets, 0.50, 0.0, &e);
+  REQUIRE(top);
+  // both centres coincide in xy; tell them apart by height
+  const ParcelDetection& hi = dets[0].X_WP.translation().z() > dets[1].X_WP.translation().z() ? dets[0] : dets[1];
+  const ParcelDetection& lo = &hi == &dets[0] ? dets[1] : dets[0];
+  CHECK(hi.X_WP.translation().z() == Approx(0.10).margin(0.003));
+  CHECK(lo.X_WP.translation().z() == Approx(0.05).margin(0.003));
+  CHECK(hi.fully_exposed);
+  CHECK_FALSE(lo.fully_exposed);
+  CHECK(hi.size.x() == Approx(0.07 - 0.009).margin(0.006));
+}
+
+TEST_CASE("depth_clusters: an empty table and a thin rim give no faces", "[depth_clusters]") {
+  const DepthClustersParams params;
+  CHECK(detect_faces(cast_cloud({}, 0.001), cv::Mat(), nominal_table(), kViewer, params).empty());
+  // a 10 mm wide wall is narrower than min_side
+  CHECK(detect_faces(cast_cloud({{0.5, 0.0, 0.20, 0.01, 0.12}}), cv::Mat(), nominal_table(),
+                     kViewer, params)
+            .empty());
+  // noise far above the face tolerance: no face is trusted
+  CHECK(detect_faces(cast_cloud({{0.5, 0.0, 0.15, 0.10, 0.06}}, 0.02), cv::Mat(), nominal_table(),
+                     kViewer, params)
+            .size() <= 1);
+}
+
+// a minimal calibrated pair looking down at the table: enough for the pipeline's checks
+RigCalibration down_pair(int w, int h) {
+  RigCalibration cal;
+  for (int k = 0; k < 2; ++k) {
+    CalibratedCamera c;
+    c.name = k == 0 ? "stereo_left" : "stereo_right";
+    c.model.size = cv::Size(w, h);
+    const double f = (h / 2.0) / std::tan(22.5 * CV_PI / 180.0);
+    c.model.K = cv::Matx33d(f, 0, (w - 1) / 2.0, 0, f, (h - 1) / 2.0, 0, 0, 1);
+    Eigen::Matrix3d R;
+    R << 0, -1, 0, -1, 0, 0, 0, 0, -1;  // x_C = -y_W, y_C = -x_W, z_C = -z_W
+    c.X_WC.linear() = R;
+    c.X_WC.translation() = Eigen::Vector3d(0.5, 0.0, 1.15) + R.col(0) * (k == 0 ? 0.0 : 0.12);
+    cal.cameras.push_back(c);
+  }
+  StereoPair p;
+  p.name = "stereo";
+  p.left = "stereo_left";
+  p.right = "stereo_right";
+  p.X_LR = cal.cameras[0].X_WC.inverse() * cal.cameras[1].X_WC;
+  cal.stereo.push_back(p);
+  return cal;
+}
+
+PerceptionInput input_with(const RigCalibration& cal, const cv::Mat& left, const cv::Mat& right) {
+  PerceptionInput in;
+  in.calibration = &cal;
+  for (const auto* c : {&cal.cameras[0], &cal.cameras[1]}) {
+    Frame f;
+    f.camera = c->name;
+    f.bgr = c == &cal.cameras[0] ? left : right;
+    f.model = c->model;
+    f.X_WC = c->X_WC;
+    if (!f.bgr.empty()) in.frames.push_back(f);
+  }
+  return in;
+}
+
+bool has_flag(const PerceptionResult& r, const std::string& prefix) {
+  for (const auto& f : r.flags)
+    if (f.rfind(prefix, 0) == 0) return true;
+  return false;
+}
+
+TEST_CASE("depth_clusters: refused inputs come back flagged, never thrown", "[depth_clusters]") {
+  const DepthClustersPipeline pipeline;
+  CHECK(pipeline.name() == "depth_clusters");
+  CHECK(pipeline.cameras() == std::vector<std::string>{"stereo_left", "stereo_right"});
+  const RigCalibration cal = down_pair(320, 180);
+  cv::Mat noise(180, 320, CV_8UC3);
+  cv::randu(noise, 0, 255);
+
+  PerceptionInput none;
+  CHECK_THROWS_AS(pipeline.run(none), std::invalid_argument);
+
+  RigCalibration no_pair = cal;
+  no_pair.stereo.clear();
+  auto r = pipeline.run(input_with(no_pair, noise, noise));
+  CHECK(has_flag(r, "calibration_mismatch: no stereo pair"));
+  CHECK(r.parcels.empty());
+
+  r = pipeline.run(input_with(cal, noise, cv::Mat()));
+  CHECK(has_flag(r, "no_frame: stereo_right"));
+
+  r = pipeline.run(input_with(cal, cv::Mat(180, 320, CV_8UC3, cv::Scalar::all(3)),
+                              cv::Mat(180, 320, CV_8UC3, cv::Scalar::all(3))));
+  CHECK(has_flag(r, "underexposed"));
+  CHECK(r.parcels.empty());
+
+  r = pipeline.run(input_with(cal, cv::Mat(180, 320, CV_8UC3, cv::Scalar::all(255)),
+                              cv::Mat(180, 320, CV_8UC3, cv::Scalar::all(255))));
+  CHECK(has_flag(r, "overexposed"));
+
+  cv::Mat big(360, 640, CV_8UC3, cv::Scalar::all(128));
+  r = pipeline.run(input_with(cal, big, big));
+  CHECK(has_flag(r, "calibration_mismatch: stereo_left image is 640x360"));
+
+  // independent noise in the two images: nothing matches
+  cv::Mat noise2(180, 320, CV_8UC3);
+  cv::randu(noise2, 0, 255);
+  r = pipeline.run(input_with(cal, noise, noise2));
+  CHECK_FALSE(r.ok());
+  CHECK(r.parcels.empty());
+  CHECK(r.timings_ms.count("total") == 1);
+}
+
+TEST_CASE("depth_clusters: invalid parameters are refused at construction", "[depth_clusters]") {
+  DepthClustersParams p;
+  p.downscale = 3;
+  CHECK_THROWS_AS(DepthClustersPipeline(p), std::invalid_argument);
+  p = {};
+  p.sgbm_block = 4;
+  CHECK_THROWS_AS(DepthClustersPipeline(p), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace twinpick::perception
