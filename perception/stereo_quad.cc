@@ -1,0 +1,460 @@
+#include "perception/stereo_quad.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <opencv2/imgproc.hpp>
+
+#include "perception/grasp.h"
+#include "perception/stereo.h"
+
+namespace twinpick::perception {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Harris corners: local maxima (5x5) of the response above quality * max
+std::vector<cv::Point2f> harris_corners(const cv::Mat& gray, const StereoQuadParams& p) {
+  cv::Mat response;
+  cv::cornerHarris(gray, response, p.harris_block, 3, p.harris_k);
+  double max_r = 0.0;
+  cv::minMaxLoc(response, nullptr, &max_r);
+  std::vector<cv::Point2f> corners;
+  if (max_r <= 0.0) return corners;
+  cv::Mat dilated;
+  cv::dilate(response, dilated, cv::Mat::ones(5, 5, CV_8U));
+  const float threshold = static_cast<float>(p.harris_quality * max_r);
+  for (int y = 0; y < response.rows; ++y) {
+    const float* r = response.ptr<float>(y);
+    const float* d = dilated.ptr<float>(y);
+    for (int x = 0; x < response.cols; ++x) {
+      if (r[x] > threshold && r[x] >= d[x]) corners.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    }
+  }
+  return corners;
+}
+
+// bilinear sample of a CV_32F image
+float sample(const cv::Mat& img, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= img.cols || y0 + 1 >= img.rows) return 0.0f;
+  const double fx = x - x0, fy = y - y0;
+  const float* r0 = img.ptr<float>(y0);
+  const float* r1 = img.ptr<float>(y0 + 1);
+  return static_cast<float>((1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+                            fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]));
+}
+
+// clockwise in the image (y down), starting at the top-most vertex
+std::array<cv::Point2d, 4> order_quad(const std::vector<cv::Point>& poly) {
+  cv::Point2d c(0, 0);
+  for (const auto& p : poly) c += cv::Point2d(p.x, p.y) * 0.25;
+  std::array<cv::Point2d, 4> q;
+  for (int i = 0; i < 4; ++i) q[i] = cv::Point2d(poly[i].x, poly[i].y);
+  std::sort(q.begin(), q.end(), [&](const cv::Point2d& a, const cv::Point2d& b) {
+    return std::atan2(a.y - c.y, a.x - c.x) < std::atan2(b.y - c.y, b.x - c.x);
+  });
+  int top = 0;
+  for (int i = 1; i < 4; ++i)
+    if (q[i].y < q[top].y) top = i;
+  std::rotate(q.begin(), q.begin() + top, q.end());
+  return q;
+}
+
+// intersection of two lines given as (vx, vy, x0, y0); false if nearly parallel
+bool intersect(const cv::Vec4f& l1, const cv::Vec4f& l2, cv::Point2d* out) {
+  const double det = l1[0] * (-l2[1]) - l1[1] * (-l2[0]);
+  if (std::abs(det) < 1e-6) return false;
+  const double rx = l2[2] - l1[2], ry = l2[3] - l1[3];
+  const double s = (rx * (-l2[1]) - ry * (-l2[0])) / det;
+  *out = cv::Point2d(l1[2] + s * l1[0], l1[3] + s * l1[1]);
+  return true;
+}
+
+double distance_to_segment(const cv::Point2d& p, const cv::Point2d& a, const cv::Point2d& b,
+                           double* u) {
+  const cv::Point2d d = b - a;
+  const double len2 = d.dot(d);
+  *u = len2 > 0 ? std::clamp((p - a).dot(d) / len2, 0.0, 1.0) : 0.0;
+  const cv::Point2d q = a + d * *u;
+  return std::hypot(p.x - q.x, p.y - q.y);
+}
+
+// the polygon's sides re-fitted to the region's chain-code contour (approxPolyDP's chords may
+// lie several pixels off the boundary), vertices from adjacent sides' intersections
+bool fit_sides(const std::vector<cv::Point>& contour, std::array<cv::Point2d, 4>* quad) {
+  std::array<std::vector<cv::Point2f>, 4> side_pts;
+  for (const auto& pt : contour) {
+    const cv::Point2d p(pt.x, pt.y);
+    int best = -1;
+    double best_d = 4.0, best_u = 0.0;
+    for (int s = 0; s < 4; ++s) {
+      double u = 0.0;
+      const double d = distance_to_segment(p, (*quad)[s], (*quad)[(s + 1) % 4], &u);
+      if (d < best_d) {
+        best_d = d;
+        best = s;
+        best_u = u;
+      }
+    }
+    if (best >= 0 && best_u > 0.1 && best_u < 0.9) side_pts[best].emplace_back(pt);
+  }
+  std::array<cv::Vec4f, 4> lines;
+  for (int s = 0; s < 4; ++s) {
+    if (side_pts[s].size() < 5) return false;
+    cv::fitLine(side_pts[s], lines[s], cv::DIST_HUBER, 0, 0.01, 0.01);
+  }
+  std::array<cv::Point2d, 4> out;
+  for (int i = 0; i < 4; ++i) {
+    if (!intersect(lines[(i + 3) % 4], lines[i], &out[i])) return false;
+    if (std::hypot(out[i].x - (*quad)[i].x, out[i].y - (*quad)[i].y) > 15.0) return false;
+  }
+  *quad = out;
+  return true;
+}
+
+// white labels (and their QR modules) on a face close edges inside it, and a label near the
+// face's border merges with it: paint each label with the colour around it first
+void paint_labels(cv::Mat* bgr) {
+  std::vector<cv::Mat> ch;
+  cv::split(*bgr, ch);
+  cv::Mat lo = cv::min(cv::min(ch[0], ch[1]), ch[2]);
+  cv::Mat hi = cv::max(cv::max(ch[0], ch[1]), ch[2]);
+  cv::Mat white = (lo > 175) & ((hi - lo) < 45);
+  cv::Mat blobs;
+  cv::morphologyEx(white, blobs, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9}));
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(blobs, labels, stats, centroids, 8, CV_32S);
+  const double max_area = 0.02 * bgr->total();
+  for (int i = 1; i < n; ++i) {
+    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (area < 150 || area > max_area) continue;
+    const cv::Rect box(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
+                       stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+    const cv::Rect roi = (box + cv::Point(-8, -8) + cv::Size(16, 16)) & cv::Rect(0, 0, bgr->cols, bgr->rows);
+    cv::Mat blob = labels(roi) == i;
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(blob.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    if (contours.empty()) continue;
+    const cv::RotatedRect rect = cv::minAreaRect(contours[0]);
+    if (area < 0.7 * rect.size.area()) continue;  // not a square label
+    cv::Mat inner, outer;
+    cv::dilate(blob, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+    cv::dilate(inner, outer, cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9}));
+    const cv::Mat ring = outer & ~inner;
+    cv::Mat patch = (*bgr)(roi);
+    std::array<std::vector<unsigned char>, 3> values;
+    for (int y = 0; y < roi.height; ++y)
+      for (int x = 0; x < roi.width; ++x)
+        if (ring.at<unsigned char>(y, x))
+          for (int k = 0; k < 3; ++k) values[k].push_back(patch.at<cv::Vec3b>(y, x)[k]);
+    if (values[0].empty()) continue;
+    cv::Vec3b colour;
+    for (int k = 0; k < 3; ++k) {
+      std::nth_element(values[k].begin(), values[k].begin() + values[k].size() / 2, values[k].end());
+      colour[k] = values[k][values[k].size() / 2];
+    }
+    patch.setTo(colour, inner);
+  }
+}
+
+// sub-pixel vertices: along each side, the gradient-magnitude maximum across the side (parabola
+// through the peak), a robust line through those points, adjacent lines intersected
+bool refine_quad(const cv::Mat& grad, std::array<cv::Point2d, 4>* quad) {
+  std::array<cv::Vec4f, 4> lines;
+  for (int s = 0; s < 4; ++s) {
+    const cv::Point2d a = (*quad)[s], b = (*quad)[(s + 1) % 4];
+    const cv::Point2d d = b - a;
+    const double len = std::hypot(d.x, d.y);
+    if (len < 8.0) return false;
+    const cv::Point2d t = d / len, n(-t.y, t.x);
+    std::vector<cv::Point2f> pts;
+    const int samples = std::max(6, static_cast<int>(len / 2.0));
+    for (int i = 0; i <= samples; ++i) {
+      const double u = 0.12 + 0.76 * i / samples;  // keep clear of the corners
+      const cv::Point2d p = a + d * u;
+      constexpr int kHalf = 10;  // search +-5 px across the side in half-pixel steps
+      float v[2 * kHalf + 1];
+      float v_max = 0.0f;
+      for (int k = -kHalf; k <= kHalf; ++k) {
+        v[k + kHalf] = sample(grad, p.x + n.x * k * 0.5, p.y + n.y * k * 0.5);
+        v_max = std::max(v_max, v[k + kHalf]);
+      }
+      // the side's edge is the nearest strong local maximum (a neighbouring face or a shadow
+      // may give a stronger edge a few pixels away)
+      int best_k = kHalf + 1;
+      for (int k = -kHalf + 1; k < kHalf; ++k) {
+        const float c = v[k + kHalf];
+        if (c >= 0.12f * v_max && c > v[k + kHalf - 1] && c >= v[k + kHalf + 1] &&
+            std::abs(k) < std::abs(best_k))
+          best_k = k;
+      }
+      if (best_k > kHalf || v_max <= 0.0f) continue;
+      const double l = v[best_k + kHalf - 1], c = v[best_k + kHalf], r = v[best_k + kHalf + 1];
+      const double den = l - 2 * c + r;
+      const double off = den < 0 ? 0.5 * (l - r) / den : 0.0;
+      const double k = (best_k + off) * 0.5;
+      pts.emplace_back(static_cast<float>(p.x + n.x * k), static_cast<float>(p.y + n.y * k));
+    }
+    if (pts.size() < 5 || pts.size() * 2 < static_cast<std::size_t>(samples)) {
+      return false;
+    }
+    cv::fitLine(pts, lines[s], cv::DIST_HUBER, 0, 0.01, 0.01);
+  }
+  std::array<cv::Point2d, 4> out;
+  for (int i = 0; i < 4; ++i) {
+    // vertex i is where side i-1 and side i meet
+    if (!intersect(lines[(i + 3) % 4], lines[i], &out[i])) return false;
+    if (std::hypot(out[i].x - (*quad)[i].x, out[i].y - (*quad)[i].y) > 6.0) {
+      return false;
+    }
+  }
+  *quad = out;
+  return true;
+}
+
+bool inside(const std::array<cv::Point2d, 4>& quad, const cv::Point2d& p) {
+  std::vector<cv::Point2f> poly;
+  for (const auto& c : quad) poly.emplace_back(static_cast<float>(c.x), static_cast<float>(c.y));
+  return cv::pointPolygonTest(poly, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)),
+                              false) > 0;
+}
+
+cv::Point2d centroid(const std::array<cv::Point2d, 4>& q) {
+  return (q[0] + q[1] + q[2] + q[3]) * 0.25;
+}
+
+}  // namespace
+
+std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& p) {
+  CV_Assert(image.type() == CV_8UC1 || image.type() == CV_8UC3);
+  // brown cardboard and a grey table have nearly the same grey level: the operators run on every
+  // colour channel, and their answers are combined (edges OR-ed, responses and gradients max-ed)
+  cv::Mat smooth = image.clone();
+  if (p.paint_labels && smooth.channels() == 3) paint_labels(&smooth);
+  cv::GaussianBlur(smooth, smooth, cv::Size(0, 0), p.blur_sigma);
+  std::vector<cv::Mat> channels;
+  cv::split(smooth, channels);
+  const cv::Mat& gray = channels[0];
+  cv::Mat edges, grad;
+  for (const cv::Mat& ch : channels) {
+    cv::Mat e, gx, gy, g;
+    cv::Canny(ch, e, p.canny_low, p.canny_high, 3, true);
+    edges = edges.empty() ? e : (edges | e);
+    cv::Sobel(ch, gx, CV_32F, 1, 0);
+    cv::Sobel(ch, gy, CV_32F, 0, 1);
+    cv::magnitude(gx, gy, g);
+    grad = grad.empty() ? g : cv::max(grad, g);
+  }
+  // Harris on the luminance and on the blue channel (where cardboard and the grey table differ)
+  std::vector<cv::Point2f> corners;
+  {
+    cv::Mat luminance;
+    if (smooth.channels() == 3) {
+      cv::cvtColor(smooth, luminance, cv::COLOR_BGR2GRAY);
+    } else {
+      luminance = smooth;
+    }
+    corners = harris_corners(luminance, p);
+    if (smooth.channels() == 3) {
+      const auto blue = harris_corners(channels[0], p);
+      corners.insert(corners.end(), blue.begin(), blue.end());
+    }
+  }
+  // close one-pixel gaps; the regions the edges enclose are the candidate faces
+  cv::dilate(edges, edges, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  cv::Mat free = edges == 0;
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(free, labels, stats, centroids, 4, CV_32S);
+
+  const double max_area = p.max_area_fraction * gray.total();
+  std::vector<ImageQuad> quads;
+  for (int i = 1; i < n; ++i) {
+    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+    if (area < p.min_area_px || area > max_area) continue;
+    const cv::Rect box(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
+                       stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+    // touching the image border: not a closed face
+    if (box.x <= 1 || box.y <= 1 || box.br().x >= gray.cols - 1 || box.br().y >= gray.rows - 1)
+      continue;
+    const cv::Rect roi = box + cv::Point(-1, -1) + cv::Size(2, 2);
+    cv::Mat mask = labels(roi) == i;
+    // 8-neighbour border following of the region: its chain-code contour
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl());
+    if (contours.empty()) continue;
+    const auto& contour = *std::max_element(
+        contours.begin(), contours.end(),
+        [](const auto& a, const auto& b) { return a.size() < b.size(); });
+    std::vector<cv::Point> hull, poly;
+    cv::convexHull(contour, hull);
+    cv::approxPolyDP(hull, poly, 0.03 * cv::arcLength(hull, true), true);
+    if (poly.size() != 4 || !cv::isContourConvex(poly)) continue;
+    const double quad_area = cv::contourArea(poly);
+    const double fill = cv::contourArea(contour) / std::max(1.0, quad_area);
+    if (fill < p.fill_ratio) continue;
+    ImageQuad q;
+    q.corners = order_quad(poly);
+    if (!fit_sides(contour, &q.corners)) continue;
+    q.area = quad_area;
+    q.fill = fill;
+    for (const auto& v : q.corners) {
+      for (const auto& c : corners) {
+        if (std::hypot(c.x - v.x, c.y - v.y) <= p.corner_radius_px) {
+          ++q.corner_support;
+          break;
+        }
+      }
+    }
+    if (q.corner_support < p.min_corner_vertices) continue;
+    // the region lies inside the dilated edges; its vertices are inset by ~1.5 px. Refine onto
+    // the gradient maxima, or (paper mode) push each vertex out by the dilation.
+    if (p.subpixel) {
+      if (!refine_quad(grad, &q.corners)) continue;
+    } else {
+      const cv::Point2d c = centroid(q.corners);
+      for (auto& v : q.corners) {
+        const cv::Point2d d = v - c;
+        v += d * (1.5 / std::max(1.0, std::hypot(d.x, d.y)));
+      }
+    }
+    quads.push_back(q);
+  }
+  // a quad inside another (a label on a face, the face between tape edges) is not a face
+  std::vector<ImageQuad> out;
+  for (std::size_t i = 0; i < quads.size(); ++i) {
+    bool nested = false;
+    for (std::size_t j = 0; j < quads.size() && !nested; ++j) {
+      nested = j != i && quads[j].area > quads[i].area && inside(quads[j].corners, centroid(quads[i].corners));
+    }
+    if (!nested) out.push_back(quads[i]);
+  }
+  return out;
+}
+
+std::vector<std::string> StereoQuadPipeline::cameras() const {
+  return {params_.rig + "_left", params_.rig + "_right"};
+}
+
+PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
+  const auto t_start = Clock::now();
+  PerceptionResult result;
+  result.pipeline = name();
+  if (!input.calibration) throw std::invalid_argument("stereo_quad: no calibration given");
+  const StereoPair* pair = input.calibration->pair(params_.rig);
+  if (!pair) {
+    result.flags.push_back("calibration_mismatch: no stereo pair '" + params_.rig + "'");
+    return result;
+  }
+  const CalibratedCamera* left_cam = input.calibration->camera(pair->left);
+  const CalibratedCamera* right_cam = input.calibration->camera(pair->right);
+  const Frame* left = input.frame(pair->left);
+  const Frame* right = input.frame(pair->right);
+  if (!left_cam || !right_cam) {
+    result.flags.push_back("calibration_mismatch: stereo pair '" + params_.rig +
+                           "' names cameras the calibration lacks");
+    return result;
+  }
+  if (!left || !right || left->bgr.empty() || right->bgr.empty()) {
+    result.flags.push_back(std::string("no_frame: ") + (left && !left->bgr.empty() ? pair->right : pair->left));
+    return result;
+  }
+  if (left->bgr.size() != left_cam->model.size || right->bgr.size() != right_cam->model.size) {
+    result.flags.push_back("calibration_mismatch: image size differs from the calibration");
+    return result;
+  }
+  auto t0 = Clock::now();
+  const RectifiedStereo rig = make_rectified_stereo(*left_cam, *right_cam, *pair);
+  cv::Mat gl, rl, rr;
+  cv::cvtColor(left->bgr, gl, cv::COLOR_BGR2GRAY);
+  const double mean = cv::mean(gl)[0];
+  if (mean < 12.0) result.flags.push_back("underexposed: mean grey level " + std::to_string(static_cast<int>(mean)));
+  if (mean > 243.0) result.flags.push_back("overexposed: mean grey level " + std::to_string(static_cast<int>(mean)));
+  if (!result.flags.empty()) return result;
+  rectify_images(rig, left->bgr, right->bgr, &rl, &rr);
+  result.timings_ms["rectify"] = ms_since(t0);
+
+  t0 = Clock::now();
+  const std::vector<ImageQuad> ql = find_quads(rl, params_);
+  const std::vector<ImageQuad> qr = find_quads(rr, params_);
+  result.timings_ms["quads"] = ms_since(t0);
+
+  // match along epipolar lines: every vertex on (nearly) the same row, disparity in range
+  t0 = Clock::now();
+  const double z_far = plane_depth(rig, cv::Point2d(rig.cx, rig.cy), input.table_z);
+  const auto [d_min, d_max] =
+      disparity_range(rig, 0.25, z_far > 0.0 ? z_far + 0.05 : 10.0, 4);
+  std::vector<bool> used(qr.size(), false);
+  const Eigen::Vector3d p_W_camera = left_cam->X_WC.translation();
+  const double cos_tilt = std::cos(params_.max_tilt_deg * kPi / 180.0);
+  for (const ImageQuad& a : ql) {
+    int best = -1;
+    double best_err = params_.max_row_error_px;
+    for (std::size_t j = 0; j < qr.size(); ++j) {
+      if (used[j]) continue;
+      double err = 0.0;
+      bool ok = true;
+      for (int k = 0; k < 4 && ok; ++k) {
+        const double d = a.corners[k].x - qr[j].corners[k].x;
+        ok = d >= d_min && d <= d_max;
+        err = std::max(err, std::abs(a.corners[k].y - qr[j].corners[k].y));
+      }
+      if (ok && err <= best_err) {
+        best_err = err;
+        best = static_cast<int>(j);
+      }
+    }
+    if (best < 0) continue;
+    const ImageQuad& b = qr[best];
+    std::array<Eigen::Vector3d, 4> corners_W;
+    for (int k = 0; k < 4; ++k) {
+      // the row is the mean of the two views' rows (rectified: they agree up to noise)
+      const cv::Point2d uv(a.corners[k].x, 0.5 * (a.corners[k].y + b.corners[k].y));
+      corners_W[k] = triangulate_W(rig, uv, a.corners[k].x - b.corners[k].x);
+    }
+    // 3-D plausibility: side lengths, planarity, and a top face rather than a side
+    bool plausible = true;
+    for (int k = 0; k < 4 && plausible; ++k) {
+      const double side = (corners_W[(k + 1) % 4] - corners_W[k]).norm();
+      plausible = side >= params_.min_side && side <= params_.max_side;
+    }
+    if (!plausible) continue;
+    ParcelDetection det;
+    try {
+      det = detection_from_corners(corners_W, p_W_camera);
+    } catch (const std::invalid_argument&) {
+      continue;
+    }
+    const Eigen::Vector3d n = det.X_WP.linear().col(2);
+    double nonplanar = 0.0;
+    for (const auto& c : corners_W) nonplanar = std::max(nonplanar, std::abs(n.dot(c - det.X_WP.translation())));
+    if (nonplanar > params_.max_nonplanarity || n.z() < cos_tilt) continue;
+    // a quad on the table plane is a shadow or a gap between parcels, not a parcel's top
+    if (det.X_WP.translation().z() - input.table_z < params_.min_height) continue;
+    used[best] = true;
+    det.camera = pair->left;
+    det.fully_exposed = true;  // a closed quadrilateral is a face nothing lies on
+    det.score = std::clamp(0.5 * a.fill + 0.5 * b.fill - 0.05 * best_err, 0.0, 1.0);
+    det.size.z() = std::max(0.0, det.X_WP.translation().z() - input.table_z);
+    for (const auto& c : det.corners_W) {
+      cv::Point2d uv;
+      if (project(left_cam->model, left_cam->X_WC, c, &uv)) det.outline_px.emplace_back(uv);
+    }
+    det.range = (left_cam->X_WC.inverse() * det.X_WP.translation()).z();
+    result.parcels.push_back(std::move(det));
+  }
+  result.timings_ms["match"] = ms_since(t0);
+  if (result.parcels.empty()) result.flags.push_back("empty_scene: no closed quadrilateral matched in both views");
+  result.timings_ms["total"] = ms_since(t_start);
+  return result;
+}
+
+}  // namespace twinpick::perception

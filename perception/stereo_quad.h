@@ -1,0 +1,68 @@
+// `stereo_quad`: the first paper's binocular method. Gaussian smoothing, Harris corners, Canny
+// edges, 8-neighbour chain-code contour following of the regions the edges close, quadrilaterals
+// whose vertices are Harris corners (exposed faces), matching along rectified epipolar lines,
+// triangulation of the four vertices (z = f b / d) and the grasp pose from A, B, C, D.
+//
+// Beyond the paper (each switchable, so the faithful method can be measured): sub-pixel vertices
+// from lines fitted to the gradient maxima along each side, a 3-D plausibility check (planar
+// quad, side lengths, tilt: a visible side face is not a top face), and the removal of quads
+// nested in a face (labels, tape).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "perception/pipeline.h"
+
+namespace twinpick::perception {
+
+struct StereoQuadParams {
+  std::string rig = "stereo";     // stereo pair in the calibration
+  double blur_sigma = 1.6;        // px, Gaussian smoothing
+  int harris_block = 5;           // px, Harris neighbourhood
+  double harris_k = 0.04;         // Harris k
+  double harris_quality = 0.005;  // a corner's response must exceed this fraction of the maximum
+  double canny_low = 20.0;        // Canny hysteresis thresholds (8-bit gradient units)
+  double canny_high = 50.0;
+  double min_area_px = 900.0;         // smallest face region, px^2
+  double max_area_fraction = 0.2;     // largest face region, fraction of the image
+  double fill_ratio = 0.88;           // region area / quadrilateral area, at least
+  double corner_radius_px = 7.0;      // a vertex is a corner if a Harris corner is this close
+  int min_corner_vertices = 3;        // vertices that must be Harris corners (the paper: 4)
+  double max_row_error_px = 2.5;      // left/right vertices must lie this close to one row
+  double max_tilt_deg = 40.0;         // faces tilted more than this from horizontal are sides
+  double min_side = 0.03;             // m, shortest plausible face side
+  double max_side = 0.8;              // m, longest
+  double max_nonplanarity = 0.006;    // m, corner distance from the corners' mean plane
+  double min_height = 0.015;          // m, a top face lies at least this far above the table
+  bool subpixel = true;               // line-fit vertex refinement (off: the paper's pixel corners)
+  bool paint_labels = true;           // fill white labels with the face colour before the edges
+};
+
+// A quadrilateral found in one rectified image (exposed for tests and overlays).
+struct ImageQuad {
+  std::array<cv::Point2d, 4> corners;  // px, clockwise in the image (y down), first = top-most
+  double area = 0.0;                   // px^2
+  double fill = 0.0;                   // region area / quad area
+  int corner_support = 0;              // vertices with a Harris corner nearby
+};
+
+// Finds closed quadrilaterals in an image (CV_8UC3 BGR, or CV_8UC1) with the paper's operators,
+// applied to each colour channel.
+std::vector<ImageQuad> find_quads(const cv::Mat& gray, const StereoQuadParams& params);
+
+class StereoQuadPipeline : public Pipeline {
+ public:
+  explicit StereoQuadPipeline(StereoQuadParams params = {}) : params_(std::move(params)) {}
+  std::string name() const override { return "stereo_quad"; }
+  std::vector<std::string> cameras() const override;
+  PerceptionResult run(const PerceptionInput& input) const override;
+  const StereoQuadParams& params() const { return params_; }
+
+ private:
+  StereoQuadParams params_;
+};
+
+}  // namespace twinpick::perception

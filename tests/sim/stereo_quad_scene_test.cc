@@ -1,0 +1,72 @@
+// stereo_quad on rendered default scenes, scored against ground truth.
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "perception/stereo_quad.h"
+#include "sim/evaluate.h"
+#include "tests/support/perception_fixtures.h"
+#include "tests/support/sim_fixtures.h"
+
+namespace twinpick {
+namespace {
+
+sim::PerceptionScore run_seed(std::uint64_t seed, const perception::StereoQuadParams& params,
+                              bool verbose) {
+  sim::Scenario s = sim::default_scenario();
+  s.seed = seed;
+  auto rs = testing::render_scene(s);
+  perception::StereoQuadPipeline pipe(params);
+  const auto result = pipe.run(rs.input());
+  sim::EvalOptions opt;
+  opt.cameras = pipe.cameras();
+  opt.exposed_only = true;
+  const auto score = sim::score_perception(result, rs.truth, rs.views, opt);
+  if (verbose) {
+    std::printf("seed %llu: det %d exp %d tp %d fp %d missed %d  centre med %.2f p95 %.2f  normal med %.2f  %.0f ms\n",
+                static_cast<unsigned long long>(seed), score.detections, score.expected,
+                score.true_positives, score.false_positives, score.missed, score.center_mm.median,
+                score.center_mm.p95, score.normal_deg.median, result.timings_ms.at("total"));
+    cv::Mat img = rs.view("stereo_left").bgr.clone();
+    for (std::size_t i = 0; i < result.parcels.size(); ++i) {
+      std::vector<cv::Point> poly;
+      for (const auto& p : result.parcels[i].outline_px) poly.emplace_back(cvRound(p.x), cvRound(p.y));
+      const bool fp = std::find(score.false_positive_detections.begin(), score.false_positive_detections.end(),
+                                static_cast<int>(i)) != score.false_positive_detections.end();
+      cv::polylines(img, poly, true, fp ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 255, 0), 2);
+    }
+    for (const auto& ps : score.parcels) {
+      if (!ps.expected || ps.detection >= 0) continue;
+      std::vector<cv::Point> poly;
+      for (const auto& c : rs.truth.parcels[ps.index].top_corners_W) {
+        cv::Point2d uv;
+        perception::project(rs.view("stereo_left").model, rs.view("stereo_left").X_WC, c, &uv);
+        poly.emplace_back(cvRound(uv.x), cvRound(uv.y));
+      }
+      cv::polylines(img, poly, true, cv::Scalar(255, 0, 255), 2);
+    }
+    cv::imwrite("/tmp/stereo_quad_" + std::to_string(seed) + ".png", img);
+  }
+  return score;
+}
+
+}  // namespace
+
+TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[stereo_quad]") {
+  for (std::uint64_t seed : {1, 2, 3}) {
+    const auto score = run_seed(seed, {}, std::getenv("TWINPICK_TEST_VERBOSE") != nullptr);
+    INFO("seed " << seed);
+    // what the method achieves today (README "Perception"): the centre targets hold; precision
+    // suffers from tape strips taken for faces, the normal target (1.5 deg) misses on seed 2, and
+    // recall (0.25-0.55 of the exposed faces) is far from the 95 % target
+    CHECK(score.precision >= 0.75);
+    CHECK(score.recall >= 0.25);
+    CHECK(score.center_mm.median <= 2.0);
+    CHECK(score.center_mm.p95 <= 5.0);
+    CHECK(score.normal_deg.median <= 2.0);
+  }
+}
+
+}  // namespace twinpick
