@@ -1,0 +1,75 @@
+// Scores a perception result against the simulator's ground truth. Only evaluation code reads
+// the truth; the stack never does.
+//
+// Matching: a detection matches the nearest unmatched truth parcel whose top-face centre lies
+// within `match_radius` of the detection's face centre (greedy, nearest pairs first). Expected
+// parcels (the recall denominator) are those whose top face is at least `top_visible_min`
+// visible in every camera the pipeline reads (from the truth segmentation) and, when
+// `exposed_only`, on which nothing rests. Precision counts every detection: one that matches no
+// truth parcel (expected or not) is a false positive.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "perception/detection.h"
+#include "sim/ground_truth.h"
+#include "sim/renderer.h"
+
+namespace twinpick::sim {
+
+struct EvalOptions {
+  double match_radius = 0.04;             // m
+  double top_visible_min = 0.9;           // fraction of the top face visible
+  bool exposed_only = false;              // expected parcels must be fully exposed
+  std::vector<std::string> cameras;       // the pipeline's cameras (visibility is checked in each)
+  std::vector<std::string> bin_labels;    // payloads of the bins' own labels (not parcel labels)
+};
+
+struct ParcelScore {
+  int index = 0;
+  std::string id;
+  bool expected = false;
+  double top_visible = 0.0;  // min over the cameras
+  int detection = -1;        // index into PerceptionResult::parcels, -1 = missed
+  double center_error = 0.0;  // m
+  double corner_error = 0.0;  // m, mean over the four corners (best correspondence)
+  double yaw_error = 0.0;     // rad (long side, folded)
+  double normal_error = 0.0;  // rad
+  double depth_error = 0.0;   // relative, |range - true range| / true range
+  std::optional<std::string> label;  // what the stack read for this parcel
+  bool label_correct = false;
+};
+
+struct Stats {  // over matched parcels
+  int n = 0;
+  double median = 0.0, p95 = 0.0, max = 0.0, mean = 0.0;
+};
+
+struct PerceptionScore {
+  std::string pipeline;
+  int detections = 0, expected = 0, true_positives = 0, false_positives = 0, missed = 0;
+  double precision = 0.0, recall = 0.0;  // 1 when the denominator is 0
+  Stats center_mm, corner_mm, yaw_deg, normal_deg, depth_pct;
+  // labels: readable labels facing a camera vs readings
+  int labels_expected = 0, labels_read = 0, labels_wrong = 0;
+  double label_rate = 0.0;
+  std::vector<ParcelScore> parcels;
+  std::vector<int> false_positive_detections;
+  std::vector<std::string> flags;  // copied from the result
+};
+
+// `views`: truth renders (segmentation) of at least the cameras in options.cameras.
+PerceptionScore score_perception(const perception::PerceptionResult& result,
+                                 const GroundTruth& truth, const std::vector<RenderedView>& views,
+                                 const EvalOptions& options);
+
+// Fraction of a truth parcel's top face visible in a view (truth segmentation), 0..1.
+double top_face_visible(const ParcelTruth& parcel, const RenderedView& view);
+
+// Summary statistics (median, p95 by nearest rank, max, mean) of values.
+Stats summarize(std::vector<double> values);
+
+}  // namespace twinpick::sim

@@ -1,0 +1,91 @@
+// The evaluator against hand-made truth: matching, precision/recall, errors, label checks.
+#include "sim/evaluate.h"
+
+#include <catch2/catch.hpp>
+
+#include "perception/grasp.h"
+
+namespace twinpick::sim {
+namespace {
+
+ParcelTruth parcel(int index, const Eigen::Vector3d& top_center, bool exposed = true) {
+  ParcelTruth t;
+  t.index = index;
+  t.id = "P000" + std::to_string(index + 1);
+  t.on_table = true;
+  t.fully_exposed = exposed;
+  t.top_center_W = top_center;
+  const Eigen::Vector3d u(0.1, 0, 0), v(0, 0.05, 0);
+  t.top_corners_W = {top_center + u + v, top_center - u + v, top_center - u - v, top_center + u - v};
+  t.has_label = t.label_readable = t.label_up = true;
+  t.payload = "BIN:1;ID:" + t.id;
+  t.label_center_W = top_center;
+  return t;
+}
+
+perception::ParcelDetection detect(const ParcelTruth& t, const Eigen::Vector3d& shift) {
+  std::array<Eigen::Vector3d, 4> c = t.top_corners_W;
+  for (auto& p : c) p += shift;
+  return perception::detection_from_corners(c, Eigen::Vector3d(0.5, 0, 1.2));
+}
+
+}  // namespace
+
+TEST_CASE("score_perception: matches, misses, false positives and errors", "[evaluate]") {
+  GroundTruth truth;
+  truth.parcels = {parcel(0, {0.4, 0.0, 0.05}), parcel(1, {0.6, 0.2, 0.08}),
+                   parcel(2, {0.6, -0.2, 0.04}, false)};
+  perception::PerceptionResult result;
+  result.pipeline = "test";
+  result.parcels.push_back(detect(truth.parcels[0], {0.002, 0.0, 0.0}));  // 2 mm off
+  result.parcels.push_back(detect(truth.parcels[2], {0.0, 0.0, 0.0}));    // exact, not exposed
+  result.parcels.push_back(detect(parcel(3, {0.9, 0.4, 0.05}), {0, 0, 0}));  // nothing there
+  EvalOptions opt;  // no cameras: visibility is not checked
+  opt.top_visible_min = 0.0;
+  opt.exposed_only = true;
+  const PerceptionScore s = score_perception(result, truth, {}, opt);
+  CHECK(s.detections == 3);
+  CHECK(s.expected == 2);  // parcel 2 is covered
+  CHECK(s.true_positives == 2);
+  CHECK(s.false_positives == 1);
+  CHECK(s.false_positive_detections == std::vector<int>{2});
+  CHECK(s.missed == 1);  // parcel 1
+  CHECK(s.precision == Approx(2.0 / 3.0));
+  CHECK(s.recall == Approx(0.5));
+  CHECK(s.parcels[0].center_error == Approx(0.002));
+  CHECK(s.parcels[0].corner_error == Approx(0.002));
+  CHECK(s.parcels[0].yaw_error == Approx(0.0).margin(1e-9));
+  CHECK(s.parcels[2].center_error == Approx(0.0).margin(1e-12));
+  CHECK(s.center_mm.n == 2);
+  CHECK(s.center_mm.max == Approx(2.0));
+}
+
+TEST_CASE("score_perception: a wrong payload is counted, bin labels are not", "[evaluate]") {
+  GroundTruth truth;
+  truth.parcels = {parcel(0, {0.4, 0.0, 0.05}), parcel(1, {0.6, 0.2, 0.08})};
+  perception::PerceptionResult result;
+  perception::LabelReading good, wrong, bin;
+  good.payload = truth.parcels[0].payload;
+  good.X_WL = Eigen::Isometry3d(Eigen::Translation3d(truth.parcels[0].label_center_W));
+  wrong.payload = truth.parcels[0].payload;  // read at parcel 1's place
+  wrong.X_WL = Eigen::Isometry3d(Eigen::Translation3d(truth.parcels[1].label_center_W));
+  bin.payload = "BIN:1";
+  result.labels = {good, wrong, bin};
+  EvalOptions opt;
+  opt.bin_labels = {"BIN:1"};
+  const PerceptionScore s = score_perception(result, truth, {}, opt);
+  CHECK(s.labels_read == 1);
+  CHECK(s.labels_wrong == 1);
+}
+
+TEST_CASE("summarize: median, nearest-rank p95, max", "[evaluate]") {
+  std::vector<double> v;
+  for (int i = 1; i <= 20; ++i) v.push_back(i);
+  const Stats s = summarize(v);
+  CHECK(s.median == Approx(10.5));
+  CHECK(s.p95 == Approx(19.0));
+  CHECK(s.max == Approx(20.0));
+  CHECK(summarize({}).n == 0);
+}
+
+}  // namespace twinpick::sim
