@@ -1,0 +1,453 @@
+#include "perception/qr.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
+#include <opencv2/wechat_qrcode.hpp>
+#include <regex>
+#include <stdexcept>
+
+namespace twinpick::perception {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// Modules on a side of the symbol the encoder makes for `payload` at each error-correction
+// level (distinct values, most common level first); empty if it cannot be encoded.
+std::vector<int> candidate_modules(const std::string& payload) {
+  std::vector<int> out;
+  const cv::QRCodeEncoder::CorrectionLevel levels[] = {
+      cv::QRCodeEncoder::CORRECT_LEVEL_M, cv::QRCodeEncoder::CORRECT_LEVEL_L,
+      cv::QRCodeEncoder::CORRECT_LEVEL_Q, cv::QRCodeEncoder::CORRECT_LEVEL_H};
+  for (const auto level : levels) {
+    cv::QRCodeEncoder::Params p;
+    p.correction_level = level;
+    cv::Mat code;
+    try {
+      cv::QRCodeEncoder::create(p)->encode(payload, code);
+    } catch (const cv::Exception&) {
+      continue;
+    }
+    if (code.empty()) continue;
+    const cv::Rect box = cv::boundingRect(cv::Mat(code < 128));
+    if (box.width != box.height || box.width < 21) continue;
+    if (std::find(out.begin(), out.end(), box.width) == out.end()) out.push_back(box.width);
+  }
+  return out;
+}
+
+// Grey level at module-grid point (x, y) of a symbol whose corners map through H.
+double grid_sample(const cv::Mat& gray, const cv::Matx33d& H, double x, double y) {
+  const cv::Vec3d q = H * cv::Vec3d(x, y, 1.0);
+  if (std::abs(q[2]) < 1e-12) return -1.0;
+  const double u = q[0] / q[2], v = q[1] / q[2];
+  const int u0 = static_cast<int>(std::floor(u)), v0 = static_cast<int>(std::floor(v));
+  if (u0 < 0 || v0 < 0 || u0 + 1 >= gray.cols || v0 + 1 >= gray.rows) return -1.0;
+  const double fu = u - u0, fv = v - v0;
+  const auto at = [&](int yy, int xx) { return static_cast<double>(gray.at<std::uint8_t>(yy, xx)); };
+  return (at(v0, u0) * (1 - fu) + at(v0, u0 + 1) * fu) * (1 - fv) +
+         (at(v0 + 1, u0) * (1 - fu) + at(v0 + 1, u0 + 1) * fu) * fv;
+}
+
+// Fraction of the symbol's fixed structure (three finder patterns, two timing patterns) that the
+// image shows where an n-module symbol with these corners (TL, TR, BR, BL) would have it.
+double structure_score(const cv::Mat& gray, const std::array<cv::Point2f, 4>& corners, int n) {
+  const std::vector<cv::Point2f> grid = {{0.f, 0.f},
+                                         {static_cast<float>(n), 0.f},
+                                         {static_cast<float>(n), static_cast<float>(n)},
+                                         {0.f, static_cast<float>(n)}};
+  const cv::Mat Hm = cv::getPerspectiveTransform(grid, std::vector<cv::Point2f>(corners.begin(), corners.end()));
+  const cv::Matx33d H(Hm);
+  // expected dark (true) / light (false) at module centres
+  std::vector<std::pair<cv::Point2d, bool>> probes;
+  const double finders[3][2] = {{0, 0}, {n - 7.0, 0}, {0, n - 7.0}};
+  for (const auto& f : finders) {
+    for (int i = 0; i < 7; ++i) {
+      for (int j = 0; j < 7; ++j) {
+        const int ring = std::max(std::abs(i - 3), std::abs(j - 3));
+        probes.push_back({{f[0] + i + 0.5, f[1] + j + 0.5}, ring != 2});
+      }
+    }
+  }
+  for (int k = 8; k < n - 8; ++k) {
+    probes.push_back({{k + 0.5, 6.5}, k % 2 == 0});
+    probes.push_back({{6.5, k + 0.5}, k % 2 == 0});
+  }
+  // ink and paper levels from the finder centres and the finder's light ring
+  std::vector<double> values(probes.size());
+  double dark = 0.0, light = 0.0;
+  int nd = 0, nl = 0;
+  for (std::size_t i = 0; i < probes.size(); ++i) {
+    values[i] = grid_sample(gray, H, probes[i].first.x, probes[i].first.y);
+    if (values[i] < 0.0) return 0.0;
+    if (i < 3 * 49) {
+      if (probes[i].second) {
+        dark += values[i];
+        ++nd;
+      } else {
+        light += values[i];
+        ++nl;
+      }
+    }
+  }
+  dark /= std::max(1, nd);
+  light /= std::max(1, nl);
+  if (light - dark < 20.0) return 0.0;
+  const double mid = 0.5 * (dark + light);
+  int agree = 0;
+  for (std::size_t i = 0; i < probes.size(); ++i) agree += ((values[i] < mid) == probes[i].second);
+  return static_cast<double>(agree) / static_cast<double>(probes.size());
+}
+
+// Candidate label regions in full-resolution pixels, largest first.
+std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
+  std::vector<cv::RotatedRect> out;
+  const double min_side = 21.0 * p.min_module_px * 0.8;
+  for (double scale = 1.0; scale >= 0.24; scale *= 0.5) {
+    cv::Mat g;
+    if (scale == 1.0) {
+      g = gray;
+    } else {
+      cv::resize(gray, g, cv::Size(), scale, scale, cv::INTER_AREA);
+    }
+    if (g.cols < 32 || g.rows < 32) break;
+    cv::Mat grad;
+    cv::morphologyEx(g, grad, cv::MORPH_GRADIENT, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+    cv::Mat bin = grad > p.edge_threshold;
+    cv::morphologyEx(bin, bin, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(bin, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    for (const auto& c : contours) {
+      if (c.size() < 4) continue;
+      cv::RotatedRect r = cv::minAreaRect(c);
+      const double w = r.size.width / scale, h = r.size.height / scale;
+      if (std::min(w, h) < min_side || std::min(w, h) < 8.0 / scale) continue;
+      if (std::max(w, h) > 1.8 * std::min(w, h)) continue;  // a label seen up to ~55 deg off
+      const double fill = cv::contourArea(c) / std::max(1.0, static_cast<double>(r.size.area()));
+      if (fill < 0.45) continue;
+      r.center = cv::Point2f(static_cast<float>((r.center.x + 0.5) / scale - 0.5),
+                             static_cast<float>((r.center.y + 0.5) / scale - 0.5));
+      r.size = cv::Size2f(static_cast<float>(w), static_cast<float>(h));
+      out.push_back(r);
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
+    return a.size.area() > b.size.area();
+  });
+  // drop near-duplicates (same centre, similar size) found at several scales
+  std::vector<cv::RotatedRect> unique;
+  for (const auto& r : out) {
+    bool dup = false;
+    for (const auto& u : unique) {
+      const double d = std::hypot(r.center.x - u.center.x, r.center.y - u.center.y);
+      if (d < 0.25 * std::min(u.size.width, u.size.height) && r.size.area() > 0.5 * u.size.area()) {
+        dup = true;
+        break;
+      }
+    }
+    if (!dup) unique.push_back(r);
+  }
+  return unique;
+}
+
+// The label's paper (the bright quadrilateral holding the symbol) around `center` in `gray`:
+// four corners in clockwise image order, or false. The symbol's own corners follow from the
+// quiet zone once the module count is known.
+bool paper_quad(const cv::Mat& gray, const cv::Rect& roi, const cv::Point2f& center, double module_px,
+                std::array<cv::Point2f, 4>* quad) {
+  const cv::Mat g = gray(roi);
+  std::vector<std::uint8_t> values(g.begin<std::uint8_t>(), g.end<std::uint8_t>());
+  if (values.size() < 64) return false;
+  std::nth_element(values.begin(), values.begin() + values.size() * 95 / 100, values.end());
+  const double paper = values[values.size() * 95 / 100];
+  cv::Mat bright = g > paper - 40.0;
+  // fill the ink: close over ~3 modules
+  const int k = std::max(3, static_cast<int>(std::lround(3.0 * module_px)) | 1);
+  cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(bright, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, roi.tl());
+  for (const auto& c : contours) {
+    if (cv::pointPolygonTest(c, center, false) < 0) continue;
+    std::vector<cv::Point> hull, poly;
+    cv::convexHull(c, hull);
+    cv::approxPolyDP(hull, poly, 0.04 * cv::arcLength(hull, true), true);
+    if (poly.size() != 4 || !cv::isContourConvex(poly)) return false;
+    // clockwise on screen (y down): positive signed area in image coordinates
+    if (cv::contourArea(poly, true) < 0) std::reverse(poly.begin(), poly.end());
+    for (int i = 0; i < 4; ++i) (*quad)[i] = cv::Point2f(poly[i]);
+    return true;
+  }
+  return false;
+}
+
+// Symbol corners inside a label's paper quad (label grid 0..n+2q, symbol q..n+q).
+std::array<cv::Point2f, 4> symbol_in_paper(const std::array<cv::Point2f, 4>& paper, int n, int q) {
+  const float m = static_cast<float>(n + 2 * q);
+  const std::vector<cv::Point2f> grid = {{0.f, 0.f}, {m, 0.f}, {m, m}, {0.f, m}};
+  const cv::Matx33d H(cv::getPerspectiveTransform(grid, std::vector<cv::Point2f>(paper.begin(), paper.end())));
+  std::array<cv::Point2f, 4> out;
+  const float lo = static_cast<float>(q), hi = static_cast<float>(n + q);
+  const cv::Point2f sym[4] = {{lo, lo}, {hi, lo}, {hi, hi}, {lo, hi}};
+  for (int i = 0; i < 4; ++i) {
+    const cv::Vec3d v = H * cv::Vec3d(sym[i].x, sym[i].y, 1.0);
+    out[i] = cv::Point2f(static_cast<float>(v[0] / v[2]), static_cast<float>(v[1] / v[2]));
+  }
+  return out;
+}
+
+bool inside(const std::array<cv::Point2f, 4>& quad, const cv::Point2f& q) {
+  return cv::pointPolygonTest(std::vector<cv::Point2f>(quad.begin(), quad.end()), q, false) >= 0;
+}
+
+}  // namespace
+
+std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
+                                      std::map<std::string, double>* timings_ms) {
+  std::vector<LabelReading> out;
+  if (frame.bgr.empty()) return out;
+  cv::Mat gray;
+  if (frame.bgr.channels() == 3) {
+    cv::cvtColor(frame.bgr, gray, cv::COLOR_BGR2GRAY);
+  } else if (frame.bgr.channels() == 1) {
+    gray = frame.bgr;
+  } else {
+    return out;
+  }
+  if (gray.depth() != CV_8U) return out;
+  const std::regex pattern(p.payload_regex.empty() ? std::string(".+") : p.payload_regex);
+  cv::wechat_qrcode::WeChatQRCode decoder;
+  cv::QRCodeDetector locator;
+  const cv::Rect image(0, 0, gray.cols, gray.rows);
+
+  auto t0 = Clock::now();
+  const std::vector<cv::RotatedRect> candidates = find_candidates(gray, p);
+  if (timings_ms) {
+    (*timings_ms)["candidates"] += ms_since(t0);
+    (*timings_ms)["candidate_count"] += static_cast<double>(candidates.size());
+  }
+  t0 = Clock::now();
+  int tried = 0;
+  for (const auto& cand : candidates) {
+    if (tried >= p.max_candidates) break;
+    // already read: a candidate inside a decoded symbol
+    bool seen = false;
+    for (const auto& r : out) seen = seen || inside(r.corners_px, cand.center);
+    if (seen) continue;
+    ++tried;
+    // region with a margin for the quiet zone, scaled up so that modules have >= 4 px
+    cv::Rect roi = cand.boundingRect();
+    const int margin = static_cast<int>(0.25 * std::max(roi.width, roi.height)) + 6;
+    roi = cv::Rect(roi.x - margin, roi.y - margin, roi.width + 2 * margin, roi.height + 2 * margin) & image;
+    if (roi.width < 16 || roi.height < 16) continue;
+    const double module_guess = std::min(cand.size.width, cand.size.height) / 25.0;
+    // small modules scaled up; large regions scaled down to ~4 px per module (the decoder's
+    // time grows with the region, and fails slowly on clutter)
+    const double up = module_guess < 2.5 ? 2.0 : (module_guess > 8.0 ? 4.0 / module_guess : 1.0);
+    cv::Mat crop;
+    if (up != 1.0) {
+      cv::resize(gray(roi), crop, cv::Size(), up, up, up > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
+    } else {
+      crop = gray(roi).clone();
+    }
+    const auto decode = [&decoder](const cv::Mat& img) {
+      try {
+        return decoder.detectAndDecode(img);
+      } catch (const cv::Exception&) {
+        return std::vector<std::string>{};
+      }
+    };
+    std::vector<std::string> texts = decode(crop);
+    if (texts.empty()) {
+      // clutter around the label (box edges, shadows) can defeat the decoder's binarizer: retry
+      // on the label's paper alone
+      std::array<cv::Point2f, 4> paper;
+      if (!paper_quad(gray, roi, cand.center, module_guess, &paper)) continue;
+      cv::Rect tight = cv::boundingRect(std::vector<cv::Point2f>(paper.begin(), paper.end()));
+      const int m = static_cast<int>(std::ceil(2.0 * module_guess)) + 2;
+      tight = cv::Rect(tight.x - m, tight.y - m, tight.width + 2 * m, tight.height + 2 * m) & image;
+      if (tight.width < 16 || tight.height < 16) continue;
+      cv::Mat region;
+      cv::resize(gray(tight), region, cv::Size(), up, up, up > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
+      texts = decode(region);
+    }
+    if (texts.size() != 1 || texts[0].empty()) continue;  // none, or ambiguous
+    const std::string& payload = texts[0];
+    if (!std::regex_match(payload, pattern)) continue;
+    // the symbol's corners in the region (TL, TR, BR, BL)
+    std::vector<cv::Point2f> quad;
+    bool located = false;
+    double scale = up;
+    // the locator wants larger modules than the decoder: retry on the region scaled up
+    for (int attempt = 0; attempt < 2 && !located; ++attempt) {
+      cv::Mat region = crop;
+      if (attempt == 1) {
+        scale = 2.0 * up;
+        cv::resize(gray(roi), region, cv::Size(), scale, scale, cv::INTER_CUBIC);
+      }
+      try {
+        located = locator.detect(region, quad) && quad.size() == 4;
+      } catch (const cv::Exception&) {
+        located = false;
+      }
+    }
+    LabelReading reading;
+    reading.payload = payload;
+    reading.camera = frame.camera;
+    const std::vector<int> module_counts = candidate_modules(payload);
+    int modules = 0;
+    double best = 0.0;
+    if (located) {
+      for (int i = 0; i < 4; ++i) {
+        reading.corners_px[i] = cv::Point2f(static_cast<float>((quad[i].x + 0.5) / scale - 0.5 + roi.x),
+                                            static_cast<float>((quad[i].y + 0.5) / scale - 0.5 + roi.y));
+      }
+      for (int n : module_counts) {
+        const double sc = structure_score(gray, reading.corners_px, n);
+        if (sc > best) {
+          best = sc;
+          modules = n;
+        }
+      }
+    }
+    if (best < p.min_structure) {
+      // the locator failed or disagrees with the symbol: the label's paper quad, in each of its
+      // four rotations, at each module count
+      std::array<cv::Point2f, 4> paper;
+      if (!paper_quad(gray, roi, cand.center, module_guess, &paper)) continue;
+      for (int n : module_counts) {
+        const auto sym = symbol_in_paper(paper, n, p.quiet_zone_modules);
+        for (int rot = 0; rot < 4; ++rot) {
+          std::array<cv::Point2f, 4> c;
+          for (int i = 0; i < 4; ++i) c[i] = sym[(i + rot) % 4];
+          const double sc = structure_score(gray, c, n);
+          if (sc > best) {
+            best = sc;
+            modules = n;
+            reading.corners_px = c;
+          }
+        }
+      }
+    }
+    if (modules == 0 || best < p.min_structure) continue;
+    // plausible geometry: convex, sides within 1:3 of each other, modules large enough
+    std::vector<cv::Point2f> poly(reading.corners_px.begin(), reading.corners_px.end());
+    if (!cv::isContourConvex(poly)) continue;
+    double side_min = 1e9, side_max = 0.0, side_sum = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      const cv::Point2f d = reading.corners_px[(i + 1) % 4] - reading.corners_px[i];
+      const double len = std::hypot(d.x, d.y);
+      side_min = std::min(side_min, len);
+      side_max = std::max(side_max, len);
+      side_sum += len;
+    }
+    if (side_max > 3.0 * side_min) continue;
+    reading.module_px = side_sum / 4.0 / modules;
+    if (reading.module_px < p.min_module_px) continue;
+    reading.center_px = 0.25f * (reading.corners_px[0] + reading.corners_px[1] +
+                                 reading.corners_px[2] + reading.corners_px[3]);
+    // pose of the symbol (x toward TR, y toward TL from BL, z toward the camera)
+    if (p.label_size > 0.0) {
+      const double s = p.label_size * modules / (modules + 2.0 * p.quiet_zone_modules);
+      const std::vector<cv::Point3d> object = {
+          {-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
+      std::vector<cv::Point2d> img;
+      for (const auto& c : reading.corners_px) img.emplace_back(c.x, c.y);
+      cv::Vec3d rvec, tvec;
+      bool solved = false;
+      try {
+        solved = cv::solvePnP(object, img, cv::Mat(frame.model.K), frame.model.dist, rvec, tvec,
+                              false, cv::SOLVEPNP_IPPE_SQUARE);
+      } catch (const cv::Exception&) {
+        solved = false;
+      }
+      if (solved && tvec[2] > 0.0) {
+        std::vector<cv::Point2d> back;
+        cv::projectPoints(object, rvec, tvec, cv::Mat(frame.model.K), frame.model.dist, back);
+        double err = 0.0;
+        for (int i = 0; i < 4; ++i) err = std::max(err, std::hypot(back[i].x - img[i].x, back[i].y - img[i].y));
+        cv::Matx33d R;
+        cv::Rodrigues(rvec, R);
+        Eigen::Isometry3d X_CL = Eigen::Isometry3d::Identity();
+        for (int r = 0; r < 3; ++r) {
+          for (int c = 0; c < 3; ++c) X_CL.linear()(r, c) = R(r, c);
+          X_CL.translation()(r) = tvec[r];
+        }
+        // the normal must face the camera
+        const bool facing = X_CL.linear().col(2).dot(X_CL.translation()) < 0.0;
+        if (err <= p.max_reprojection_px && facing) reading.X_WL = frame.X_WC * X_CL;
+      }
+    }
+    out.push_back(std::move(reading));
+  }
+  if (timings_ms) {
+    (*timings_ms)["decode"] += ms_since(t0);
+    (*timings_ms)["decode_tries"] += tried;
+  }
+  return out;
+}
+
+QrPipeline::QrPipeline(QrParams params) : params_(std::move(params)) {
+  if (params_.cameras.empty()) throw std::invalid_argument("qr: no cameras named");
+  if (params_.label_size < 0.0 || params_.quiet_zone_modules < 0 || params_.min_module_px <= 0.0 ||
+      params_.max_candidates < 1 || params_.min_structure < 0.0 || params_.min_structure > 1.0)
+    throw std::invalid_argument("qr: parameter out of range");
+  try {
+    std::regex check(params_.payload_regex);
+  } catch (const std::regex_error& e) {
+    throw std::invalid_argument("qr: payload_regex: " + std::string(e.what()));
+  }
+}
+
+PerceptionResult QrPipeline::run(const PerceptionInput& input) const {
+  if (!input.calibration) throw std::invalid_argument("qr: no calibration given");
+  const auto t0 = Clock::now();
+  PerceptionResult result;
+  result.pipeline = name();
+  for (const auto& camera : params_.cameras) {
+    const auto frames = input.frames_of(camera);
+    if (frames.empty()) result.flags.push_back("no_frame: " + camera);
+    for (const Frame* f : frames) {
+      auto labels = read_labels(*f, params_, &result.timings_ms);
+      for (auto& l : labels) result.labels.push_back(std::move(l));
+    }
+  }
+  if (result.labels.empty()) result.flags.push_back("no_labels");
+  result.timings_ms["total"] = ms_since(t0);
+  return result;
+}
+
+std::optional<int> destination_bin(const std::string& payload) {
+  std::size_t start = 0;
+  while (start <= payload.size()) {
+    std::size_t end = payload.find(';', start);
+    if (end == std::string::npos) end = payload.size();
+    const std::string field = payload.substr(start, end - start);
+    if (field.rfind("BIN:", 0) == 0) {
+      const std::string id = field.substr(4);
+      if (id.empty() || id.size() > 9 ||
+          !std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; }))
+        return std::nullopt;
+      return std::stoi(id);
+    }
+    start = end + 1;
+  }
+  return std::nullopt;
+}
+
+int choose_bin(const std::optional<std::string>& payload, const std::vector<int>& bins,
+               int reject_bin) {
+  if (!payload) return reject_bin;
+  const auto id = destination_bin(*payload);
+  if (!id || std::find(bins.begin(), bins.end(), *id) == bins.end()) return reject_bin;
+  return *id;
+}
+
+}  // namespace twinpick::perception

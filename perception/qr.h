@@ -1,0 +1,65 @@
+// QR label reading: candidate regions found by local contrast (several scales), each decoded
+// with cv::wechat_qrcode on the region scaled to ~2-8 px per module (without its CNN model files
+// WeChat neither localizes nor reads more than one code per call, and it fails slowly on large
+// cluttered regions), retried on the label's bright paper alone when clutter defeats it. The
+// symbol's corners come from cv::QRCodeDetector on the region or, when it fails, from the paper
+// quadrilateral; either is accepted only if the symbol's own structure (finder and timing
+// patterns at the payload's module count) shows where the corners say. Labels of a known
+// printed size are placed in W with cv::solvePnP (SOLVEPNP_IPPE_SQUARE).
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "perception/pipeline.h"
+
+namespace twinpick::perception {
+
+struct QrParams {
+  std::vector<std::string> cameras = {"wrist"};  // every frame of these cameras is read
+  // printed label edge including its quiet zone, m; 0 = unknown (no X_WL)
+  double label_size = 0.05;
+  int quiet_zone_modules = 2;  // modules of white margin on each side within label_size
+  std::string payload_regex;   // ECMAScript, must match the whole payload; empty = any
+  double min_module_px = 1.5;  // px: decodes whose modules look smaller are rejected
+  double edge_threshold = 50.0;  // grey levels: local contrast that marks a candidate region
+  int max_candidates = 40;       // per frame, largest first
+  double min_structure = 0.8;    // fraction of finder/timing samples that must agree
+  double max_reprojection_px = 3.0;  // pose rejected (reading kept) above this
+};
+
+// Reads the labels of QrParams::cameras. Each LabelReading: payload, camera, corners_px
+// (symbol corners top-left, top-right, bottom-right, bottom-left of the symbol, px), center_px,
+// module_px, X_WL (origin at the symbol centre, x toward the symbol's right, z along its normal
+// toward the camera) when label_size > 0 and the pose is consistent. A payload is reported only
+// if it matches payload_regex and the symbol's structure validates at the decoded size.
+// Flags: "no_frame: <camera>" for a camera without frames, "no_labels" when nothing was read.
+class QrPipeline : public Pipeline {
+ public:
+  explicit QrPipeline(QrParams params = {});
+  std::string name() const override { return "qr"; }
+  std::vector<std::string> cameras() const override { return params_.cameras; }
+  PerceptionResult run(const PerceptionInput& input) const override;
+  const QrParams& params() const { return params_; }
+
+ private:
+  QrParams params_;
+};
+
+// The labels on one frame (what QrPipeline::run does per frame). Never throws for bad images.
+// `timings_ms`, when given, accumulates "candidates" and "decode" (ms) and the counts
+// "candidate_count" and "decode_tries".
+std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& params,
+                                      std::map<std::string, double>* timings_ms = nullptr);
+
+// Destination bin named by a payload "BIN:<id>;..." (fields separated by ';', the BIN field
+// anywhere, id a non-negative integer). nullopt when there is no valid BIN field.
+std::optional<int> destination_bin(const std::string& payload);
+
+// The bin for a parcel: the payload's bin if it names one of `bins`, else `reject_bin`.
+int choose_bin(const std::optional<std::string>& payload, const std::vector<int>& bins,
+               int reject_bin);
+
+}  // namespace twinpick::perception

@@ -1,0 +1,192 @@
+// QrPipeline on drawn images: cv::QRCodeEncoder labels warped into a pinhole view at known
+// poses; payload, corners, module size and pose against the drawing; what must not be read.
+#include "perception/qr.h"
+
+#include <catch2/catch.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
+
+namespace twinpick::perception {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// the printed label: symbol + 2-module quiet zone, `px` pixels per module
+cv::Mat label_image(const std::string& payload, int px, int* modules) {
+  cv::QRCodeEncoder::Params p;
+  p.correction_level = cv::QRCodeEncoder::CORRECT_LEVEL_M;
+  cv::Mat code;
+  cv::QRCodeEncoder::create(p)->encode(payload, code);
+  const cv::Rect box = cv::boundingRect(cv::Mat(code < 128));
+  *modules = box.width;
+  cv::Mat symbol = code(box).clone(), label, big;
+  cv::copyMakeBorder(symbol, label, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
+  cv::resize(label, big, label.size() * px, 0, 0, cv::INTER_NEAREST);
+  return big;
+}
+
+struct View {
+  Frame frame;
+  std::array<cv::Point2d, 4> symbol_px;  // TL, TR, BR, BL
+  Eigen::Isometry3d X_WL;                // symbol centre, x right, z toward the camera
+};
+
+// A label of edge `size` (quiet zone included) at X_WL, seen by a camera 0.4 m above it.
+View draw(const std::string& payload, double size, const Eigen::Isometry3d& X_WL, int px_per_module = 12) {
+  View v;
+  v.X_WL = X_WL;
+  Frame& f = v.frame;
+  f.camera = "wrist";
+  f.model.size = {1280, 720};
+  const double fpx = 360.0 / std::tan(30.0 * kPi / 180.0);
+  f.model.K = cv::Matx33d(fpx, 0, 639.5, 0, fpx, 359.5, 0, 0, 1);
+  f.X_WC.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();  // looking down, x along W x
+  f.X_WC.translation() = Eigen::Vector3d(0.6, 0.0, 0.4);
+  f.bgr = cv::Mat(f.model.size, CV_8UC3, cv::Scalar(80, 120, 160));  // cardboard
+  int n = 0;
+  const cv::Mat label = label_image(payload, px_per_module, &n);
+  // label image corners (outer edge) -> W -> image
+  const double h = size / 2;
+  const Eigen::Vector3d c_L[4] = {{-h, h, 0}, {h, h, 0}, {h, -h, 0}, {-h, -h, 0}};
+  std::vector<cv::Point2f> src = {{-0.5f, -0.5f},
+                                  {label.cols - 0.5f, -0.5f},
+                                  {label.cols - 0.5f, label.rows - 0.5f},
+                                  {-0.5f, label.rows - 0.5f}};
+  std::vector<cv::Point2f> dst;
+  for (const auto& c : c_L) {
+    cv::Point2d uv;
+    REQUIRE(project(f.model, f.X_WC, X_WL * c, &uv));
+    dst.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
+  }
+  const cv::Mat H = cv::getPerspectiveTransform(src, dst);
+  cv::Mat warped, mask;
+  cv::warpPerspective(label, warped, H, f.model.size, cv::INTER_AREA, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::warpPerspective(cv::Mat(label.size(), CV_8UC1, cv::Scalar(255)), mask, H, f.model.size,
+                      cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat paper;
+  cv::cvtColor(warped, paper, cv::COLOR_GRAY2BGR);
+  paper.copyTo(f.bgr, mask > 128);
+  const double s = size * n / (n + 4.0) / 2;
+  const Eigen::Vector3d q_L[4] = {{-s, s, 0}, {s, s, 0}, {s, -s, 0}, {-s, -s, 0}};
+  for (int i = 0; i < 4; ++i) REQUIRE(project(f.model, f.X_WC, X_WL * q_L[i], &v.symbol_px[i]));
+  return v;
+}
+
+Eigen::Isometry3d label_pose(double yaw, double tilt, double z = 0.06) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()))
+                   .matrix();
+  X.translation() = Eigen::Vector3d(0.62, -0.03, z);
+  return X;
+}
+
+TEST_CASE("qr: payload, corners, module size and pose of a warped label", "[qr]") {
+  const std::string payload = "BIN:3;ID:P0042";
+  QrParams params;
+  params.label_size = 0.05;
+  for (const double yaw : {0.0, 0.7, 2.0, -2.6}) {
+    for (const double tilt : {0.0, 0.35}) {
+      const View v = draw(payload, 0.05, label_pose(yaw, tilt));
+      const auto labels = read_labels(v.frame, params);
+      INFO("yaw " << yaw << " tilt " << tilt);
+      REQUIRE(labels.size() == 1);
+      const LabelReading& l = labels[0];
+      CHECK(l.payload == payload);
+      CHECK(l.camera == "wrist");
+      for (int i = 0; i < 4; ++i) {
+        CHECK(std::hypot(l.corners_px[i].x - v.symbol_px[i].x, l.corners_px[i].y - v.symbol_px[i].y) < 2.0);
+      }
+      const double side = std::hypot(v.symbol_px[1].x - v.symbol_px[0].x, v.symbol_px[1].y - v.symbol_px[0].y);
+      CHECK(l.module_px == Approx(side / 21.0).epsilon(0.15));
+      REQUIRE(l.X_WL.has_value());
+      // the symbol spans ~80 px: a corner error of 1 px moves the depth by ~4 mm and tilts the
+      // normal by several degrees (IPPE from four corners)
+      const Eigen::Vector3d e = l.X_WL->translation() - v.X_WL.translation();
+      CHECK(e.head<2>().norm() < 1.5e-3);
+      CHECK(e.norm() < 6e-3);
+      const double angle = Eigen::AngleAxisd(l.X_WL->linear().transpose() * v.X_WL.linear()).angle();
+      CHECK(angle < 10.0 * kPi / 180.0);
+    }
+  }
+}
+
+TEST_CASE("qr: labels from 4 to 16 px per module are read", "[qr]") {
+  QrParams params;
+  // the camera sees 1.35 px per mm at the label: label size sets the module size
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  for (const double module_px : {4.0, 5.0, 6.0, 8.0, 12.0, 16.0}) {
+    const double size = module_px / px_per_m * 25.0;
+    params.label_size = size;
+    const View v = draw("BIN:1;ID:P0007", size, label_pose(0.4, 0.1), 4);
+    const auto labels = read_labels(v.frame, params);
+    INFO(module_px << " px per module");
+    REQUIRE(labels.size() == 1);
+    CHECK(labels[0].payload == "BIN:1;ID:P0007");
+    CHECK(labels[0].module_px == Approx(module_px).epsilon(0.2));
+  }
+}
+
+TEST_CASE("qr: payloads outside the regex and damaged symbols are not reported", "[qr]") {
+  QrParams params;
+  params.payload_regex = "BIN:[0-9]+;ID:P[0-9]{4}";
+  const View ok = draw("BIN:2;ID:P0001", 0.05, label_pose(0.3, 0.0));
+  CHECK(read_labels(ok.frame, params).size() == 1);
+  const View other = draw("hello world", 0.05, label_pose(0.3, 0.0));
+  CHECK(read_labels(other.frame, params).empty());
+  // two finder patterns scratched out
+  View damaged = draw("BIN:2;ID:P0001", 0.05, label_pose(0.0, 0.0));
+  const auto& s = damaged.symbol_px;
+  const double m = (s[1].x - s[0].x) / 21.0;
+  cv::rectangle(damaged.frame.bgr, cv::Rect2d(s[1].x - 7 * m, s[1].y, 7 * m, 7 * m), cv::Scalar(240, 240, 240), cv::FILLED);
+  cv::rectangle(damaged.frame.bgr, cv::Rect2d(s[3].x, s[3].y - 7 * m, 7 * m, 7 * m), cv::Scalar(240, 240, 240), cv::FILLED);
+  CHECK(read_labels(damaged.frame, params).empty());
+}
+
+TEST_CASE("qr: empty, dark and noisy images give flags, never throw", "[qr]") {
+  RigCalibration cal;
+  QrPipeline pipeline(QrParams{});
+  View v = draw("BIN:2;ID:P0001", 0.05, label_pose(0.3, 0.0));
+  PerceptionInput in;
+  in.calibration = &cal;
+  // empty cardboard
+  v.frame.bgr.setTo(cv::Scalar(80, 120, 160));
+  in.frames = {v.frame};
+  PerceptionResult r = pipeline.run(in);
+  CHECK(r.labels.empty());
+  CHECK(r.flags == std::vector<std::string>{"no_labels"});
+  // black
+  in.frames[0].bgr.setTo(cv::Scalar(0, 0, 0));
+  CHECK(pipeline.run(in).flags == std::vector<std::string>{"no_labels"});
+  // pure noise
+  cv::theRNG().state = 99;
+  cv::randu(in.frames[0].bgr, cv::Scalar(0, 0, 0), cv::Scalar(255, 255, 255));
+  CHECK(pipeline.run(in).labels.empty());
+  // missing camera, missing calibration
+  in.frames.clear();
+  CHECK(pipeline.run(in).flags == std::vector<std::string>{"no_frame: wrist", "no_labels"});
+  in.calibration = nullptr;
+  CHECK_THROWS_AS(pipeline.run(in), std::invalid_argument);
+  QrParams bad;
+  bad.payload_regex = "([";
+  CHECK_THROWS_AS(QrPipeline(bad), std::invalid_argument);
+}
+
+TEST_CASE("qr: destination bin from a payload", "[qr]") {
+  CHECK(destination_bin("BIN:3;ID:P0001") == 3);
+  CHECK(destination_bin("ID:P0001;BIN:12") == 12);
+  CHECK(destination_bin("BIN:0") == 0);
+  CHECK_FALSE(destination_bin("BIN:;ID:P1").has_value());
+  CHECK_FALSE(destination_bin("BIN:-1").has_value());
+  CHECK_FALSE(destination_bin("BIN:3x").has_value());
+  CHECK_FALSE(destination_bin("XBIN:3").has_value());
+  CHECK_FALSE(destination_bin("").has_value());
+  const std::vector<int> bins = {1, 2, 3};
+  CHECK(choose_bin(std::string("BIN:2;ID:P0001"), bins, 4) == 2);
+  CHECK(choose_bin(std::string("BIN:9;ID:P0001"), bins, 4) == 4);
+  CHECK(choose_bin(std::nullopt, bins, 4) == 4);
+}
+
+}  // namespace
+}  // namespace twinpick::perception
