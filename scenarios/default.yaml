@@ -141,3 +141,7 @@ render:
   shadows: true
   shadow_size: 2048
   antialias: 4
+
+perception:
+  pipeline: stereo_quad  # stereo_quad, mono_plane, motion_stereo, qr, depth_clusters
+  calibration: ""        # "" = calibrate the rig in the simulator from rendered boards (cached)

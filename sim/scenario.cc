@@ -118,6 +118,48 @@ struct EnumNames<Palette> {
                                                  {Palette::kMixed, "mixed"}};
 };
 
+template <>
+struct EnumNames<perception::Binarization> {
+  static constexpr EnumName<perception::Binarization> kNames[] = {
+      {perception::Binarization::kOtsu, "otsu"}, {perception::Binarization::kAdaptive, "adaptive"}};
+};
+template <>
+struct EnumNames<perception::ForegroundChannel> {
+  static constexpr EnumName<perception::ForegroundChannel> kNames[] = {
+      {perception::ForegroundChannel::kGray, "gray"},
+      {perception::ForegroundChannel::kTableContrast, "table_contrast"}};
+};
+template <>
+struct EnumNames<perception::MotionStereoMode> {
+  static constexpr EnumName<perception::MotionStereoMode> kNames[] = {
+      {perception::MotionStereoMode::kMotionStereo, "motion_stereo"},
+      {perception::MotionStereoMode::kMonocular, "monocular"}};
+};
+template <>
+struct EnumNames<perception::DisparityMatcher> {
+  static constexpr EnumName<perception::DisparityMatcher> kNames[] = {
+      {perception::DisparityMatcher::kBlockMatching, "bm"},
+      {perception::DisparityMatcher::kSemiGlobal, "sgbm"}};
+};
+template <>
+struct EnumNames<perception::ParallaxEstimator> {
+  static constexpr EnumName<perception::ParallaxEstimator> kNames[] = {
+      {perception::ParallaxEstimator::kDenseMedian, "dense_median"},
+      {perception::ParallaxEstimator::kObjectPatch, "object_patch"}};
+};
+template <>
+struct EnumNames<perception::PairSelection> {
+  static constexpr EnumName<perception::PairSelection> kNames[] = {
+      {perception::PairSelection::kConsecutive, "consecutive"},
+      {perception::PairSelection::kAllPairs, "all_pairs"}};
+};
+template <>
+struct EnumNames<perception::SizeEstimator> {
+  static constexpr EnumName<perception::SizeEstimator> kNames[] = {
+      {perception::SizeEstimator::kEnclosingCircle, "enclosing_circle"},
+      {perception::SizeEstimator::kSubpixelEdges, "subpixel_edges"}};
+};
+
 template <class E>
 const char* enum_name(E value) {
   for (const auto& entry : EnumNames<E>::kNames) {
@@ -476,6 +518,191 @@ std::vector<std::string> scene_names(const Camera& cam) {
   return {cam.name, cam.name + "_left", cam.name + "_right"};
 }
 
+// the perception pipelines' parameters: field lists in their own namespace (found by ADL)
+}  // namespace
+}  // namespace twinpick::sim
+
+namespace twinpick::perception {
+
+template <class V>
+void visit(V& v, StereoQuadParams& p) {
+  using sim::closed;
+  using sim::open_closed;
+  v.field("rig", p.rig, sim::kLowerName);
+  v.field("blur_sigma", p.blur_sigma, closed(0.0, 10.0));
+  v.field("harris_block", p.harris_block, closed(2, 31));
+  v.field("harris_k", p.harris_k, closed(0.01, 0.25));
+  v.field("harris_quality", p.harris_quality, closed(0.0, 1.0));
+  v.field("canny_low", p.canny_low, closed(0.0, 1000.0));
+  v.field("canny_high", p.canny_high, closed(0.0, 1000.0));
+  v.field("min_area_px", p.min_area_px, closed(1.0, 1e7));
+  v.field("max_area_fraction", p.max_area_fraction, open_closed(0.0, 1.0));
+  v.field("fill_ratio", p.fill_ratio, closed(0.0, 2.0));
+  v.field("corner_radius_px", p.corner_radius_px, closed(0.0, 100.0));
+  v.field("min_corner_vertices", p.min_corner_vertices, closed(0, 4));
+  v.field("max_row_error_px", p.max_row_error_px, closed(0.0, 100.0));
+  v.field("max_tilt_deg", p.max_tilt_deg, closed(0.0, 90.0));
+  v.field("min_side", p.min_side, closed(0.0, 5.0));
+  v.field("max_side", p.max_side, closed(0.0, 5.0));
+  v.field("max_nonplanarity", p.max_nonplanarity, closed(0.0, 1.0));
+  v.field("min_height", p.min_height, closed(0.0, 2.0));
+  v.field("subpixel", p.subpixel);
+  v.field("paint_labels", p.paint_labels);
+}
+
+template <class V>
+void visit(V& v, MonoPlaneParams& p) {
+  using sim::closed;
+  v.field("camera", p.camera, sim::kLowerName);
+  v.field("top_height", p.top_height, closed(0.0, 2.0));
+  v.field("roi_x_min", p.roi_x_min, sim::kCoordinate);
+  v.field("roi_x_max", p.roi_x_max, sim::kCoordinate);
+  v.field("roi_y_min", p.roi_y_min, sim::kCoordinate);
+  v.field("roi_y_max", p.roi_y_max, sim::kCoordinate);
+  v.field("gaussian_sigma", p.gaussian_sigma, closed(0.0, 20.0));
+  v.field("channel", p.channel);
+  v.field("binarization", p.binarization);
+  v.field("min_contrast", p.min_contrast, closed(0.0, 255.0));
+  v.field("adaptive_block", p.adaptive_block, closed(3, 2001));
+  v.field("adaptive_offset", p.adaptive_offset, closed(-255.0, 255.0));
+  v.field("shadow_weight", p.shadow_weight, closed(0.0, 1.0));
+  v.field("open_px", p.open_px, closed(0, 101));
+  v.field("close_px", p.close_px, closed(0, 101));
+  v.field("min_side", p.min_side, closed(0.0, 5.0));
+  v.field("max_side", p.max_side, closed(0.0, 5.0));
+  v.field("min_rectangularity", p.min_rectangularity, closed(0.0, 1.0));
+  v.field("refine_top_face", p.refine_top_face);
+  v.field("split_touching", p.split_touching);
+  v.field("edge_search_px", p.edge_search_px, closed(0.0, 50.0));
+  v.field("underexposed_mean", p.underexposed_mean, closed(0.0, 255.0));
+  v.field("overexposed_mean", p.overexposed_mean, closed(0.0, 255.0));
+  v.field("saturated_fraction", p.saturated_fraction, closed(0.0, 1.0));
+  v.check([&](auto& c) {
+    if (p.adaptive_block % 2 == 0) c.fail("adaptive_block", "must be odd, got " + std::to_string(p.adaptive_block));
+  });
+}
+
+template <class V>
+void visit(V& v, MotionStereoParams& p) {
+  using sim::closed;
+  v.field("camera", p.camera, sim::kLowerName);
+  v.field("mode", p.mode);
+  v.field("min_frames", p.min_frames, closed(1, 1000));
+  v.field("min_baseline", p.min_baseline, closed(0.0, 2.0));
+  v.field("pairs", p.pairs);
+  v.field("parallax", p.parallax);
+  v.field("matcher", p.matcher);
+  v.field("block_size", p.block_size, closed(5, 255));
+  v.field("min_range", p.min_range, closed(0.0, 10.0));
+  v.field("max_range", p.max_range, closed(0.0, 10.0));
+  v.field("min_match_score", p.min_match_score, closed(-1.0, 1.0));
+  v.field("size", p.size);
+  v.field("known_size", p.known_size, closed(0.0, 5.0));
+  v.field("min_area_px", p.min_area_px, closed(0.0, 1e7));
+  v.check([&](auto& c) {
+    if (p.block_size % 2 == 0) c.fail("block_size", "must be odd, got " + std::to_string(p.block_size));
+    if (p.min_range >= p.max_range) c.fail("max_range", "must be greater than min_range");
+  });
+}
+
+template <class V>
+void visit(V& v, QrParams& p) {
+  using sim::closed;
+  v.field("cameras", p.cameras);
+  v.field("label_size", p.label_size, closed(0.0, 2.0));
+  v.field("quiet_zone_modules", p.quiet_zone_modules, closed(0, 20));
+  v.field("payload_regex", p.payload_regex);
+  v.field("min_module_px", p.min_module_px, closed(0.0, 100.0));
+  v.field("edge_threshold", p.edge_threshold, closed(0.0, 255.0));
+  v.field("max_candidates", p.max_candidates, closed(1, 1000));
+  v.field("min_structure", p.min_structure, closed(0.0, 1.0));
+  v.field("max_reprojection_px", p.max_reprojection_px, closed(0.0, 100.0));
+}
+
+template <class V>
+void visit(V& v, DepthClustersParams& p) {
+  using sim::closed;
+  v.field("rig", p.rig, sim::kLowerName);
+  v.field("downscale", p.downscale, sim::OneOf<3>{{1, 2, 4}});
+  v.field("max_height", p.max_height, closed(0.0, 2.0));
+  v.field("sgbm_block", p.sgbm_block, closed(1, 31));
+  v.field("sgbm_p1", p.sgbm_p1, closed(0, 1000));
+  v.field("sgbm_p2", p.sgbm_p2, closed(0, 10000));
+  v.field("sgbm_uniqueness", p.sgbm_uniqueness, closed(0, 100));
+  v.field("sgbm_speckle_window", p.sgbm_speckle_window, closed(0, 10000));
+  v.field("sgbm_speckle_range", p.sgbm_speckle_range, closed(0, 100));
+  v.field("sgbm_disp12_max_diff", p.sgbm_disp12_max_diff, closed(-1, 100));
+  v.field("min_texture", p.min_texture, closed(0.0, 255.0));
+  v.field("texture_radius", p.texture_radius, closed(0, 20));
+  v.field("median", p.median, sim::OneOf<4>{{0, 3, 5, 7}});
+  v.field("plane_threshold", p.plane_threshold, closed(0.0, 1.0));
+  v.field("plane_iterations", p.plane_iterations, closed(1, 100000));
+  v.field("plane_max_tilt_deg", p.plane_max_tilt_deg, closed(0.0, 90.0));
+  v.field("plane_max_offset", p.plane_max_offset, closed(0.0, 2.0));
+  v.field("plane_min_fraction", p.plane_min_fraction, closed(0.0, 1.0));
+  v.field("max_below_fraction", p.max_below_fraction, closed(0.0, 1.0));
+  v.field("min_height", p.min_height, closed(0.0, 2.0));
+  v.field("edge_step", p.edge_step, closed(0.0, 1.0));
+  v.field("crease_deg", p.crease_deg, closed(0.0, 90.0));
+  v.field("colour_edge", p.colour_edge, closed(0.0, 1000.0));
+  v.field("grow_tolerance", p.grow_tolerance, closed(0.0, 1.0));
+  v.field("min_side", p.min_side, closed(0.0, 5.0));
+  v.field("max_side", p.max_side, closed(0.0, 5.0));
+  v.field("min_fill", p.min_fill, closed(0.0, 1.0));
+  v.field("merge_fill", p.merge_fill, closed(0.0, 1.0));
+  v.field("max_plane_rms", p.max_plane_rms, closed(0.0, 1.0));
+  v.field("max_face_tilt_deg", p.max_face_tilt_deg, closed(0.0, 90.0));
+  v.field("min_mean_grey", p.min_mean_grey, closed(0.0, 255.0));
+  v.field("max_saturated", p.max_saturated, closed(0.0, 1.0));
+  v.field("min_valid_fraction", p.min_valid_fraction, closed(0.0, 1.0));
+  v.check([&](auto& c) {
+    if (p.sgbm_block % 2 == 0) c.fail("sgbm_block", "must be odd, got " + std::to_string(p.sgbm_block));
+  });
+}
+
+template <class V>
+void visit(V& v, CalibrationError& e) {
+  using sim::closed;
+  v.field("focal_scale", e.focal_scale, closed(0.0, 0.5));
+  v.field("principal_point_px", e.principal_point_px, closed(0.0, 500.0));
+  v.field("extrinsic_rotation_deg", e.extrinsic_rotation_deg, closed(0.0, 45.0));
+  v.field("extrinsic_translation", e.extrinsic_translation_m, closed(0.0, 1.0));
+  v.field("hand_eye_rotation_deg", e.hand_eye_rotation_deg, closed(0.0, 45.0));
+  v.field("hand_eye_translation", e.hand_eye_translation_m, closed(0.0, 1.0));
+  v.field("stereo_baseline", e.stereo_baseline_m, closed(0.0, 1.0));
+}
+
+}  // namespace twinpick::perception
+
+namespace twinpick::sim {
+namespace {
+
+template <class V>
+void visit(V& v, MotionCapture& m) {
+  v.field("length", m.length, open_closed(0.0, 2.0));
+  v.field("frames", m.frames, closed(2, 100));
+}
+
+template <class V>
+void visit(V& v, Perception& p) {
+  v.field("pipeline", p.pipeline, kLowerName);
+  v.field("calibration", p.calibration);
+  v.field("calibration_error", p.calibration_error);
+  v.field("motion", p.motion);
+  v.field("stereo_quad", p.settings.stereo_quad);
+  v.field("mono_plane", p.settings.mono_plane);
+  v.field("motion_stereo", p.settings.motion_stereo);
+  v.field("qr", p.settings.qr);
+  v.field("depth_clusters", p.settings.depth_clusters);
+  v.check({"pipeline"}, [&](auto& c) {
+    if (!perception::has_pipeline(p.pipeline)) {
+      std::string known;
+      for (const auto& info : perception::pipelines()) known += (known.empty() ? "" : ", ") + info.name;
+      c.fail("pipeline", "unknown pipeline '" + p.pipeline + "' (known: " + known + ")");
+    }
+  });
+}
+
 template <class V>
 void visit(V& v, Scenario& s) {
   v.field("name", s.name, kScenarioName);
@@ -487,6 +714,7 @@ void visit(V& v, Scenario& s) {
   v.field("cameras", s.cameras);
   v.field("lighting", s.lighting);
   v.field("render", s.render);
+  v.field("perception", s.perception);
   v.check({"cameras"}, [&](auto& c) {
     // camera names, including the names stereo pairs derive
     const auto& cams = s.cameras;
@@ -949,6 +1177,10 @@ class Writer {
         visit(*this, item);
       }
       indent_ -= 4;
+    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+      std::string list = "[";
+      for (std::size_t i = 0; i < value.size(); ++i) list += (i ? ", " : "") + quote(value[i]);
+      line(key, list + "]");
     } else if constexpr (std::is_same_v<T, std::vector<double>>) {
       std::string list = "[";
       for (std::size_t i = 0; i < value.size(); ++i) {
@@ -1095,6 +1327,14 @@ std::string to_yaml(const Scenario& scenario) {
   Writer writer;
   visit(writer, copy);
   return writer.text();
+}
+
+bool Perception::operator==(const Perception& o) const {
+  Perception a = *this, b = o;  // the field lists take mutable references
+  Writer wa, wb;
+  visit(wa, a);
+  visit(wb, b);
+  return wa.text() == wb.text();
 }
 
 std::uint64_t fingerprint(const Scenario& scenario) {

@@ -17,6 +17,9 @@
 #include <string>
 #include <vector>
 
+#include "perception/calibration.h"
+#include "perception/pipelines.h"
+
 namespace twinpick::sim {
 
 using Vec2 = std::array<double, 2>;
@@ -261,6 +264,33 @@ struct Render {
   }
 };
 
+// ---- perception ----------------------------------------------------------------------------
+
+// How `motion_stereo` captures its sequence: the wrist camera moves `length` along its own x axis
+// (image right) from the arm's home pose, taking `frames` images evenly spaced.
+struct MotionCapture {
+  double length = 0.10;  // m
+  int frames = 4;        // >= 2 (the method needs >= 3 to average parallax)
+  bool operator==(const MotionCapture& o) const {
+    return length == o.length && frames == o.frames;
+  }
+};
+
+// The perception stack of a run: which pipeline, its parameters, and which calibration it uses.
+// The stack never sees the simulator's true camera parameters: `calibration` names a calibration
+// file (relative paths are relative to the scenario file), and "" calibrates the rig in the
+// simulator from rendered boards (cached). `calibration_error` is then injected (seeded by the
+// scenario seed) to test robustness.
+struct Perception {
+  std::string pipeline = "stereo_quad";  // a registered pipeline (perception/pipelines.h)
+  std::string calibration;
+  perception::CalibrationError calibration_error;
+  MotionCapture motion;
+  perception::PipelineSettings settings;  // YAML: one block per pipeline, e.g. stereo_quad: {...}
+  // compares every field (through the scenario writer)
+  bool operator==(const Perception& o) const;
+};
+
 // ---- scenario ------------------------------------------------------------------------------
 
 // Where each field came from, for messages raised after loading: "file:line".
@@ -281,11 +311,12 @@ struct Scenario {
   std::vector<Camera> cameras;  // default: stereo pair, top camera, wrist camera
   Lighting lighting;
   Render render;
+  Perception perception;
   SourceMap source;  // not part of the scenario's value (ignored by ==)
   bool operator==(const Scenario& o) const {
     return name == o.name && description == o.description && seed == o.seed && cell == o.cell &&
            parcels == o.parcels && robot == o.robot && cameras == o.cameras &&
-           lighting == o.lighting && render == o.render;
+           lighting == o.lighting && render == o.render && perception == o.perception;
   }
 };
 

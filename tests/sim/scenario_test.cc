@@ -318,7 +318,7 @@ const std::vector<BadCase>& bad_cases() {
         "7: robot.home[1]: expected a number, got 'x'"}},
       {"many_errors.yaml",
        {"2: rendr: unknown key 'rendr' (known: name, description, seed, cell, parcels, robot, "
-        "cameras, lighting, render)",
+        "cameras, lighting, render, perception)",
         "5: lighting.ambient: must be in [0, 1], got 1.5",
         "7: lighting.lights[0].intensity: must be in [0, 1], got -0.1",
         "9: lighting.lights[1].target: target [1, 1, 2] equals position",

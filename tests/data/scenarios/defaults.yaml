@@ -135,3 +135,122 @@ render:
   shadows: true
   shadow_size: 2048
   antialias: 4
+perception:
+  pipeline: "stereo_quad"
+  calibration: ""
+  calibration_error:
+    focal_scale: 0
+    principal_point_px: 0
+    extrinsic_rotation_deg: 0
+    extrinsic_translation: 0
+    hand_eye_rotation_deg: 0
+    hand_eye_translation: 0
+    stereo_baseline: 0
+  motion:
+    length: 0.1
+    frames: 4
+  stereo_quad:
+    rig: "stereo"
+    blur_sigma: 1.6
+    harris_block: 5
+    harris_k: 0.04
+    harris_quality: 0.005
+    canny_low: 20
+    canny_high: 50
+    min_area_px: 900
+    max_area_fraction: 0.2
+    fill_ratio: 0.88
+    corner_radius_px: 7
+    min_corner_vertices: 3
+    max_row_error_px: 2.5
+    max_tilt_deg: 40
+    min_side: 0.03
+    max_side: 0.8
+    max_nonplanarity: 0.006
+    min_height: 0.015
+    subpixel: true
+    paint_labels: true
+  mono_plane:
+    camera: "top"
+    top_height: 0
+    roi_x_min: 0.2
+    roi_x_max: 1
+    roi_y_min: -0.6
+    roi_y_max: 0.6
+    gaussian_sigma: 1
+    channel: table_contrast
+    binarization: otsu
+    min_contrast: 28
+    adaptive_block: 151
+    adaptive_offset: 20
+    shadow_weight: 0.35
+    open_px: 3
+    close_px: 5
+    min_side: 0.03
+    max_side: 0.45
+    min_rectangularity: 0.8
+    refine_top_face: true
+    split_touching: true
+    edge_search_px: 3
+    underexposed_mean: 35
+    overexposed_mean: 225
+    saturated_fraction: 0.4
+  motion_stereo:
+    camera: "wrist"
+    mode: motion_stereo
+    min_frames: 3
+    min_baseline: 0.005
+    pairs: all_pairs
+    parallax: object_patch
+    matcher: bm
+    block_size: 15
+    min_range: 0.05
+    max_range: 1
+    min_match_score: 0.5
+    size: subpixel_edges
+    known_size: 0
+    min_area_px: 400
+  qr:
+    cameras: ["wrist"]
+    label_size: 0.05
+    quiet_zone_modules: 2
+    payload_regex: ""
+    min_module_px: 1.5
+    edge_threshold: 50
+    max_candidates: 40
+    min_structure: 0.8
+    max_reprojection_px: 3
+  depth_clusters:
+    rig: "stereo"
+    downscale: 2
+    max_height: 0.4
+    sgbm_block: 5
+    sgbm_p1: 8
+    sgbm_p2: 48
+    sgbm_uniqueness: 5
+    sgbm_speckle_window: 60
+    sgbm_speckle_range: 2
+    sgbm_disp12_max_diff: 1
+    min_texture: 1
+    texture_radius: 2
+    median: 5
+    plane_threshold: 0.006
+    plane_iterations: 150
+    plane_max_tilt_deg: 8
+    plane_max_offset: 0.03
+    plane_min_fraction: 0.005
+    max_below_fraction: 0.1
+    min_height: 0.02
+    edge_step: 0.01
+    crease_deg: 15
+    colour_edge: 40
+    grow_tolerance: 0.006
+    min_side: 0.035
+    max_side: 0.4
+    min_fill: 0.8
+    merge_fill: 0.9
+    max_plane_rms: 0.006
+    max_face_tilt_deg: 50
+    min_mean_grey: 18
+    max_saturated: 0.4
+    min_valid_fraction: 0.2

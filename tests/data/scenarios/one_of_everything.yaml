@@ -111,3 +111,17 @@ render:
   shadows: false
   shadow_size: 256
   antialias: 0
+perception:
+  pipeline: mono_plane
+  calibration: "calibration.yaml"
+  calibration_error: {focal_scale: 0.002, principal_point_px: 1.5, extrinsic_rotation_deg: 0.1,
+                      extrinsic_translation: 0.001, hand_eye_rotation_deg: 0.1,
+                      hand_eye_translation: 0.001, stereo_baseline: 0.0005}
+  motion: {length: 0.08, frames: 5}
+  stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4}
+  mono_plane: {binarization: adaptive, channel: gray, refine_top_face: false, split_touching: false,
+               top_height: 0.06}
+  motion_stereo: {matcher: sgbm, mode: monocular, pairs: consecutive, parallax: dense_median,
+                  size: enclosing_circle, known_size: 0.06}
+  qr: {cameras: [top, wrist], payload_regex: "BIN:[0-9]+;ID:P[0-9]+"}
+  depth_clusters: {downscale: 1, median: 3}

@@ -1,0 +1,42 @@
+// The pipeline registry: every perception pipeline, looked up by its scenario name. This is the
+// one place a pipeline is registered (name, one-line description, factory).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "perception/depth_clusters.h"
+#include "perception/mono_plane.h"
+#include "perception/motion_stereo.h"
+#include "perception/pipeline.h"
+#include "perception/qr.h"
+#include "perception/stereo_quad.h"
+
+namespace twinpick::perception {
+
+// The parameters of every pipeline (a scenario carries all of them; the chosen one is used).
+struct PipelineSettings {
+  StereoQuadParams stereo_quad;
+  MonoPlaneParams mono_plane;
+  MotionStereoParams motion_stereo = MotionStereoParams::improved();
+  QrParams qr;
+  DepthClustersParams depth_clusters;
+};
+
+struct PipelineInfo {
+  std::string name;
+  std::string description;
+};
+
+// Registered pipelines, in a stable order.
+const std::vector<PipelineInfo>& pipelines();
+
+// True if `name` is registered.
+bool has_pipeline(const std::string& name);
+
+// The pipeline `name` with its parameters from `settings`. Throws std::invalid_argument naming
+// the known pipelines if `name` is not one of them, or saying which parameter is invalid.
+std::unique_ptr<Pipeline> make_pipeline(const std::string& name, const PipelineSettings& settings);
+
+}  // namespace twinpick::perception
