@@ -84,7 +84,7 @@ PerceptionScore score_perception(const perception::PerceptionResult& result,
       const RenderedView* v = find_view(views, cam);
       ps.top_visible = std::min(ps.top_visible, v ? top_face_visible(t, *v) : 0.0);
     }
-    ps.expected = t.on_table && ps.top_visible >= options.top_visible_min &&
+    ps.expected = options.score_parcels && t.on_table && ps.top_visible >= options.top_visible_min &&
                   (!options.exposed_only || t.fully_exposed);
     score.parcels.push_back(ps);
   }

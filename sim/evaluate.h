@@ -26,6 +26,7 @@ struct EvalOptions {
   bool exposed_only = false;              // expected parcels must be fully exposed
   std::vector<std::string> cameras;       // the pipeline's cameras (visibility is checked in each)
   std::vector<std::string> bin_labels;    // payloads of the bins' own labels (not parcel labels)
+  bool score_parcels = true;              // false: a label-only pipeline, no parcel is expected
 };
 
 struct ParcelScore {

@@ -1,10 +1,16 @@
 // twinpick: the command-line front end. Thin wiring of the libraries; no logic of its own.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
+#include "perception/calibration.h"
+#include "perception/pipelines.h"
+#include "sim/calibration_job.h"
 #include "sim/gl_context.h"
+#include "sim/motion_stereo_experiment.h"
+#include "sim/perceive_job.h"
 #include "sim/render_job.h"
 #include "sim/scenario.h"
 
@@ -51,6 +57,88 @@ int cmd_render(const std::string& scenario_path, const twinpick::sim::RenderJobO
   return 0;
 }
 
+void print_steps(const std::vector<twinpick::perception::CalibrationStep>& steps) {
+  for (const auto& s : steps) {
+    std::printf("  %-11s %-14s rms %.3f px, %d views", s.step.c_str(), s.target.c_str(), s.rms_px,
+                s.views_used);
+    if (!s.rejected.empty()) std::printf(", %zu rejected (first: %s)", s.rejected.size(), s.rejected[0].c_str());
+    std::printf("\n");
+  }
+}
+
+int cmd_calibrate(const std::string& scenario_path, const std::string& session,
+                  const twinpick::sim::CalibrationJobOptions& options) {
+  if (!session.empty()) {
+    // a recorded session (a physical rig, or one the simulator wrote): the same code path
+    const auto result = twinpick::perception::calibrate_session(session);
+    std::filesystem::create_directories(options.out_dir);
+    const std::string file = options.out_dir + "/calibration.yaml";
+    twinpick::perception::write_calibration(file, result.calibration);
+    std::printf("twinpick calibrate: session %s\n", session.c_str());
+    print_steps(result.steps);
+    std::printf("  calibration: %s\n", file.c_str());
+    return 0;
+  }
+  const Scenario scenario = load(scenario_path);
+  const auto r = twinpick::sim::run_calibration_job(scenario, options);
+  std::printf("twinpick calibrate: %s, %d images rendered%s, %.1f s\n", scenario.name.c_str(),
+              r.images, r.from_cache ? " (from cache)" : "", r.total_s);
+  print_steps(r.steps);
+  std::printf("  against the simulator's truth:\n");
+  for (const auto& c : r.cameras) {
+    std::printf("  %-14s fx %+.3f%% fy %+.3f%% cx %+.3f%% cy %+.3f%%  rms %.3f px  %s %.2f mm %.3f deg\n",
+                c.camera.c_str(), 100 * c.fx_rel, 100 * c.fy_rel, 100 * c.cx_rel, 100 * c.cy_rel,
+                c.rms_px, c.wrist ? "hand-eye" : "extrinsic", c.translation_mm, c.rotation_deg);
+  }
+  for (const auto& s : r.stereo) {
+    std::printf("  %-14s baseline %+.3f mm, rotation %.3f deg, rms %.3f px\n", s.pair.c_str(),
+                s.baseline_mm, s.rotation_deg, s.rms_px);
+  }
+  std::printf("  targets: %s\n", r.meets_targets ? "met" : "NOT met");
+  for (const auto& f : r.target_failures) std::printf("    %s\n", f.c_str());
+  std::printf("  calibration: %s\n", r.calibration_file.c_str());
+  return 0;
+}
+
+int cmd_perceive(const std::string& scenario_path, const twinpick::sim::PerceiveJobOptions& options) {
+  const Scenario scenario = load(scenario_path);
+  const auto r = twinpick::sim::run_perceive_job(scenario, options);
+  const auto& s = r.score;
+  std::printf("twinpick perceive: %s (seed %llu), pipeline %s\n", scenario.name.c_str(),
+              static_cast<unsigned long long>(scenario.seed), r.pipeline.c_str());
+  std::printf("  calibration: %s%s\n", r.calibration_source.c_str(),
+              r.calibration_error_injected ? " + injected error" : "");
+  for (const auto& f : r.result.flags) std::printf("  flag: %s\n", f.c_str());
+  std::printf("  detections %d, expected %d: precision %.3f, recall %.3f (%d false, %d missed)\n",
+              s.detections, s.expected, s.precision, s.recall, s.false_positives, s.missed);
+  std::printf("  centre error mm: median %.2f, p95 %.2f, max %.2f\n", s.center_mm.median,
+              s.center_mm.p95, s.center_mm.max);
+  std::printf("  corner error mm: median %.2f; yaw deg: median %.2f, p95 %.2f; normal deg: median %.2f, p95 %.2f\n",
+              s.corner_mm.median, s.yaw_deg.median, s.yaw_deg.p95, s.normal_deg.median, s.normal_deg.p95);
+  std::printf("  relative depth error: median %.3f %%\n", s.depth_pct.median);
+  if (r.depth_resolution_mm > 0) {
+    std::printf("  rig depth resolution at %.2f m: %.2f mm per 0.1 px of disparity\n",
+                r.median_range_m, r.depth_resolution_mm);
+  }
+  if (r.pipeline == "qr" || !r.result.labels.empty()) {
+    std::printf("  labels: %d read of %d visible, %d wrong (decode rate %.3f)\n", s.labels_read,
+                s.labels_expected, s.labels_wrong, s.label_rate);
+  }
+  std::printf("  time: %.1f ms per frame set (median of %d)\n", r.perceive_ms, std::max(1, options.repeats));
+  std::printf("  outputs in %s/: perception.json, <camera>_overlay.png, ground_truth.json, calibration.used.yaml\n",
+              options.out_dir.c_str());
+  return 0;
+}
+
+int cmd_experiment_motion_stereo(const std::string& out) {
+  twinpick::sim::MotionStereoExperimentOptions options;
+  const auto report = twinpick::sim::run_motion_stereo_experiment(options);
+  const std::string table = twinpick::sim::motion_stereo_table_markdown(report);
+  std::printf("%s", table.c_str());
+  if (!out.empty()) twinpick::sim::write_file_atomic(out, table);
+  return 0;
+}
+
 int cmd_scenario(const std::string& scenario_path) {
   const Scenario scenario = load(scenario_path);
   std::cout << twinpick::sim::to_yaml(scenario);
@@ -84,6 +172,45 @@ int main(int argc, char** argv) {
       "scenario", "Validate a scenario and print it fully resolved (every default filled in)");
   scenario->add_option("scenario", check_path, "Scenario YAML (default: the built-in default)");
 
+  twinpick::sim::CalibrationJobOptions calibrate_options;
+  std::string calibrate_session_dir, board = "charuco";
+  auto* calibrate = app.add_subcommand(
+      "calibrate",
+      "Calibrate the rig: render a board session in the simulator (or read a recorded session "
+      "folder) and write calibration.yaml");
+  calibrate->add_option("scenario", scenario_path, "Scenario YAML (default: the built-in default cell)");
+  calibrate->add_option("--session", calibrate_session_dir,
+                        "Calibrate a recorded session folder (session.yaml + <camera>/*.png) instead");
+  calibrate->add_option("--out", calibrate_options.out_dir, "Output directory")->capture_default_str();
+  calibrate->add_option("--board", board, "Board for the simulated session")
+      ->check(CLI::IsMember({"charuco", "chessboard"}))
+      ->capture_default_str();
+  bool calibrate_no_cache = false;
+  calibrate->add_flag("--no-cache", calibrate_no_cache, "Render and calibrate from scratch");
+
+  twinpick::sim::PerceiveJobOptions perceive_options;
+  bool perceive_no_cache = false, perceive_bench = false;
+  auto* perceive = app.add_subcommand(
+      "perceive", "Run a perception pipeline on a rendered scenario and score it against ground truth");
+  perceive->add_option("scenario", scenario_path, "Scenario YAML (default: the built-in default cell)");
+  std::string pipeline_help = "Pipeline (default: the scenario's perception.pipeline):";
+  for (const auto& p : twinpick::perception::pipelines()) pipeline_help += "\n  " + p.name + ": " + p.description;
+  perceive->add_option("--pipeline", perceive_options.pipeline, pipeline_help);
+  perceive->add_option("--calibration", perceive_options.calibration,
+                       "Calibration YAML (default: the scenario's, else calibrate in the simulator)");
+  perceive->add_option("--out", perceive_options.out_dir, "Output directory")->capture_default_str();
+  perceive->add_flag("--no-cache", perceive_no_cache, "Settle and calibrate from scratch");
+  perceive->add_flag("--bench", perceive_bench, "Run the pipeline 5 times and report the median time");
+
+  std::string experiment_out;
+  auto* experiment = app.add_subcommand("experiment", "Reproduce a source paper's experiment");
+  experiment->require_subcommand(1);
+  auto* motion_stereo = experiment->add_subcommand(
+      "motion-stereo",
+      "Second paper: cylinder 60 x 10 mm, camera moved 100 mm, distances 100-190 mm; prints the "
+      "paper's table beside the simulated faithful and improved methods");
+  motion_stereo->add_option("--out", experiment_out, "Also write the Markdown table to this file");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*render) {
@@ -93,6 +220,18 @@ int main(int argc, char** argv) {
       return cmd_render(scenario_path, render_options, bench);
     }
     if (*scenario) return cmd_scenario(check_path);
+    if (*calibrate) {
+      calibrate_options.use_cache = !calibrate_no_cache;
+      calibrate_options.board = board == "chessboard" ? twinpick::perception::BoardKind::kChessboard
+                                                      : twinpick::perception::BoardKind::kCharuco;
+      return cmd_calibrate(scenario_path, calibrate_session_dir, calibrate_options);
+    }
+    if (*perceive) {
+      perceive_options.use_cache = !perceive_no_cache;
+      if (perceive_bench) perceive_options.repeats = 5;
+      return cmd_perceive(scenario_path, perceive_options);
+    }
+    if (*motion_stereo) return cmd_experiment_motion_stereo(experiment_out);
   } catch (const ScenarioError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return kExitScenario;

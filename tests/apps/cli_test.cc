@@ -31,7 +31,7 @@ Run twinpick(const std::string& args) {
 }
 
 TEST_CASE("every subcommand has --help", "[cli]") {
-  for (const char* sub : {"", "render", "scenario"}) {
+  for (const char* sub : {"", "render", "scenario", "calibrate", "perceive", "experiment", "experiment motion-stereo"}) {
     const Run r = twinpick(std::string(sub) + " --help");
     INFO(sub << ": " << r.output);
     CHECK(r.code == 0);
@@ -88,6 +88,35 @@ TEST_CASE("twinpick render writes its outputs and says where", "[cli]") {
     CHECK(std::filesystem::exists(std::filesystem::path(out) / f));
   }
   CHECK_FALSE(std::filesystem::exists(std::filesystem::path(out) / "top" / "seg_preview.png"));
+}
+
+TEST_CASE("perceive: an unknown pipeline exits 2 and lists the known ones", "[cli]") {
+  twinpick::testing::TempDir dir("cli_perceive");
+  const Run r = twinpick("perceive --pipeline stereo-quad --out " + (dir.path() / "p").string());
+  INFO(r.output);
+  CHECK(r.code == 2);
+  CHECK(r.output.find("unknown pipeline 'stereo-quad' (known: stereo_quad, mono_plane, "
+                      "motion_stereo, qr, depth_clusters)") != std::string::npos);
+}
+
+TEST_CASE("perceive: a missing calibration file exits 1 naming it", "[cli]") {
+  twinpick::testing::TempDir dir("cli_perceive_cal");
+  const std::string missing = (dir.path() / "nope.yaml").string();
+  const Run r = twinpick("perceive --calibration " + missing + " --out " + (dir.path() / "p").string());
+  INFO(r.output);
+  CHECK(r.code == 1);
+  CHECK(r.output.find(missing) != std::string::npos);
+  // the resolved scenario was written before the failure
+  CHECK(std::filesystem::exists(dir.path() / "p" / "scenario.resolved.yaml"));
+}
+
+TEST_CASE("calibrate: a missing session folder exits 1 naming it", "[cli]") {
+  twinpick::testing::TempDir dir("cli_calibrate");
+  const std::string missing = (dir.path() / "no_session").string();
+  const Run r = twinpick("calibrate --session " + missing + " --out " + (dir.path() / "c").string());
+  INFO(r.output);
+  CHECK(r.code == 1);
+  CHECK(r.output.find(missing) != std::string::npos);
 }
 
 }  // namespace
