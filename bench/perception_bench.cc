@@ -1,0 +1,90 @@
+// Perception benchmarks (Google Benchmark): each pipeline on the default scene at 1280x720,
+// rendered once at start-up, with the simulator's true calibration (timing does not depend on
+// calibration accuracy). Run pinned to one core for the README figures:
+//   taskset -c 0 <build>/bench/twinpick_perception_bench
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "perception/pipelines.h"
+#include "sim/ground_truth.h"
+#include "sim/renderer.h"
+#include "sim/scenario.h"
+#include "sim/scene.h"
+#include "sim/settle.h"
+#include "sim/world.h"
+
+namespace {
+
+using namespace twinpick;
+
+struct Fixture {
+  perception::RigCalibration calibration;
+  perception::PerceptionInput input;
+};
+
+const Fixture& fixture() {
+  static const std::unique_ptr<Fixture> f = [] {
+    auto fx = std::make_unique<Fixture>();
+    const sim::Scenario s = sim::default_scenario();
+    sim::World world(sim::build_scene(s));
+    sim::settle(world, s.parcels.settle, sim::settle_cache_dir());
+    sim::Renderer renderer(world, s.render);
+    for (const auto& spec : world.spec().cameras) {
+      const sim::RenderedView v = renderer.render(world, spec, false, 1);
+      perception::CalibratedCamera cam;
+      cam.name = spec.name;
+      cam.parent = spec.parent_link;
+      cam.model = v.model;
+      cam.X_WC = v.X_WC;
+      fx->calibration.cameras.push_back(cam);
+      perception::Frame frame;
+      frame.camera = spec.name;
+      frame.bgr = v.bgr;
+      frame.model = v.model;
+      frame.X_WC = v.X_WC;
+      fx->input.frames.push_back(frame);
+    }
+    perception::StereoPair pair;
+    pair.name = "stereo";
+    pair.left = "stereo_left";
+    pair.right = "stereo_right";
+    pair.X_LR = fx->calibration.camera("stereo_left")->X_WC.inverse() *
+                fx->calibration.camera("stereo_right")->X_WC;
+    fx->calibration.stereo.push_back(pair);
+    fx->input.calibration = &fx->calibration;
+    fx->input.table_z = s.cell.table.top_z;
+    return fx;
+  }();
+  return *f;
+}
+
+void run_pipeline(benchmark::State& state, const std::string& name, perception::PipelineSettings settings) {
+  const Fixture& f = fixture();
+  const auto pipeline = perception::make_pipeline(name, settings);
+  std::size_t parcels = 0;
+  for (auto _ : state) {
+    const auto result = pipeline->run(f.input);
+    parcels = result.parcels.size() + result.labels.size();
+    benchmark::DoNotOptimize(parcels);
+  }
+  state.counters["found"] = static_cast<double>(parcels);
+}
+
+void BM_StereoQuad(benchmark::State& state) { run_pipeline(state, "stereo_quad", {}); }
+void BM_MonoPlane(benchmark::State& state) { run_pipeline(state, "mono_plane", {}); }
+void BM_DepthClusters(benchmark::State& state) { run_pipeline(state, "depth_clusters", {}); }
+void BM_QrTop(benchmark::State& state) {
+  perception::PipelineSettings s;
+  s.qr.cameras = {"top"};
+  run_pipeline(state, "qr", s);
+}
+
+BENCHMARK(BM_StereoQuad)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_MonoPlane)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DepthClusters)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_QrTop)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
