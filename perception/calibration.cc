@@ -79,13 +79,6 @@ void to_rt(const Eigen::Isometry3d& X, cv::Mat* rvec, cv::Mat* tvec) {
   cv::Rodrigues(R, *rvec);
 }
 
-cv::Mat to_mat4(const Eigen::Isometry3d& X) {
-  cv::Mat m(4, 4, CV_64F);
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m.at<double>(r, c) = X.matrix()(r, c);
-  return m;
-}
-
 // the pose X exp([w, v]): w rotates in X's frame, v moves along X's axes
 Eigen::Isometry3d perturbed(const Eigen::Isometry3d& X, const Eigen::Matrix<double, 6, 1>& d) {
   Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
@@ -853,14 +846,8 @@ void write_calibration(const std::string& path, const RigCalibration& calibratio
       << "[";
   for (const auto& cam : calibration.cameras) {
     out << "{";
-    out << "name" << cam.name;
-    out << "parent" << cam.parent;
-    out << "image_width" << cam.model.size.width;
-    out << "image_height" << cam.model.size.height;
-    out << "K" << cv::Mat(cam.model.K);
-    out << "dist" << cam.model.dist;
-    out << "X_WC" << to_mat4(cam.X_WC);
-    out << "X_LC" << to_mat4(cam.X_LC);
+    write_camera_fields(out, cam.name, cam.parent, cam.model, cam.X_WC);
+    out << "X_LC" << pose_matrix(cam.X_LC);
     out << "rms_px" << cam.rms_px;
     out << "}";
   }
@@ -872,7 +859,7 @@ void write_calibration(const std::string& path, const RigCalibration& calibratio
     out << "name" << pair.name;
     out << "left" << pair.left;
     out << "right" << pair.right;
-    out << "X_LR" << to_mat4(pair.X_LR);
+    out << "X_LR" << pose_matrix(pair.X_LR);
     out << "rms_px" << pair.rms_px;
     out << "}";
   }
@@ -1012,13 +999,13 @@ void write_session(const std::string& folder, const Session& session) {
       << "[";
   for (const auto& t : session.table_boards)
     out << "{"
-        << "image" << t.image << "X_WB" << to_mat4(t.X_WB) << "}";
+        << "image" << t.image << "X_WB" << pose_matrix(t.X_WB) << "}";
   out << "]";
   out << "arm_poses"
       << "[";
   for (const auto& a : session.arm_poses)
     out << "{"
-        << "camera" << a.camera << "image" << a.image << "X_BaseFlange" << to_mat4(a.X_BaseFlange)
+        << "camera" << a.camera << "image" << a.image << "X_BaseFlange" << pose_matrix(a.X_BaseFlange)
         << "}";
   out << "]";
   std::error_code ec;

@@ -18,16 +18,23 @@ bool project(const CameraModel& model, const Eigen::Isometry3d& X_WC, const Eige
   return true;
 }
 
-namespace {
-
-cv::Mat to_mat(const Eigen::Isometry3d& X) {
+cv::Mat pose_matrix(const Eigen::Isometry3d& X) {
   cv::Mat m(4, 4, CV_64F);
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) m.at<double>(r, c) = X.matrix()(r, c);
   return m;
 }
 
-}  // namespace
+void write_camera_fields(cv::FileStorage& fs, const std::string& name, const std::string& parent,
+                         const CameraModel& model, const Eigen::Isometry3d& X_WC) {
+  fs << "name" << name;
+  fs << "parent" << parent;
+  fs << "image_width" << model.size.width;
+  fs << "image_height" << model.size.height;
+  fs << "K" << cv::Mat(model.K);
+  fs << "dist" << model.dist;
+  fs << "X_WC" << pose_matrix(X_WC);
+}
 
 void write_cameras_yaml(const std::string& path, const std::vector<CameraInfo>& cameras) {
   const std::string tmp = path + ".tmp";
@@ -38,13 +45,7 @@ void write_cameras_yaml(const std::string& path, const std::vector<CameraInfo>& 
        << "[";
     for (const auto& cam : cameras) {
       fs << "{";
-      fs << "name" << cam.name;
-      fs << "parent" << cam.parent;
-      fs << "image_width" << cam.model.size.width;
-      fs << "image_height" << cam.model.size.height;
-      fs << "K" << cv::Mat(cam.model.K);
-      fs << "dist" << cam.model.dist;
-      fs << "X_WC" << to_mat(cam.X_WC);
+      write_camera_fields(fs, cam.name, cam.parent, cam.model, cam.X_WC);
       fs << "}";
     }
     fs << "]";

@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <opencv2/core/persistence.hpp>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,14 @@ struct CameraInfo {
 // Projects p_WQ into the image (distortion included). Returns false if Q is behind the camera.
 bool project(const CameraModel& model, const Eigen::Isometry3d& X_WC, const Eigen::Vector3d& p_WQ,
              cv::Point2d* uv);
+
+// A pose as a 4x4 CV_64F matrix (for FileStorage).
+cv::Mat pose_matrix(const Eigen::Isometry3d& X);
+
+// Writes one camera's common fields (name, parent, image size, K, dist, X_WC) into an open
+// FileStorage mapping; cameras.yaml and the calibration file share them.
+void write_camera_fields(cv::FileStorage& fs, const std::string& name, const std::string& parent,
+                         const CameraModel& model, const Eigen::Isometry3d& X_WC);
 
 // Writes cameras as OpenCV FileStorage YAML (K, dist, image size, X_WC per camera), atomically.
 // Throws std::runtime_error naming the path if it cannot be written.
