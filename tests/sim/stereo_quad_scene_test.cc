@@ -70,3 +70,40 @@ TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[ster
 }
 
 }  // namespace twinpick
+
+namespace twinpick {
+
+TEST_CASE("stereo_quad: empty table, dark, blown-out and mismatched calibration give flags",
+          "[stereo_quad]") {
+  auto rs = testing::render_scene(testing::small_scenario(0, 1, 640, 360));
+  const perception::StereoQuadPipeline pipe;
+  auto has_flag = [](const perception::PerceptionResult& r, const std::string& prefix) {
+    for (const auto& f : r.flags)
+      if (f.rfind(prefix, 0) == 0) return true;
+    return false;
+  };
+  const auto empty = pipe.run(rs.input());
+  CHECK(empty.parcels.empty());
+  CHECK(has_flag(empty, "empty_scene"));
+
+  auto input = rs.input();
+  for (auto& f : input.frames) f.bgr = f.bgr * 0.03;
+  const auto dark = pipe.run(input);
+  CHECK(dark.parcels.empty());
+  CHECK(has_flag(dark, "underexposed"));
+
+  input = rs.input();
+  for (auto& f : input.frames) f.bgr = cv::Mat(f.bgr.size(), CV_8UC3, cv::Scalar(252, 252, 252));
+  CHECK(has_flag(pipe.run(input), "overexposed"));
+
+  // a calibration made for another image size
+  perception::RigCalibration wrong = rs.calibration;
+  for (auto& c : wrong.cameras) c.model.size = {1280, 720};
+  input = rs.input();
+  input.calibration = &wrong;
+  const auto mismatch = pipe.run(input);
+  CHECK(mismatch.parcels.empty());
+  CHECK(has_flag(mismatch, "calibration_mismatch"));
+}
+
+}  // namespace twinpick
