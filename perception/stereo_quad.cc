@@ -20,22 +20,25 @@ double ms_since(Clock::time_point t0) {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Harris corners: local maxima (5x5) of the response above quality * max
+// Harris corners: local maxima (5x5) of the response above quality * max. They only vouch for
+// a quadrilateral's vertices (within corner_radius_px), so they are found at half resolution.
 std::vector<cv::Point2f> harris_corners(const cv::Mat& gray, const StereoQuadParams& p) {
-  cv::Mat response;
-  cv::cornerHarris(gray, response, p.harris_block, 3, p.harris_k);
+  cv::Mat half, response;
+  cv::pyrDown(gray, half);
+  cv::cornerHarris(half, response, std::max(2, p.harris_block / 2 + 1), 3, p.harris_k);
   double max_r = 0.0;
   cv::minMaxLoc(response, nullptr, &max_r);
   std::vector<cv::Point2f> corners;
   if (max_r <= 0.0) return corners;
   cv::Mat dilated;
-  cv::dilate(response, dilated, cv::Mat::ones(5, 5, CV_8U));
+  cv::dilate(response, dilated, cv::Mat::ones(3, 3, CV_8U));
   const float threshold = static_cast<float>(p.harris_quality * max_r);
   for (int y = 0; y < response.rows; ++y) {
     const float* r = response.ptr<float>(y);
     const float* d = dilated.ptr<float>(y);
     for (int x = 0; x < response.cols; ++x) {
-      if (r[x] > threshold && r[x] >= d[x]) corners.emplace_back(static_cast<float>(x), static_cast<float>(y));
+      if (r[x] > threshold && r[x] >= d[x])
+        corners.emplace_back(2.0f * x + 0.5f, 2.0f * y + 0.5f);
     }
   }
   return corners;
