@@ -19,6 +19,7 @@
 #include "sim/renderer.h"
 #include "sim/scene.h"
 #include "sim/settle.h"
+#include "sim/stopwatch.h"
 #include "sim/world.h"
 
 namespace twinpick::sim {
@@ -28,15 +29,12 @@ using perception::BoardSpec;
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = WallClock;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kFormatVersion = 1;       // bump when the session or the report changes
 constexpr double kBoardThickness = 0.003;  // m
 constexpr int kPxPerSquare = 96;        // board texture resolution
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 std::string num(double v) {
   std::ostringstream s;

@@ -11,12 +11,6 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-const RenderedView* find_view(const std::vector<RenderedView>& views, const std::string& name) {
-  for (const auto& v : views)
-    if (v.camera == name) return &v;
-  return nullptr;
-}
-
 // mean corner distance over the cyclic orders of the detection's corners (both directions)
 double corner_error(const std::array<Eigen::Vector3d, 4>& a, const std::array<Eigen::Vector3d, 4>& b) {
   double best = 1e9;
@@ -34,6 +28,12 @@ double corner_error(const std::array<Eigen::Vector3d, 4>& a, const std::array<Ei
 }
 
 }  // namespace
+
+const RenderedView* find_view(const std::vector<RenderedView>& views, const std::string& camera) {
+  for (const auto& v : views)
+    if (v.camera == camera) return &v;
+  return nullptr;
+}
 
 Stats summarize(std::vector<double> values) {
   Stats s;

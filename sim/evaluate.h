@@ -67,6 +67,9 @@ PerceptionScore score_perception(const perception::PerceptionResult& result,
                                  const GroundTruth& truth, const std::vector<RenderedView>& views,
                                  const EvalOptions& options);
 
+// The view of `camera` among `views`, or nullptr.
+const RenderedView* find_view(const std::vector<RenderedView>& views, const std::string& camera);
+
 // Fraction of a truth parcel's top face visible in a view (truth segmentation), 0..1.
 double top_face_visible(const ParcelTruth& parcel, const RenderedView& view);
 

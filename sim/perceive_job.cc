@@ -17,6 +17,7 @@
 #include "sim/render_job.h"
 #include "sim/renderer.h"
 #include "sim/scene.h"
+#include "sim/stopwatch.h"
 #include "sim/world.h"
 
 namespace twinpick::sim {
@@ -25,10 +26,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using Clock = WallClock;
 
 Eigen::Isometry3d robot_base(const Scenario& s) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
@@ -60,12 +58,6 @@ nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 nlohmann::json stats_json(const Stats& s) {
   return {{"n", s.n}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"mean", s.mean}};
-}
-
-const RenderedView* find_view(const std::vector<RenderedView>& views, const std::string& name) {
-  for (const auto& v : views)
-    if (v.camera == name) return &v;
-  return nullptr;
 }
 
 std::vector<cv::Point> outline(const RenderedView& v, const std::array<Eigen::Vector3d, 4>& c) {

@@ -11,6 +11,7 @@
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
 #include "sim/scene.h"
+#include "sim/stopwatch.h"
 #include "sim/world.h"
 
 namespace twinpick::sim {
@@ -19,11 +20,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = WallClock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 std::string temp_name(const std::string& path) {
   const fs::path p(path);
