@@ -43,19 +43,6 @@ std::string fmt(double v, int precision = 3) {
   return s.str();
 }
 
-void append(std::vector<double>* key, const Eigen::Isometry3d& X) {
-  for (int i = 0; i < 16; ++i) key->push_back(X.matrix().data()[i]);
-}
-
-void append(std::vector<double>* key, const CameraModel& m) {
-  key->push_back(m.size.width);
-  key->push_back(m.size.height);
-  for (int i = 0; i < 9; ++i) key->push_back(m.K.val[i]);
-  cv::Mat dist;
-  m.dist.convertTo(dist, CV_64F);
-  for (int i = 0; i < static_cast<int>(dist.total()); ++i) key->push_back(dist.at<double>(i));
-}
-
 // shrinks a full-resolution remap table to `scale` (destination pixel centres at the block
 // centres) and converts its values to source coordinates of the raw image shrunk by `scale`
 cv::Mat shrink_map(const cv::Mat& map, int scale, const cv::Size& size) {
@@ -538,11 +525,7 @@ std::vector<std::string> DepthClustersPipeline::cameras() const {
 
 std::shared_ptr<const DepthClustersPipeline::Rig> DepthClustersPipeline::rig_for(
     const CalibratedCamera& left, const CalibratedCamera& right, const StereoPair& pair) const {
-  std::vector<double> key;
-  append(&key, left.model);
-  append(&key, right.model);
-  append(&key, left.X_WC);
-  append(&key, pair.X_LR);
+  std::vector<double> key = rectification_key(left, right, pair);
   {
     std::lock_guard<std::mutex> lock(cache_mutex_);
     if (cache_rig_ && key == cache_key_) return cache_rig_;

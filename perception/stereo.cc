@@ -61,6 +61,37 @@ RectifiedStereo make_rectified_stereo(const CalibratedCamera& left, const Calibr
   return rig;
 }
 
+std::vector<double> rectification_key(const CalibratedCamera& left, const CalibratedCamera& right,
+                                      const StereoPair& pair) {
+  std::vector<double> key;
+  for (const CameraModel* m : {&left.model, &right.model}) {
+    key.push_back(m->size.width);
+    key.push_back(m->size.height);
+    for (int i = 0; i < 9; ++i) key.push_back(m->K.val[i]);
+    cv::Mat dist;
+    m->dist.convertTo(dist, CV_64F);
+    for (int i = 0; i < static_cast<int>(dist.total()); ++i) key.push_back(dist.at<double>(i));
+  }
+  for (const Eigen::Isometry3d* X : {&left.X_WC, &pair.X_LR})
+    for (int i = 0; i < 16; ++i) key.push_back(X->matrix().data()[i]);
+  return key;
+}
+
+std::shared_ptr<const RectifiedStereo> RectifiedStereoCache::get(const CalibratedCamera& left,
+                                                                 const CalibratedCamera& right,
+                                                                 const StereoPair& pair) const {
+  std::vector<double> key = rectification_key(left, right, pair);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (rig_ && key == key_) return rig_;
+  }
+  auto rig = std::make_shared<const RectifiedStereo>(make_rectified_stereo(left, right, pair));
+  std::lock_guard<std::mutex> lock(mutex_);
+  key_ = std::move(key);
+  rig_ = rig;
+  return rig;
+}
+
 void rectify_images(const RectifiedStereo& rig, const cv::Mat& left, const cv::Mat& right,
                     cv::Mat* left_rect, cv::Mat* right_rect) {
   cv::remap(left, *left_rect, rig.map_lx, rig.map_ly, cv::INTER_LINEAR, cv::BORDER_CONSTANT);

@@ -3,6 +3,9 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <memory>
+#include <mutex>
+#include <vector>
 #include <opencv2/core.hpp>
 #include <utility>
 
@@ -30,6 +33,25 @@ struct RectifiedStereo {
 // extrinsics). Throws std::invalid_argument if the cameras' sizes differ or the baseline is 0.
 RectifiedStereo make_rectified_stereo(const CalibratedCamera& left, const CalibratedCamera& right,
                                       const StereoPair& pair);
+
+// What a rectification depends on (both cameras' intrinsics, the left camera's pose, the pair's
+// X_LR), flattened: equal keys give equal rectifications.
+std::vector<double> rectification_key(const CalibratedCamera& left, const CalibratedCamera& right,
+                                      const StereoPair& pair);
+
+// The last rectification built, reused while the calibration stays the same (building one costs
+// two remap tables, ~10 ms at 1280x720). Thread-safe; for `mutable` members of const pipelines.
+class RectifiedStereoCache {
+ public:
+  std::shared_ptr<const RectifiedStereo> get(const CalibratedCamera& left,
+                                             const CalibratedCamera& right,
+                                             const StereoPair& pair) const;
+
+ private:
+  mutable std::mutex mutex_;
+  mutable std::vector<double> key_;
+  mutable std::shared_ptr<const RectifiedStereo> rig_;
+};
 
 // Remaps raw images (any type) into the rectified geometry (bilinear).
 void rectify_images(const RectifiedStereo& rig, const cv::Mat& left, const cv::Mat& right,

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <opencv2/imgproc.hpp>
 
 #include "perception/grasp.h"
@@ -375,7 +373,8 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
     return result;
   }
   auto t0 = Clock::now();
-  const RectifiedStereo rig = make_rectified_stereo(*left_cam, *right_cam, *pair);
+  const auto rig_ptr = rectifications_.get(*left_cam, *right_cam, *pair);  // keeps it alive
+  const RectifiedStereo& rig = *rig_ptr;
   cv::Mat gl, rl, rr;
   cv::cvtColor(left->bgr, gl, cv::COLOR_BGR2GRAY);
   const double mean = cv::mean(gl)[0];

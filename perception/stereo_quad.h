@@ -5,16 +5,17 @@
 //
 // Beyond the paper (each switchable, so the faithful method can be measured): sub-pixel vertices
 // from lines fitted to the gradient maxima along each side, a 3-D plausibility check (planar
-// quad, side lengths, tilt: a visible side face is not a top face), and the removal of quads
-// nested in a face (labels, tape).
+// quad, side lengths, tilt: a visible side face is not a top face), white labels painted over
+// with their face's colour before the edges, and the removal of quads nested in a face.
 #pragma once
 
+#include <array>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
 #include "perception/pipeline.h"
+#include "perception/stereo.h"
 
 namespace twinpick::perception {
 
@@ -63,6 +64,7 @@ class StereoQuadPipeline : public Pipeline {
 
  private:
   StereoQuadParams params_;
+  RectifiedStereoCache rectifications_;  // per calibration, reused across runs
 };
 
 }  // namespace twinpick::perception
