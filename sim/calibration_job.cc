@@ -409,14 +409,9 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
     const Eigen::Isometry3d X_WBase =
         root >= 0 ? world.X_WB(root)
                   : world.X_WB(mj_name2id(world.model(), mjOBJ_BODY, "robot_base"));
-    std::vector<int> qadr;
+    const std::vector<int> qadr = world.joint_qpos(chain.joint_names());
     Eigen::VectorXd q_home(chain.dof());
-    for (int i = 0; i < chain.dof(); ++i) {
-      const int j = mj_name2id(world.model(), mjOBJ_JOINT, chain.joint_names()[i].c_str());
-      if (j < 0) throw std::runtime_error("calibrate: joint '" + chain.joint_names()[i] + "' not in the scene");
-      qadr.push_back(world.model()->jnt_qposadr[j]);
-      q_home[i] = world.data()->qpos[qadr.back()];
-    }
+    for (int i = 0; i < chain.dof(); ++i) q_home[i] = world.data()->qpos[qadr[i]];
     const perception::CameraModel model = Renderer::camera_model(c);
     // the direction from the robot to the board: image up points away from the robot
     Eigen::Vector3d away = board_c - X_WBase.translation();

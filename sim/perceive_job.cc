@@ -38,19 +38,15 @@ Eigen::Isometry3d robot_base(const Scenario& s) {
 
 // the arm's joint positions as its encoders report them (the chain's joint order)
 Eigen::VectorXd arm_q(const World& world, const control::Chain& chain) {
+  const std::vector<int> adr = world.joint_qpos(chain.joint_names());
   Eigen::VectorXd q(chain.dof());
-  for (int i = 0; i < chain.dof(); ++i) {
-    const int j = mj_name2id(world.model(), mjOBJ_JOINT, chain.joint_names()[i].c_str());
-    q[i] = j >= 0 ? world.data()->qpos[world.model()->jnt_qposadr[j]] : 0.0;
-  }
+  for (int i = 0; i < chain.dof(); ++i) q[i] = world.data()->qpos[adr[i]];
   return q;
 }
 
 void set_arm_q(World& world, const control::Chain& chain, const Eigen::VectorXd& q) {
-  for (int i = 0; i < chain.dof(); ++i) {
-    const int j = mj_name2id(world.model(), mjOBJ_JOINT, chain.joint_names()[i].c_str());
-    if (j >= 0) world.data()->qpos[world.model()->jnt_qposadr[j]] = q[i];
-  }
+  const std::vector<int> adr = world.joint_qpos(chain.joint_names());
+  for (int i = 0; i < chain.dof(); ++i) world.data()->qpos[adr[i]] = q[i];
   mj_forward(world.model(), world.data());
 }
 

@@ -65,6 +65,16 @@ int World::camera_id(const std::string& name) const {
   return id;
 }
 
+std::vector<int> World::joint_qpos(const std::vector<std::string>& joints) const {
+  std::vector<int> out;
+  for (const auto& name : joints) {
+    const int j = mj_name2id(model_.get(), mjOBJ_JOINT, name.c_str());
+    if (j < 0) throw std::runtime_error("joint '" + name + "' is not in the scene");
+    out.push_back(model_->jnt_qposadr[j]);
+  }
+  return out;
+}
+
 void World::set_robot_home() {
   mjData* d = data_.get();
   const auto& home = spec_.robot.home;

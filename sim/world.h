@@ -48,6 +48,10 @@ class World {
   const std::vector<int>& robot_qpos() const { return robot_qpos_; }
   const std::vector<int>& robot_dofs() const { return robot_dofs_; }
 
+  // qpos addresses of named joints, in the given order. Throws std::runtime_error naming a joint
+  // the scene lacks.
+  std::vector<int> joint_qpos(const std::vector<std::string>& joints) const;
+
   // Puts the arm at its home configuration with zero velocity, targets = home.
   void set_robot_home();
   // Pose of a parcel body in W.
