@@ -5,42 +5,58 @@ description: SO-101-class arm with a jaw, small parcels, top and wrist cameras, 
 seed: 3
 cell:
   table:
-    size: [0.5, 0.7]
-    center: [0.22, 0]
+    size: [0.6, 0.7]
+    center: [0.15, 0]
     top_z: 0
     height: 0.75
+  # four areas and the reject bin on an arc 19 cm around the base, 30 deg apart: where the arm
+  # still reaches top-down 7.5 cm above the table (twinpick's SO-101: 10-22 cm out at that
+  # height; its base turns +-110 deg)
   bins:
-    - {id: 1, position: [0.05, 0.24, 0], size: [0.10, 0.10, 0.04]}
-    - {id: 2, position: [0.05, -0.24, 0], size: [0.10, 0.10, 0.04]}
-    - {id: 3, position: [0.17, 0.26, 0], size: [0.10, 0.10, 0.04]}
-    - {id: 4, position: [0.17, -0.26, 0], size: [0.10, 0.10, 0.04]}
-    - {id: 9, position: [-0.08, 0.20, 0], size: [0.10, 0.10, 0.04], reject: true}
+    - {id: 1, position: [0.134, 0.134, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 2, position: [0.134, -0.134, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 3, position: [0.049, 0.184, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 4, position: [0.049, -0.184, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 9, position: [-0.049, 0.184, 0], size: [0.08, 0.08, 0.04], reject: true}
 parcels:
-  count: 6
+  count: 5
   size:
-    x: [0.025, 0.05]
-    y: [0.025, 0.045]
-    z: [0.02, 0.04]
+    x: [0.03, 0.05]
+    y: [0.03, 0.045]
+    z: [0.03, 0.03]  # one height: the top camera's monocular ranging knows it
   mass: [0.02, 0.12]
   labels:
-    size: 0.025
+    size: 0.02
   appearance:
     tape: false
   drop:
     region:
-      x: [0.16, 0.28]
-      y: [-0.12, 0.12]
+      x: [0.12, 0.23]
+      y: [-0.09, 0.09]
     height: [0.01, 0.08]
 robot:
   model: so101
   tool: jaw
+  # parked turned to the left, out of the top camera's view of the parcels
+  home: [1.6, -1.2, 1.0, 1.2, 0.0]
+perception:
+  pipeline: mono_plane
+  fallback: ""
+  mono_plane:
+    camera: top
+    top_height: 0.03
+    roi_x_min: 0.08
+    roi_x_max: 0.3
+    roi_y_min: -0.11
+    roi_y_max: 0.11
+    min_side: 0.02
 cameras:
   - name: top
     kind: fixed
     width: 1280
     height: 720
     fovy: 45
-    pose: {position: [0.22, 0, 0.62], look_at: [0.22, 0, 0], up: [1, 0, 0]}
+    pose: {position: [0.18, 0, 0.62], look_at: [0.18, 0, 0], up: [1, 0, 0]}
   - name: wrist
     kind: wrist
     parent: gripper
@@ -52,3 +68,8 @@ lighting:
   lights:
     - {position: [0.5, 0.4, 1.4], target: [0.22, 0, 0], intensity: 0.55}
     - {position: [0.0, -0.5, 1.2], target: [0.22, 0, 0], intensity: 0.3, cast_shadow: false}
+episode:
+  approach_distance: 0.04
+  clearance: 0.075
+  label_distance: 0.10
+  drop_height: 0.01

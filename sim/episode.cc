@@ -347,7 +347,15 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
   cc.q_home = Eigen::Map<const Eigen::VectorXd>(rs.home.data(), static_cast<Eigen::Index>(rs.home.size()));
   // the tool point in the flange: the tool's drawing (the "tcp" site of its model)
   cc.X_TE = world.X_WB(body_id(world, rs.flange_link)).inverse() * site_pose(world, "tcp");
-  cc.full_pose_ik = chain.dof() >= 6;
+  // a jaw must close across the parcel: its yaw is not free, even on a 5-DOF arm (which reaches
+  // any top-down pose: the pan, the three pitch joints and the roll)
+  cc.full_pose_ik = chain.dof() >= 6 || scenario.robot.tool == ToolKind::kJaw;
+  if (scenario.robot.tool == ToolKind::kJaw) {
+    cc.jaw_max_width = rs.jaw_max_width;
+    cc.jaw_fixed_pad = rs.jaw_fixed_pad;
+    cc.jaw_reach = rs.jaw_reach;
+    cc.jaw_gap_table = rs.jaw_gap_table;
+  }
   // the cup must fit on the face, with 5 mm to spare
   cc.min_face = scenario.robot.tool == ToolKind::kSuction ? scenario.robot.suction.cup_diameter + 0.005 : 0.0;
   cc.velocity_scale = ep.velocity_scale;
@@ -356,6 +364,7 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
   cc.tool_acceleration = ep.tool_acceleration;
   cc.approach_distance = ep.approach_distance;
   cc.clearance = ep.clearance;
+  cc.label_distance = ep.label_distance;
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;
   cc.release_time = ep.release_time;
@@ -391,13 +400,15 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
     const int h = vc ? vc->height * w / vc->width : 540;
     video.emplace(path("overview.mp4"), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), ep.video_fps, cv::Size(w, h));
     if (!video->isOpened()) throw std::runtime_error(path("overview.mp4") + ": cannot open the video writer (mp4v)");
-    const Eigen::Vector3d lookat(table.center[0] - 0.3, table.center[1], table.top_z + 0.15);
+    // framed for the default cell's 1.2 m table, closer in proportion for a smaller one
+    const double zoom = std::max(table.size[0], table.size[1]) / 1.2;
+    const Eigen::Vector3d lookat(table.center[0] - 0.3 * zoom, table.center[1], table.top_z + 0.15 * zoom);
     double next = 0.0;
-    video_hook = clock.add_hook([&, vc, w, h, lookat, next]() mutable {
+    video_hook = clock.add_hook([&, vc, w, h, lookat, zoom, next]() mutable {
       if (world.data()->time + 1e-9 < next) return;
       next += 1.0 / ep.video_fps;
       cv::Mat img = vc ? renderer.render(world, *vc, false, 0).bgr
-                       : renderer.render_overview(world, lookat, 2.2, 145.0, -28.0, w, h);
+                       : renderer.render_overview(world, lookat, 2.2 * zoom, 145.0, -28.0, w, h);
       if (img.cols != w) cv::resize(img, img, cv::Size(w, h), 0, 0, cv::INTER_AREA);
       caption(img, "t " + fmt(world.data()->time, 1) + " s");
       video->write(img);

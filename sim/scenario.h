@@ -304,6 +304,7 @@ struct Episode {
   double tool_acceleration = 8.0;   // m/s^2
   double approach_distance = 0.15;  // m: pre-grasp distance out along the face normal
   double clearance = 0.30;          // m above the table top for transfers
+  double label_distance = 0.25;     // m from the wrist camera to the face whose label it reads
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal
   double release_time = 0.2;        // s with the tool off over the bin
@@ -320,6 +321,7 @@ struct Episode {
     return velocity_scale == o.velocity_scale && acceleration_scale == o.acceleration_scale &&
            tool_speed == o.tool_speed && tool_acceleration == o.tool_acceleration &&
            approach_distance == o.approach_distance && clearance == o.clearance &&
+           label_distance == o.label_distance &&
            drop_height == o.drop_height && seal_timeout == o.seal_timeout &&
            release_time == o.release_time && max_attempts_per_parcel == o.max_attempts_per_parcel &&
            max_picks == o.max_picks && time_budget == o.time_budget &&

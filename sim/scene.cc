@@ -71,7 +71,22 @@ struct ArmInfo {
   double damping_ratio = 1.0;
   std::vector<double> armature;         // kg m^2, reflected rotor inertia per arm joint
   std::vector<std::string> grip_links;  // links whose collision geoms are jaw pads
+  // the jaw seen from its tool point E (RobotSpec says how), E itself in the flange link
+  double jaw_fixed_pad = 0.0, jaw_reach = 0.0, jaw_max_width = 0.0;  // m
+  Eigen::Isometry3d X_FE_jaw = Eigen::Isometry3d::Identity();
+  std::vector<std::pair<double, double>> jaw_gap_table;  // (q rad, pad gap m)
 };
+
+// the SO-101 jaw's pad gap over its opening, from the URDF's geometry (the moving pad on a
+// 68.6 mm arm about the servo horn): gap(q) = 0.001 + 0.055 sin q + 0.041 (1 - cos q) m
+std::vector<std::pair<double, double>> so101_jaw_gaps() {
+  std::vector<std::pair<double, double>> t;
+  for (int i = 0; i <= 12; ++i) {
+    const double q = 0.1 * i;
+    t.emplace_back(q, 0.001 + 0.055 * std::sin(q) + 0.041 * (1.0 - std::cos(q)));
+  }
+  return t;
+}
 
 // one place, by name (models/<name>/<name>.urdf holds the kinematics)
 const std::map<std::string, ArmInfo>& arm_registry() {
@@ -86,6 +101,11 @@ const std::map<std::string, ArmInfo>& arm_registry() {
         0.01,
         1.0,
         {0.8, 0.8, 0.5, 0.1, 0.1, 0.1},
+        {},
+        0.0,
+        0.0,
+        0.0,
+        Eigen::Isometry3d::Identity(),
         {}}},
       // servo armature 0.028 kg m^2 (STS3215, 1/345 gearing; models/README.md)
       {"so101",
@@ -97,7 +117,15 @@ const std::map<std::string, ArmInfo>& arm_registry() {
         0.08,
         1.0,
         {0.028, 0.028, 0.028, 0.028, 0.028},
-        {"gripper", "jaw"}}},
+        {"gripper", "jaw"},
+        // tool0 (the URDF's grasp centre, x closing toward the fixed pad) turned so that y
+        // closes toward the moving jaw: the fixed pad face 20 mm from it, the fingertips 23 mm
+        // past it; the jaw opens to 78 mm at 1.2 rad, 55 mm is left for a parcel
+        0.020,
+        0.023,
+        0.055,
+        Eigen::Isometry3d(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ())),
+        so101_jaw_gaps()}},
   };
   return registry;
 }
@@ -295,6 +323,10 @@ class Builder {
       r.gripper_joint = arm_.gripper_joint;
       r.gripper_open = arm_.gripper_open;
       r.gripper_closed = arm_.gripper_closed;
+      r.jaw_fixed_pad = arm_.jaw_fixed_pad;
+      r.jaw_reach = arm_.jaw_reach;
+      r.jaw_max_width = arm_.jaw_max_width;
+      r.jaw_gap_table = arm_.jaw_gap_table;
     }
     const double radius = s_.robot.suction.cup_diameter / 2;
     r.suction_vacuum_pa = s_.robot.suction.vacuum_kpa * 1000.0;
@@ -743,6 +775,14 @@ class Builder {
     auto* flange = find_body(world, r.flange_link);
     if (!flange) fail("robot.model", r.urdf_path + ": no link '" + r.flange_link + "'");
     if (r.tool == ToolKind::kSuction) add_suction(&doc, flange);
+    if (r.tool == ToolKind::kJaw) {
+      // the jaw's tool point, as the cell's grasps place it
+      tinyxml2::XMLDocument tcp;
+      const Eigen::Isometry3d& X = arm_.X_FE_jaw;
+      tcp.Parse(("<site name=\"tcp\" pos=\"" + vec(Eigen::Vector3d(X.translation())) + "\" quat=\"" +
+                 quat(X.linear()) + "\" size=\"0.004\" rgba=\"1 0 0 0\"/>").c_str());
+      flange->InsertEndChild(tcp.FirstChildElement()->DeepClone(&doc));
+    }
     for (std::size_t i = 0; i < spec_.cameras.size(); ++i) {
       const CameraSpec& c = spec_.cameras[i];
       if (c.kind != CameraKind::kWrist) continue;

@@ -59,6 +59,12 @@ struct RobotSpec {
   std::string gripper_joint;        // jaw tool: the gripper joint ("" for suction)
   double gripper_open = 0.0;        // rad
   double gripper_closed = 0.0;      // rad
+  // jaw tools, in the tool point's frame E (the "tcp" site: z the approach, y the closing
+  // direction, from the fixed jaw toward the moving one)
+  double jaw_fixed_pad = 0.0;  // m from E to the fixed jaw's pad face, along -y
+  double jaw_reach = 0.0;      // m the fingertips reach past E along z
+  double jaw_max_width = 0.0;  // m, the widest object the open jaw takes with a margin
+  std::vector<std::pair<double, double>> jaw_gap_table;  // (q rad, pad gap m), gap increasing
   ToolKind tool = ToolKind::kSuction;
   double suction_force = 0.0;      // N, vacuum * cup area
   double suction_vacuum_pa = 0.0;  // Pa below ambient

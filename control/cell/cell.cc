@@ -356,7 +356,8 @@ struct Cell::Impl {
     for (int k = 0; k < yaws; ++k) {
       const double a = (jaw ? M_PI : M_PI / 2) * k;
       const Vector3d hint = Eigen::AngleAxisd(a, Vector3d::UnitZ()) * hint0;
-      const Isometry3d X_WE = grasp_tool_pose(d, jaw, hint);
+      Isometry3d X_WE = grasp_tool_pose(d, jaw, hint);
+      if (jaw) X_WE.translation() += jaw_offset(d, X_WE);
       Isometry3d X_WE_pre = X_WE;
       X_WE_pre.translation() -= X_WE.linear().col(2) * config.approach_distance;
       VectorXd q_pre;
@@ -380,8 +381,11 @@ struct Cell::Impl {
     plan.label_view = false;
     const perception::CalibratedCamera* cam =
         config.label_camera.empty() || d.label ? nullptr : calibration.camera(config.label_camera);
-    if (cam && cam->parent == chain.tip_link()) {
-      const Isometry3d X_EC = config.X_TE.inverse() * cam->X_LC;
+    // (a camera on the tip link, or on the link that carries it rigidly: the last joint's)
+    const bool rigid = cam && (cam->parent == chain.tip_link() || cam->parent == chain.joints().back().child_link);
+    if (rigid) {
+      const Isometry3d X_TC = cam->parent == chain.tip_link() ? cam->X_LC : chain.X_LT().inverse() * cam->X_LC;
+      const Isometry3d X_EC = config.X_TE.inverse() * X_TC;
       Isometry3d X_WC = Isometry3d::Identity();
       X_WC.linear() = plan.X_WE_grasp.linear() * X_EC.linear();
       X_WC.translation() = d.grasp.p_WO - X_WC.linear().col(2) * config.label_distance;
@@ -395,15 +399,21 @@ struct Cell::Impl {
     }
     plan.to_pre = control::plan_joint_move(q_now, q_start, limits);
     // approach: straight along z_E to a standoff short of the face, then a slow guarded move
-    // to press_depth past it that ends as soon as the tool reports a hold
+    // to press_depth past it that ends as soon as the tool reports a hold (a jaw: straight to
+    // the grasp, no touch)
     Isometry3d X_WE_standoff = plan.X_WE_grasp;
-    X_WE_standoff.translation() -= plan.X_WE_grasp.linear().col(2) * config.standoff;
+    if (!jaw) X_WE_standoff.translation() -= plan.X_WE_grasp.linear().col(2) * config.standoff;
     const control::CartesianResult down = planner->line(q_start, X_BW * X_WE_standoff, limits, cart);
     if (!down.ok()) {
       why = "approach: " + down.message;
       return false;
     }
     plan.approach = down.trajectory;
+    if (jaw) {
+      plan.touch = control::JointTrajectory();
+      plan.q_contact = down.trajectory.end();
+      return lift_from(plan.q_contact, why).ok();
+    }
     Isometry3d X_WE_contact = plan.X_WE_grasp;
     X_WE_contact.translation() += plan.X_WE_grasp.linear().col(2) * config.press_depth;
     control::CartesianOptions slow = cart;
@@ -420,6 +430,37 @@ struct Cell::Impl {
     // the lift is planned again from where the arm stops; this checks that one exists
     if (!lift_from(plan.q_contact, why).ok()) return false;
     return true;
+  }
+
+  // the jaw command that opens it to the detection's width plus the margins (fully open when
+  // the table does not say, or the width is beyond it)
+  control::ToolCommand jaw_open_for(const perception::ParcelDetection& d) const {
+    const auto& table = config.jaw_gap_table;
+    const double width = d.grasp.jaw_width > 0 ? d.grasp.jaw_width : d.size.y();
+    const double gap = width + 2 * config.jaw_open_margin;
+    if (table.size() < 2 || width <= 0 || gap >= table.back().second) return control::ToolCommand::hold(false);
+    control::ToolCommand c = control::ToolCommand::hold(false);
+    c.jaw = control::ToolCommand::Jaw::kPosition;
+    c.jaw_position = table.front().first;
+    for (std::size_t i = 1; i < table.size(); ++i) {
+      const auto& [q0, g0] = table[i - 1];
+      const auto& [q1, g1] = table[i];
+      if (gap > g1) continue;
+      c.jaw_position = g1 > g0 ? q0 + (q1 - q0) * (gap - g0) / (g1 - g0) : q1;
+      break;
+    }
+    return c;
+  }
+
+  // a jaw grasp's tool point from the face centre O (in W): down the parcel's side, halfway
+  // or as far as the fingertips may go above the table, and across so that the fixed pad
+  // stands jaw_side_gap off the face's side (the moving jaw pushes the parcel against it)
+  Vector3d jaw_offset(const perception::ParcelDetection& d, const Isometry3d& X_WE) const {
+    const Vector3d z = X_WE.linear().col(2), y = X_WE.linear().col(1);
+    const double height = std::max(0.0, d.grasp.p_WO.z() - config.table_z);
+    const double depth = std::min(height / 2, height - config.jaw_reach - config.jaw_tip_clearance);
+    const double half_width = d.grasp.jaw_width > 0 ? d.grasp.jaw_width / 2 : 0.5 * d.size.y();
+    return z * depth + y * (config.jaw_fixed_pad - half_width - config.jaw_side_gap);
   }
 
   // the force (N) the arm pushes with along the tool's approach axis, from a change in the
@@ -702,7 +743,9 @@ struct Cell::Impl {
         }
       };
 
-      timed("approach", [&] { play(plan.to_pre, off, 0.0); }, plan.label_view ? "to the label view" : "to the pre-grasp");
+      // a jaw opens only as wide as this parcel needs
+      const control::ToolCommand open = jaw ? jaw_open_for(target) : off;
+      timed("approach", [&] { play(plan.to_pre, open, 0.0); }, plan.label_view ? "to the label view" : "to the pre-grasp");
       if (faulted) break;
       rec.label = target.label;
       if (!rec.label && !config.label_camera.empty()) {
@@ -729,12 +772,21 @@ struct Cell::Impl {
       const control::ToolCommand on = control::ToolCommand::hold(true);
       timed("grasp", [&] {
         // the approach ends at rest; let the servos settle so their effort is a clean baseline
-        play(plan.approach, off, config.settle_time);
+        play(plan.approach, open, config.settle_time);
         if (faulted) return;
-        // guarded: tool on, slowly onto the face until the tool reports a hold or the servos
-        // feel the push (their effort, mapped to a force at the tool point)
         const control::JointState start = arm.read();
         touch_force = 0.0;
+        if (jaw) {
+          // close where the approach stopped, until the jaw stops on the parcel
+          const VectorXd q_here = start.q;
+          hold_at(q_here, on, config.seal_timeout,
+                  [](const control::JointState&, const control::ToolState& s) { return s.holding(); });
+          if (faulted) return;
+          hold_at(q_here, on, config.settle_time);
+          return;
+        }
+        // guarded: tool on, slowly onto the face until the tool reports a hold or the servos
+        // feel the push (their effort, mapped to a force at the tool point)
         play(plan.touch, on, config.seal_timeout, [&](const control::JointState& js, const control::ToolState& s) {
           if (s.holding()) return true;
           if (start.effort.size() != js.effort.size() || js.effort.size() == 0) return false;
@@ -754,7 +806,10 @@ struct Cell::Impl {
       }, [&] {
         std::ostringstream d;
         d.precision(1);
-        d << std::fixed << "tool on, guarded touch ended at " << touch_force << " N of push";
+        if (jaw)
+          d << "jaw closed" << (arm.tool_state().holding() ? " on the parcel" : " on nothing");
+        else
+          d << std::fixed << "tool on, guarded touch ended at " << touch_force << " N of push";
         return d.str();
       });
       if (faulted) break;

@@ -61,6 +61,20 @@ struct CellConfig {
   Eigen::Isometry3d X_TE = Eigen::Isometry3d::Identity();  // tool point in the chain tip
   bool full_pose_ik = true;  // false for 5-DOF arms: position + approach axis, yaw left free
   double jaw_max_width = 0.0;  // m, jaw tools: widest object the jaw can close on
+  // jaw tools, in E (z the approach, y the closing direction from the fixed jaw toward the
+  // moving one): the fixed jaw's pad face lies jaw_fixed_pad along -y, the fingertips reach
+  // jaw_reach past E along z. A jaw grasp puts the fixed pad jaw_side_gap beside the face's
+  // side and E halfway down the parcel, the fingertips at least jaw_tip_clearance above the
+  // table; there is no guarded touch (the jaw closes where it stops).
+  double jaw_fixed_pad = 0.0;
+  double jaw_reach = 0.0;
+  double jaw_side_gap = 0.004;
+  double jaw_tip_clearance = 0.003;
+  // the jaw's opening (m, between the pads) at its positions (rad), opening increasing; the
+  // approach opens it to the parcel's width + 2 x jaw_open_margin only (a fully open jaw lands
+  // on the neighbours). Empty: fully open.
+  std::vector<std::pair<double, double>> jaw_gap_table;  // (q rad, gap m)
+  double jaw_open_margin = 0.008;
 
   // motion
   double velocity_scale = 0.8;      // of the URDF joint velocity limits

@@ -266,6 +266,41 @@ TEST_CASE("cell: the tool pose follows the face normal; the jaw closes across th
   CHECK(J.translation().isApprox(d.grasp.p_WO));
 }
 
+TEST_CASE("cell: a jaw grasp straddles the parcel's side, opened only as wide as it needs", "[cell]") {
+  CellConfig cfg = config();
+  cfg.jaw_fixed_pad = 0.02;
+  cfg.jaw_reach = 0.023;
+  cfg.jaw_gap_table = {{0.0, 0.001}, {1.2, 0.078}};
+  cfg.min_face = 0.0;  // a jaw takes faces narrower than a suction cup
+  ScriptedPipeline pipeline([](int call) {
+    return call == 0 ? std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.1, 0.08, 0.04)}
+                     : std::vector<perception::ParcelDetection>{};
+  });
+  control::IdealArm::Options opt;
+  opt.tool = control::ToolKind::kJaw;
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  Eigen::Isometry3d X_WE_grasp = Eigen::Isometry3d::Identity();
+  double jaw_on_approach = -1.0;
+  const Run r = run_cell(cfg, pipeline, opt, [&](control::IdealArm& arm, const CellEvent& e) {
+    if (e.kind == "approach") jaw_on_approach = arm.tool_state().jaw_position;
+    if (e.kind == "grasp") X_WE_grasp = cfg.X_WB * control::tip_pose(chain, arm.read().q, kin) * cfg.X_TE;
+  });
+  REQUIRE(r.result.picks.size() == 1);
+  CHECK(r.result.picks[0].outcome == "sorted");
+  // no guarded touch: the jaw closes where the straight approach ends, halfway down the 10 cm
+  // parcel, the fixed pad (0.02 along -y) 4 mm beside the face's side at y = 0.08 or 0.12
+  CHECK(X_WE_grasp.translation().x() == Approx(0.6).margin(1e-3));
+  CHECK(X_WE_grasp.translation().z() == Approx(0.05).margin(1e-3));
+  const Vector3d y = X_WE_grasp.linear().col(1);
+  CHECK(std::abs(y.y()) == Approx(1.0).margin(1e-3));
+  const double fixed_pad_y = X_WE_grasp.translation().y() - 0.02 * y.y();
+  CHECK(std::abs(fixed_pad_y - 0.1) == Approx(0.024).margin(1e-3));
+  CHECK((fixed_pad_y - 0.1) * y.y() < 0);  // on the -y side of the parcel
+  // opened to 40 + 2 x 8 mm = 56 mm of the 78 mm it has: 0.857 rad on the linear table
+  CHECK(jaw_on_approach == Approx(1.2 * (0.056 - 0.001) / 0.077).margin(1e-3));
+}
+
 TEST_CASE("cell: a configuration that cannot work is refused, naming the field", "[cell]") {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;

@@ -262,6 +262,7 @@ episode:
   tool_acceleration: 8
   approach_distance: 0.15
   clearance: 0.3
+  label_distance: 0.25
   drop_height: 0.03
   seal_timeout: 0.4
   release_time: 0.2
