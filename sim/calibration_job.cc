@@ -450,7 +450,10 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
       cv::Mat near = (home.depth > 0) & (home.depth < 0.12f);
       cv::dilate(near, self_mask, cv::Mat::ones(17, 17, CV_8U));
     }
-    const std::size_t needed = board.kind == perception::BoardKind::kCharuco ? 15 : check.size();
+    // round 0 asks for the whole board, aimed at the image centre, no mask (the views a 6-DOF
+    // arm gets); round 1 (an arm that fell short) for what is said above
+    bool relaxed = false;
+    std::size_t needed = check.size();
     auto visible = [&](const Eigen::Isometry3d& X_WC, double margin) {
       std::vector<Eigen::Vector3d> seen;
       for (const auto& p : check) {
@@ -458,7 +461,7 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
         if (!board_in_view(model, X_WC, X_WB_arm, one, margin)) continue;
         cv::Point2d uv;
         perception::project(model, X_WC, X_WB_arm * p, &uv);
-        if (!self_mask.at<uint8_t>(cvRound(uv.y), cvRound(uv.x))) seen.push_back(p);
+        if (!relaxed || !self_mask.at<uint8_t>(cvRound(uv.y), cvRound(uv.x))) seen.push_back(p);
       }
       return seen;
     };
@@ -479,9 +482,12 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
       out.session.arm_poses.push_back({c.name, name, control::tip_pose(chain, q, kin)});
       ++accepted;
     };
-    // 1. camera poses around the board (tilted up to 35 deg, turned, 0.42-0.62 m away; half
-    //    proportionally closer for a smaller board) reached by IK; a 5-DOF arm cannot also choose the camera's
-    //    roll, so there the link's position and the optical axis are asked for
+    // 1. camera poses around the board (tilted up to 35 deg, turned, 0.42-0.62 m away,
+    //    proportionally closer for a smaller board) reached by IK; a 5-DOF arm cannot also
+    //    choose the camera's roll, so there the link's position and the optical axis are asked for
+    for (int round = 0; round < 2; ++round) {
+    relaxed = round == 1;
+    needed = relaxed && board.kind == perception::BoardKind::kCharuco ? 15 : check.size();
     for (int tries = 0; accepted < options.arm_poses && tries < 40 * options.arm_poses; ++tries) {
       const double tilt = (35.0 * std::sqrt(u(rng))) * kPi / 180.0, az = 2 * kPi * u(rng);
       const double dist = (0.42 + 0.2 * u(rng)) * board_scale(board);
@@ -500,11 +506,14 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
       X_WC.linear() = X_WC.linear() *
                       Eigen::AngleAxisd((u(rng) - 0.5) * 90.0 * kPi / 180.0, Eigen::Vector3d::UnitZ())
                           .matrix();
-      // the board's centre at a pixel of the inner image, not only at the image centre
-      const Eigen::Vector3d ray((model.size.width * (0.25 + 0.5 * u(rng)) - model.K(0, 2)) / model.K(0, 0),
-                                (model.size.height * (0.25 + 0.5 * u(rng)) - model.K(1, 2)) / model.K(1, 1), 1.0);
-      X_WC.linear() = X_WC.linear() *
-                      Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray).toRotationMatrix().transpose();
+      if (relaxed) {
+        // the board's centre at a pixel of the inner image, not only at the image centre
+        const Eigen::Vector3d ray((model.size.width * (0.25 + 0.5 * u(rng)) - model.K(0, 2)) / model.K(0, 0),
+                                  (model.size.height * (0.25 + 0.5 * u(rng)) - model.K(1, 2)) / model.K(1, 1), 1.0);
+        X_WC.linear() = X_WC.linear() * Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray)
+                                            .toRotationMatrix()
+                                            .transpose();
+      }
       X_WC.translation() = p;
       if (!in_view(X_WC, 8.0)) continue;
       const Eigen::Isometry3d X_BaseL = X_WBase.inverse() * X_WC * X_LC_nominal.inverse();
@@ -517,6 +526,7 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
       Eigen::VectorXd q;
       if (!control::solve_ik(chain, X_BaseL, q_home, ik, ik_data, q).ok()) continue;
       take(q);
+    }
     }
     // 2. what an arm with a short reach or few joints cannot be asked for by pose: joint
     //    configurations drawn around home, kept when the nominal mount puts the whole board in

@@ -292,47 +292,19 @@ json num_or_null(double v) { return v < 0 ? json(nullptr) : json(v); }
 
 }  // namespace
 
-EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& options) {
-  const auto t_wall = WallClock::now();
-  Scenario scenario = scenario_in;
-  if (options.video) scenario.episode.video = *options.video;
-  const Episode& ep = scenario.episode;
-  EpisodeResult out;
-  std::error_code ec;
-  fs::create_directories(fs::path(options.out_dir) / "keyframes", ec);
-  if (ec || !fs::is_directory(options.out_dir)) {
-    throw std::runtime_error(options.out_dir + ": cannot create the output directory (" + ec.message() + ")");
-  }
-  auto path = [&](const std::string& rel) { return (fs::path(options.out_dir) / rel).string(); };
-  write_file_atomic(path("scenario.resolved.yaml"), to_yaml(scenario));
-  out.files.push_back("scenario.resolved.yaml");
-
-  // the stack's calibration and perception
-  const StackCalibration sc = stack_calibration(scenario, options.out_dir, options.use_cache, false);
-  perception::write_calibration(path("calibration.used.yaml"), sc.calibration);
-  out.files.push_back("calibration.used.yaml");
-  const auto pipeline = perception::make_pipeline(scenario.perception.pipeline, scenario.perception.settings);
-  std::string label_camera;
-  for (const Camera& c : scenario.cameras)
-    if (c.kind == CameraKind::kWrist && label_camera.empty()) label_camera = c.name;
+perception::QrParams label_reader(const Scenario& scenario, const std::string& camera) {
   perception::QrParams qp = scenario.perception.settings.qr;
-  qp.cameras = {label_camera};
+  qp.cameras = {camera};
   // the labels' printed size is the cell's (the scene prints them at parcels.labels.size), so the
   // label reader places them in W at the right distance
   qp.label_size = scenario.parcels.labels.size;
-  const perception::QrPipeline qr(qp);
+  return qp;
+}
 
-  // the world
-  World world(build_scene(scenario));
-  Settle settings = scenario.parcels.settle;
-  settings.cache = settings.cache && options.use_cache;
-  const SettleReport settle_report = settle(world, settings, settle_cache_dir());
-  Renderer renderer(world, scenario.render);
-  const GroundTruth truth0 = compute_ground_truth(world, scenario);
-
-  // the cell as installed
+cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   const RobotSpec& rs = world.spec().robot;
   const control::RobotDescription robot = control::load_robot_description(rs.urdf_path);
+  const Episode& ep = scenario.episode;
   cell::CellConfig cc;
   for (const Bin& b : scenario.cell.bins) {
     cc.bins.push_back({b.id, Eigen::Vector3d(b.position[0], b.position[1], b.position[2]),
@@ -373,6 +345,47 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
   cc.time_budget = ep.time_budget;
   cc.perception_latency = ep.perception_latency;
   cc.planning_latency = ep.planning_latency;
+  return cc;
+}
+
+EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& options) {
+  const auto t_wall = WallClock::now();
+  Scenario scenario = scenario_in;
+  if (options.video) scenario.episode.video = *options.video;
+  const Episode& ep = scenario.episode;
+  EpisodeResult out;
+  std::error_code ec;
+  fs::create_directories(fs::path(options.out_dir) / "keyframes", ec);
+  if (ec || !fs::is_directory(options.out_dir)) {
+    throw std::runtime_error(options.out_dir + ": cannot create the output directory (" + ec.message() + ")");
+  }
+  auto path = [&](const std::string& rel) { return (fs::path(options.out_dir) / rel).string(); };
+  write_file_atomic(path("scenario.resolved.yaml"), to_yaml(scenario));
+  out.files.push_back("scenario.resolved.yaml");
+
+  // the stack's calibration and perception
+  const StackCalibration sc = stack_calibration(scenario, options.out_dir, options.use_cache, false);
+  perception::write_calibration(path("calibration.used.yaml"), sc.calibration);
+  out.files.push_back("calibration.used.yaml");
+  const auto pipeline = perception::make_pipeline(scenario.perception.pipeline, scenario.perception.settings);
+  std::string label_camera;
+  for (const Camera& c : scenario.cameras)
+    if (c.kind == CameraKind::kWrist && label_camera.empty()) label_camera = c.name;
+  const perception::QrPipeline qr(label_reader(scenario, label_camera));
+
+  // the world
+  World world(build_scene(scenario));
+  Settle settings = scenario.parcels.settle;
+  settings.cache = settings.cache && options.use_cache;
+  const SettleReport settle_report = settle(world, settings, settle_cache_dir());
+  Renderer renderer(world, scenario.render);
+  const GroundTruth truth0 = compute_ground_truth(world, scenario);
+
+  // the cell as installed
+  const RobotSpec& rs = world.spec().robot;
+  const control::RobotDescription robot = control::load_robot_description(rs.urdf_path);
+  cell::CellConfig cc = cell_config(scenario, world);
+  const Table& table = scenario.cell.table;
   cc.label_camera = sc.calibration.camera(label_camera) ? label_camera : "";
 
   SimClock clock(world);

@@ -11,7 +11,10 @@
 #include <string>
 #include <vector>
 
+#include "control/cell/cell.h"
+#include "perception/qr.h"
 #include "sim/scenario.h"
+#include "sim/world.h"
 
 namespace twinpick::sim {
 
@@ -56,6 +59,15 @@ struct EpisodeResult {
   std::vector<std::string> left_reasons;  // "P0003: not detected", one per parcel left
   std::vector<std::string> files;         // written, relative to out_dir
 };
+
+// The cell as the scenario installs it (bins, table, base, home, tool point, jaw geometry, motion
+// and budget settings; the label camera left to the caller): what `twinpick run` and `twinpick
+// deploy` both drive. `world` is the scenario's scene (its robot base and tool point are read).
+cell::CellConfig cell_config(const Scenario& scenario, const World& world);
+
+// The label reader's settings for the cell: the scenario's qr settings on `camera`, at the
+// printed label size.
+perception::QrParams label_reader(const Scenario& scenario, const std::string& camera);
 
 // Runs the episode. Throws ScenarioError for scenario problems (e.g. a calibration file that is
 // missing), std::runtime_error for I/O or rendering failures; what the world does (a failed

@@ -31,6 +31,8 @@
 #include "hardware/servo_bus_arm.h"
 #include "hardware/servo_calibration.h"
 #include "hardware/servo_emulator.h"
+#include "hardware/mjpeg.h"
+#include "sim/renderer.h"
 #include "sim/scenario.h"
 #include "sim/scene.h"
 #include "sim/settle.h"
@@ -61,6 +63,8 @@ struct EmulateArgs {
   bool ideal = false;
   long bench_ticks = 2000;
   double bench_rate = 100.0;
+  int mjpeg = -1;  // TCP port of the camera streams (0: any free one; -1: none)
+  double mjpeg_fps = 10.0;
 };
 
 struct CalibrateArgs {
@@ -228,6 +232,46 @@ int cmd_emulate(const EmulateArgs& a) {
   }
   std::fflush(stdout);
 
+  // the cameras, rendered from a copy of the cell's state (taken under the emulator's lock; the
+  // rendering itself stays off the bus) and served as MJPEG streams
+  std::unique_ptr<sim::World> view_world;
+  std::unique_ptr<sim::Renderer> renderer;
+  std::unique_ptr<hardware::MjpegServer> streams;
+  if (a.mjpeg >= 0) {
+    view_world = std::make_unique<sim::World>(sim::SceneSpec(world.spec()));
+    renderer = std::make_unique<sim::Renderer>(*view_world, scenario.render);
+    hardware::MjpegServerOptions so;
+    so.port = a.mjpeg;
+    streams = std::make_unique<hardware::MjpegServer>(so);
+    for (const sim::CameraSpec& c : view_world->spec().cameras) {
+      streams->add_stream(c.name);
+      std::printf("  camera %s: %s\n", c.name.c_str(), streams->url(c.name).c_str());
+    }
+    std::fflush(stdout);
+  }
+  std::uint64_t frames = 0;
+  auto next_frame = std::chrono::steady_clock::now();
+  auto publish_frames = [&] {
+    if (!streams || std::chrono::steady_clock::now() < next_frame) return;
+    next_frame += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(1.0 / a.mjpeg_fps));
+    const mjModel* m = world.model();
+    emulator.with_driver([&](control::ArmDriver&) {
+      const mjData* from = world.data();
+      mjData* to = view_world->data();
+      std::copy(from->qpos, from->qpos + m->nq, to->qpos);
+      std::copy(from->mocap_pos, from->mocap_pos + 3 * m->nmocap, to->mocap_pos);
+      std::copy(from->mocap_quat, from->mocap_quat + 4 * m->nmocap, to->mocap_quat);
+      to->time = from->time;
+    });
+    mj_forward(view_world->model(), view_world->data());
+    ++frames;
+    for (const sim::CameraSpec& c : view_world->spec().cameras) {
+      if (!streams->has_subscribers(c.name)) continue;
+      streams->publish(c.name, renderer->render(*view_world, c, false, a.seed * 7919ull + 100003ull * frames).bgr);
+    }
+  };
+
   int code = 0;
   if (a.bench) {
     control::WallClock wall;
@@ -259,12 +303,13 @@ int cmd_emulate(const EmulateArgs& a) {
               a.duration) {
         break;
       }
+      publish_frames();
       if (!input) {
-        ::usleep(50000);
+        ::usleep(streams ? 5000 : 50000);
         continue;
       }
       pollfd p{STDIN_FILENO, POLLIN, 0};
-      if (::poll(&p, 1, 50) <= 0) continue;
+      if (::poll(&p, 1, streams ? 5 : 50) <= 0) continue;
       char buf[256];
       const ssize_t n = ::read(STDIN_FILENO, buf, sizeof buf);
       if (n <= 0) {
@@ -362,6 +407,14 @@ void add_emulate_commands(CLI::App& app) {
                     "Read \"<joint> <rad>\" lines on stdin: a hand moving a joint whose torque is "
                     "off (for calibrate-servos)");
   emulate->add_flag("--no-settle", e->no_settle, "Do not settle the parcels first");
+  emulate->add_option("--mjpeg", e->mjpeg,
+                      "Serve the scenario's cameras, rendered from the emulated cell, as MJPEG over "
+                      "HTTP on 127.0.0.1:PORT (0: a free port; the URLs are printed): "
+                      "http://127.0.0.1:PORT/<camera>.mjpg, for `twinpick deploy`")
+      ->check(CLI::Range(0, 65535));
+  emulate->add_option("--mjpeg-fps", e->mjpeg_fps, "Frames per second of the camera streams")
+      ->check(CLI::Range(0.5, 60.0))
+      ->capture_default_str();
   emulate->add_flag("--bench", e->bench,
                     "Benchmark instead of serving: a ServoBusArm in this process runs a control "
                     "loop over the pty and reports bus round trip and period jitter");

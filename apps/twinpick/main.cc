@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "apps/twinpick/emulate_cli.h"
+#include "apps/twinpick/deploy_cli.h"
 #include "apps/twinpick/exit_codes.h"
 #include "apps/twinpick/sweep_cli.h"
 #include "perception/calibration.h"
@@ -293,6 +294,7 @@ int main(int argc, char** argv) {
 
   twinpick::apps::add_sweep_commands(app);
   twinpick::apps::add_emulate_commands(app);
+  twinpick::apps::add_deploy_command(app);
 
   CLI11_PARSE(app, argc, argv);
   try {
