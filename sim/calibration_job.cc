@@ -31,7 +31,7 @@ namespace {
 
 using Clock = WallClock;
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kFormatVersion = 1;       // bump when the session or the report changes
+constexpr int kFormatVersion = 3;       // bump when the session or the report changes
 constexpr double kBoardThickness = 0.003;  // m
 constexpr int kPxPerSquare = 96;        // board texture resolution
 
@@ -49,8 +49,12 @@ double angle_deg(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
 
 // 10 x 7 squares of 50 mm (0.5 x 0.35 m), ChArUco markers of 37 mm from DICT_4X4_50: cells of
 // 6 mm, about 4 px each from the fixed cameras 1.2 m above the table at 1280x720. A small cell
-// (a fixed camera less than 0.9 m above the table, e.g. the SO-101's at 0.62 m) gets the board at
-// half size, which fits its view as the full one fits the default cell's.
+// (a fixed camera less than 0.9 m above the table, e.g. the SO-101's at 0.62 m) gets a board of
+// 7 x 5 squares of 25 mm (0.175 x 0.125 m, an A5 print): its wrist camera, on an arm that cannot
+// lift it 30 cm above the table, must see the whole board from 15-20 cm.
+// the board's width over the full-size board's (0.5 m): distances to it scale with this
+double board_scale(const BoardSpec& b) { return b.squares_x * b.square / 0.5; }
+
 BoardSpec board_for(const CalibrationJobOptions& options, const Scenario& scenario) {
   BoardSpec b;
   b.kind = options.board;
@@ -61,6 +65,8 @@ BoardSpec board_for(const CalibrationJobOptions& options, const Scenario& scenar
   b.dictionary = "DICT_4X4_50";
   for (const Camera& c : scenario.cameras) {
     if (c.kind != CameraKind::kWrist && c.pose.position[2] - scenario.cell.table.top_z < 0.9) {
+      b.squares_x = 7;
+      b.squares_y = 5;
       b.square = 0.025;
       b.marker = 0.0185;
     }
@@ -308,8 +314,8 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
     int accepted = 0;
     for (int tries = 0; accepted < options.board_poses && tries < 60 * options.board_poses; ++tries) {
       // the board centre behind a pixel of the inner image at a depth, tilted and turned
-      // (a half-size board, for a small cell, at half the distance: the same size in the image)
-      const double z = (0.6 + 0.45 * u(rng)) * (board.square / 0.05);
+      // (a smaller board, for a small cell, proportionally closer: the same size in the image)
+      const double z = (0.6 + 0.45 * u(rng)) * board_scale(board);
       const cv::Point2d px(model.size.width * (0.15 + 0.7 * u(rng)),
                            model.size.height * (0.15 + 0.7 * u(rng)));
       const double fx = model.K(0, 0), fy = model.K(1, 1);
@@ -374,6 +380,7 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
     X_WB.translation() = centre - X_WB.linear() * c_B;
     return X_WB;
   };
+  const int first_joint = world.joint_qpos({world.spec().robot.joints.at(0)}).at(0);
   for (int k = 0; k < options.table_poses; ++k) {
     const Eigen::Isometry3d X_WB = table_pose(k);
     place_board(&world, mocap, prop, X_WB);
@@ -384,11 +391,21 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
       if (!board_in_view(Renderer::camera_model(c), world.X_WC(world.camera_id(c.name)), X_WB,
                          check, 4.0))
         continue;
-      const RenderedView v = renderer.render(world, c, true, noise_seed++);
-      if (!board_unoccluded(v, X_WB, check)) continue;
-      save(c.name, name, v.bgr);
-      any = true;
+      // an arm that stands over the board at home (a small cell) is jogged aside, its first
+      // joint turned a quarter turn either way, as an operator would
+      for (const double turn : {0.0, kPi / 2, -kPi / 2}) {
+        world.set_robot_home();
+        world.data()->qpos[first_joint] += turn;
+        mj_forward(world.model(), world.data());
+        const RenderedView v = renderer.render(world, c, true, noise_seed++);
+        if (!board_unoccluded(v, X_WB, check)) continue;
+        save(c.name, name, v.bgr);
+        any = true;
+        break;
+      }
     }
+    world.set_robot_home();
+    mj_forward(world.model(), world.data());
     if (any) out.session.table_boards.push_back({name, X_WB});
   }
 
@@ -423,9 +440,57 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
     std::mt19937_64 rng(7777);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     int accepted = 0;
+    // the arm's own parts in the camera's view (a jaw, a cup): what the truth pass sees closer
+    // than 12 cm at home, grown by 8 px; no board point may fall on them. A ChArUco board may
+    // be seen in part (its corners are identified by their markers): 15 of its 25 check points
+    // are enough, a chessboard needs all.
+    cv::Mat self_mask;
+    {
+      const RenderedView home = renderer.render(world, c, true, 0);
+      cv::Mat near = (home.depth > 0) & (home.depth < 0.12f);
+      cv::dilate(near, self_mask, cv::Mat::ones(17, 17, CV_8U));
+    }
+    // round 0 asks for the whole board, aimed at the image centre, no mask (the views a 6-DOF
+    // arm gets); round 1 (an arm that fell short) for what is said above
+    bool relaxed = false;
+    std::size_t needed = check.size();
+    auto visible = [&](const Eigen::Isometry3d& X_WC, double margin) {
+      std::vector<Eigen::Vector3d> seen;
+      for (const auto& p : check) {
+        const std::vector<Eigen::Vector3d> one{p};
+        if (!board_in_view(model, X_WC, X_WB_arm, one, margin)) continue;
+        cv::Point2d uv;
+        perception::project(model, X_WC, X_WB_arm * p, &uv);
+        if (!relaxed || !self_mask.at<uint8_t>(cvRound(uv.y), cvRound(uv.x))) seen.push_back(p);
+      }
+      return seen;
+    };
+    auto in_view = [&](const Eigen::Isometry3d& X_WC, double margin) {
+      return visible(X_WC, margin).size() >= needed;
+    };
+    // puts the arm at q, renders, keeps the view when the whole board is in it, unoccluded
+    auto take = [&](const Eigen::VectorXd& q) {
+      for (int i = 0; i < chain.dof(); ++i) world.data()->qpos[qadr[i]] = q[i];
+      mj_forward(world.model(), world.data());
+      const RenderedView v = renderer.render(world, c, true, noise_seed++);
+      const std::vector<Eigen::Vector3d> seen = visible(v.X_WC, 4.0);
+      if (seen.size() < needed || !board_unoccluded(v, X_WB_arm, seen))
+        return;
+      const std::string name = image_name("arm", accepted);
+      save(c.name, name, v.bgr);
+      // what a real rig records: its encoders' q through the URDF's FK
+      out.session.arm_poses.push_back({c.name, name, control::tip_pose(chain, q, kin)});
+      ++accepted;
+    };
+    // 1. camera poses around the board (tilted up to 35 deg, turned, 0.42-0.62 m away,
+    //    proportionally closer for a smaller board) reached by IK; a 5-DOF arm cannot also
+    //    choose the camera's roll, so there the link's position and the optical axis are asked for
+    for (int round = 0; round < 2; ++round) {
+    relaxed = round == 1;
+    needed = relaxed && board.kind == perception::BoardKind::kCharuco ? 15 : check.size();
     for (int tries = 0; accepted < options.arm_poses && tries < 40 * options.arm_poses; ++tries) {
       const double tilt = (35.0 * std::sqrt(u(rng))) * kPi / 180.0, az = 2 * kPi * u(rng);
-      const double dist = 0.42 + 0.2 * u(rng);
+      const double dist = (0.42 + 0.2 * u(rng)) * board_scale(board);
       const Eigen::Vector3d target =
           board_c + Eigen::Vector3d(0.04 * (u(rng) - 0.5), 0.04 * (u(rng) - 0.5), 0.0);
       const Eigen::Vector3d p = target + dist * Eigen::Vector3d(std::sin(tilt) * std::cos(az),
@@ -441,24 +506,43 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
       X_WC.linear() = X_WC.linear() *
                       Eigen::AngleAxisd((u(rng) - 0.5) * 90.0 * kPi / 180.0, Eigen::Vector3d::UnitZ())
                           .matrix();
+      if (relaxed) {
+        // the board's centre at a pixel of the inner image, not only at the image centre
+        const Eigen::Vector3d ray((model.size.width * (0.25 + 0.5 * u(rng)) - model.K(0, 2)) / model.K(0, 0),
+                                  (model.size.height * (0.25 + 0.5 * u(rng)) - model.K(1, 2)) / model.K(1, 1), 1.0);
+        X_WC.linear() = X_WC.linear() * Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray)
+                                            .toRotationMatrix()
+                                            .transpose();
+      }
       X_WC.translation() = p;
-      if (!board_in_view(model, X_WC, X_WB_arm, check, 8.0)) continue;
+      if (!in_view(X_WC, 8.0)) continue;
       const Eigen::Isometry3d X_BaseL = X_WBase.inverse() * X_WC * X_LC_nominal.inverse();
       control::IkOptions ik;
       ik.seed = static_cast<std::uint64_t>(tries + 1);
+      if (chain.dof() < 6) {
+        ik.mode = control::IkMode::kPositionAxis;
+        ik.axis_T = X_LC_nominal.linear().col(2);
+      }
       Eigen::VectorXd q;
       if (!control::solve_ik(chain, X_BaseL, q_home, ik, ik_data, q).ok()) continue;
-      for (int i = 0; i < chain.dof(); ++i) world.data()->qpos[qadr[i]] = q[i];
-      mj_forward(world.model(), world.data());
-      const RenderedView v = renderer.render(world, c, true, noise_seed++);
-      if (!board_in_view(model, v.X_WC, X_WB_arm, check, 4.0) ||
-          !board_unoccluded(v, X_WB_arm, check))
-        continue;
-      const std::string name = image_name("arm", accepted);
-      save(c.name, name, v.bgr);
-      // what a real rig records: its encoders' q through the URDF's FK
-      out.session.arm_poses.push_back({c.name, name, control::tip_pose(chain, q, kin)});
-      ++accepted;
+      take(q);
+    }
+    }
+    // 2. what an arm with a short reach or few joints cannot be asked for by pose: joint
+    //    configurations drawn around home, kept when the nominal mount puts the whole board in
+    //    view (from 0.3-1.2 board widths), looking down at it no more than 40 deg off its normal
+    const Eigen::VectorXd lo = chain.lower().array().max(q_home.array() - kPi).matrix();
+    const Eigen::VectorXd hi = chain.upper().array().min(q_home.array() + kPi).matrix();
+    for (int tries = 0; accepted < options.arm_poses && tries < 4000 * options.arm_poses; ++tries) {
+      Eigen::VectorXd q(chain.dof());
+      for (int i = 0; i < chain.dof(); ++i) q[i] = lo[i] + (hi[i] - lo[i]) * u(rng);
+      const Eigen::Isometry3d X_WC = X_WBase * control::tip_pose(chain, q, kin) * X_LC_nominal;
+      const Eigen::Vector3d d = board_c - X_WC.translation();
+      const double w = board.squares_x * board.square;
+      if (d.norm() < std::max(0.3 * w, 0.13) || d.norm() > 1.2 * w || X_WC.translation().z() < board_c.z() + 0.3 * w) continue;
+      if (X_WC.linear().col(2).dot(-Eigen::Vector3d::UnitZ()) < std::cos(40.0 * kPi / 180.0)) continue;
+      if (!in_view(X_WC, 12.0)) continue;
+      take(q);
     }
     world.set_robot_home();
     mj_forward(world.model(), world.data());
