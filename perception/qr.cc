@@ -107,6 +107,9 @@ double structure_score(const cv::Mat& gray, const std::array<cv::Point2f, 4>& co
   return static_cast<double>(agree) / static_cast<double>(probes.size());
 }
 
+// grey level above which a pixel may be label paper (white, under the cells' lighting)
+constexpr int kPaperGrey = 190;
+
 // Candidate label regions in full-resolution pixels, largest first.
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
   std::vector<cv::RotatedRect> out;
@@ -125,6 +128,14 @@ std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams
     cv::morphologyEx(bin, bin, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(bin, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    // and the label's paper: bright blobs (the edge map merges a label that nearly fills a
+    // small, textured face with that face's edges; its paper stands out on its own)
+    if (scale == 1.0) {
+      cv::Mat paper = g >= kPaperGrey;
+      std::vector<std::vector<cv::Point>> sheets;
+      cv::findContours(paper, sheets, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+      for (auto& c : sheets) contours.push_back(std::move(c));
+    }
     for (const auto& c : contours) {
       if (c.size() < 4) continue;
       cv::RotatedRect r = cv::minAreaRect(c);

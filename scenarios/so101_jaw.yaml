@@ -2,28 +2,28 @@
 # QR-labelled parcels, a fixed top camera and a wrist camera, four sorting areas.
 name: so101_jaw
 description: SO-101-class arm with a jaw, small parcels, top and wrist cameras, four bins
-seed: 3
+seed: 7
 cell:
   table:
     size: [0.6, 0.7]
     center: [0.15, 0]
     top_z: 0
     height: 0.75
-  # four areas and the reject bin on an arc 19 cm around the base, 30 deg apart: where the arm
-  # still reaches top-down 7.5 cm above the table (twinpick's SO-101: 10-22 cm out at that
-  # height; its base turns +-110 deg)
+  # four areas and the reject bin on an arc 19 cm around the base (50, 80 and 105 deg): where
+  # the arm still reaches top-down 7.5 cm above the table (twinpick's SO-101: 10-22 cm out at
+  # that height; its base turns +-110 deg), clear of the parcels in front of it
   bins:
-    - {id: 1, position: [0.134, 0.134, 0], size: [0.08, 0.08, 0.04]}
-    - {id: 2, position: [0.134, -0.134, 0], size: [0.08, 0.08, 0.04]}
-    - {id: 3, position: [0.049, 0.184, 0], size: [0.08, 0.08, 0.04]}
-    - {id: 4, position: [0.049, -0.184, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 1, position: [0.122, 0.146, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 2, position: [0.122, -0.146, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 3, position: [0.033, 0.187, 0], size: [0.08, 0.08, 0.04]}
+    - {id: 4, position: [0.033, -0.187, 0], size: [0.08, 0.08, 0.04]}
     - {id: 9, position: [-0.049, 0.184, 0], size: [0.08, 0.08, 0.04], reject: true}
 parcels:
-  count: 5
+  count: 3
   size:
-    x: [0.03, 0.05]
-    y: [0.03, 0.045]
-    z: [0.03, 0.03]  # one height: the top camera's monocular ranging knows it
+    x: [0.042, 0.05]  # no side shorter than the height: they lie on their bottoms
+    y: [0.042, 0.05]
+    z: [0.04, 0.04]  # one height: the top camera's monocular ranging knows it
   mass: [0.02, 0.12]
   labels:
     size: 0.02
@@ -31,9 +31,11 @@ parcels:
     tape: false
   drop:
     region:
-      x: [0.12, 0.23]
-      y: [-0.09, 0.09]
-    height: [0.01, 0.08]
+      x: [0.14, 0.22]
+      y: [-0.055, 0.055]
+    height: [0.0, 0.01]
+    tilt_max_deg: 0
+    min_gap: 0.015  # apart, as the second paper's parcels lie, with room for the jaw's fingers
 robot:
   model: so101
   tool: jaw
@@ -44,11 +46,11 @@ perception:
   fallback: ""
   mono_plane:
     camera: top
-    top_height: 0.03
-    roi_x_min: 0.08
-    roi_x_max: 0.3
-    roi_y_min: -0.11
-    roi_y_max: 0.11
+    top_height: 0.04
+    roi_x_min: 0.1
+    roi_x_max: 0.28
+    roi_y_min: -0.12
+    roi_y_max: 0.12
     min_side: 0.02
 cameras:
   - name: top
@@ -73,3 +75,8 @@ episode:
   clearance: 0.075
   label_distance: 0.10
   drop_height: 0.01
+# a regression test (ctest "scenario: so101_jaw"), held to what the stack does today on this
+# seed (README "Measured": over seeds 1-8 it sorts 0-1 of 3; the second paper's target is all)
+expect:
+  min_sorted: 1
+  max_mis_sorted: 0

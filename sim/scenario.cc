@@ -393,6 +393,7 @@ void visit(V& v, Drop& d) {
   v.field("region", d.region);
   v.field("height", d.height, closed(0.0, 2.0));
   v.field("tilt_max_deg", d.tilt_max_deg, closed(0.0, 90.0));
+  v.field("min_gap", d.min_gap, closed(0.0, 1.0));
 }
 
 template <class V>

@@ -343,7 +343,8 @@ class Builder {
     const double shape_sum = p.shapes.box + p.shapes.cylinder;
     struct Placed {
       Eigen::Vector3d c;
-      double r;
+      double r;     // bounding sphere
+      double r_xy;  // outline's circle in the table plane
     };
     std::vector<Placed> placed;
     for (int i = 0; i < p.count; ++i) {
@@ -386,6 +387,17 @@ class Builder {
       const double radius = 0.5 * ps.size.norm();
       Eigen::Vector3d c(rng.uniform(p.drop.region.x.min, p.drop.region.x.max),
                         rng.uniform(p.drop.region.y.min, p.drop.region.y.max), 0.0);
+      // spread out: drawn again until the outlines (circles about the xy diagonal) keep min_gap
+      const double r_xy = 0.5 * Eigen::Vector2d(ps.size.x(), ps.size.y()).norm();
+      auto crowded = [&](const Eigen::Vector3d& at) {
+        for (const auto& q : placed)
+          if ((at - q.c).head<2>().norm() < r_xy + q.r_xy + p.drop.min_gap) return true;
+        return false;
+      };
+      for (int tries = 0; p.drop.min_gap > 0 && tries < 500 && crowded(c); ++tries) {
+        c = Eigen::Vector3d(rng.uniform(p.drop.region.x.min, p.drop.region.x.max),
+                            rng.uniform(p.drop.region.y.min, p.drop.region.y.max), 0.0);
+      }
       const double half_height = 0.5 * (R.cwiseAbs() * ps.size).z();
       c.z() = s_.cell.table.top_z + rng.uniform(p.drop.height.min, p.drop.height.max) + half_height;
       // lift until the bounding sphere clears every parcel released before (no initial overlap)
@@ -402,7 +414,7 @@ class Builder {
           }
         }
       }
-      placed.push_back({c, radius});
+      placed.push_back({c, radius, r_xy});
       ps.X_WP_drop = Eigen::Isometry3d::Identity();
       ps.X_WP_drop.linear() = R;
       ps.X_WP_drop.translation() = c;

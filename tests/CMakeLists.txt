@@ -61,6 +61,9 @@ twinpick_test_folder(project)
 # episode's outputs (report.json, junit.xml, report.html, keyframes) stay in scenario_out/.
 file(GLOB TWINPICK_REGRESSION_SCENARIOS CONFIGURE_DEPENDS
      ${PROJECT_SOURCE_DIR}/scenarios/regression/*.yaml)
+# the second paper's cell (the SO-101 with a jaw, the top camera, four areas) is also the
+# hardware path's twin (twinpick emulate / deploy), so it stays at scenarios/so101_jaw.yaml
+list(APPEND TWINPICK_REGRESSION_SCENARIOS ${PROJECT_SOURCE_DIR}/scenarios/so101_jaw.yaml)
 foreach(file ${TWINPICK_REGRESSION_SCENARIOS})
   get_filename_component(name ${file} NAME_WE)
   add_test(NAME "scenario: ${name}"

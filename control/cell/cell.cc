@@ -1,6 +1,7 @@
 #include "control/cell/cell.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <deque>
 #include <cmath>
@@ -87,6 +88,26 @@ std::vector<int> pick_order(const perception::PerceptionResult& result, const Ce
   return order;
 }
 
+namespace {
+
+// two convex polygons in the plane (vertices in order) overlap: no separating axis among their
+// edge normals
+bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  for (const auto* poly : {&a, &b}) {
+    for (std::size_t i = 0; i < poly->size(); ++i) {
+      const Eigen::Vector2d e = (*poly)[(i + 1) % poly->size()] - (*poly)[i];
+      const Eigen::Vector2d n(-e.y(), e.x());
+      double a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300;
+      for (const auto& p : a) a0 = std::min(a0, n.dot(p)), a1 = std::max(a1, n.dot(p));
+      for (const auto& p : b) b0 = std::min(b0, n.dot(p)), b1 = std::max(b1, n.dot(p));
+      if (a1 < b0 || b1 < a0) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
 Isometry3d grasp_tool_pose(const perception::ParcelDetection& d, bool jaw, const Vector3d& x_hint_W) {
   Vector3d n = d.grasp.normal_W.normalized();
   if (n.z() < 0) n = -n;  // toward the camera, i.e. up
@@ -121,13 +142,21 @@ struct Cell::Impl {
     bool skip = false;
     bool retryable = false;  // skipped for failed grasps (not unreachable): may get another round
     std::string reason;
+    // the label read here by a grasp that then did not hold: the parcel is still there, and
+    // the next attempt need not read it again (another view may not see it)
+    std::optional<std::string> label;
   };
   // a planned pick (before it moves)
   struct PickPlan {
     Isometry3d X_WE_grasp;
     VectorXd q_pre, q_contact;
     control::JointTrajectory to_pre, approach, touch;
+    // a jaw's fingers must come straight down around the parcel: from the label view back to
+    // the pre-grasp first (empty otherwise)
+    control::JointTrajectory label_to_pre;
     bool label_view = false;  // to_pre ends where the label camera looks at the face
+    double jaw_width = 0.0;   // m the jaw closes across (the face's short or long side)
+    bool blocked = false;     // not planned because the jaw's fingers would land on a neighbour
   };
 
   Impl(CellConfig c, const control::RobotDescription& robot, const std::string& tip,
@@ -308,7 +337,7 @@ struct Cell::Impl {
   }
   Place& place_for(const Vector3d& p) {
     if (Place* pl = place_at(p)) return *pl;
-    places.push_back({p, 0, false, false, ""});
+    places.push_back({p, 0, false, false, "", std::nullopt});
     return places.back();
   }
   // the places skipped for failed grasps get another round (the table has changed, or nothing
@@ -339,8 +368,9 @@ struct Cell::Impl {
   }
 
   // plans pre-grasp, approach and lift for a detection from q_now
-  bool plan_pick(const perception::ParcelDetection& d, const VectorXd& q_now, PickPlan& plan,
-                 std::string& why) {
+  bool plan_pick(const perception::ParcelDetection& d, const std::vector<perception::ParcelDetection>& seen,
+                 const VectorXd& q_now, PickPlan& plan, std::string& why) {
+    plan.blocked = false;
     if (jaw && config.jaw_max_width > 0 && d.grasp.jaw_width > config.jaw_max_width) {
       why = "too wide for the jaw (" + mm(d.grasp.jaw_width) + " mm > " + mm(config.jaw_max_width) + " mm)";
       return false;
@@ -350,14 +380,35 @@ struct Cell::Impl {
     const Vector3d radial = Vector3d(d.grasp.p_WO.x() - config.X_WB.translation().x(),
                                      d.grasp.p_WO.y() - config.X_WB.translation().y(), 0);
     const Vector3d hint0 = radial.norm() > 1e-6 ? radial.normalized() : Vector3d::UnitX();
-    const int yaws = jaw ? 2 : 4;
+    // a jaw closes across the short side (either way round), or across the long side when it
+    // opens that wide; a placement whose fingers would land on a neighbour is not taken
+    const double short_side = d.grasp.jaw_width > 0 ? d.grasp.jaw_width : d.size.y();
+    const double long_side = d.size.x() > 0 ? d.size.x() : short_side;
+    const int yaws = 4;
     double best = std::numeric_limits<double>::infinity();
-    std::string last_why = "no IK";
+    std::string last_why = "no IK", blocked_by;
     for (int k = 0; k < yaws; ++k) {
       const double a = (jaw ? M_PI : M_PI / 2) * k;
       const Vector3d hint = Eigen::AngleAxisd(a, Vector3d::UnitZ()) * hint0;
       Isometry3d X_WE = grasp_tool_pose(d, jaw, hint);
-      if (jaw) X_WE.translation() += jaw_offset(d, X_WE);
+      double width = 0.0;
+      if (jaw) {
+        width = short_side;
+        if (k >= 2) {
+          // across the long side: y along it
+          width = long_side;
+          if (config.jaw_max_width > 0 && width > config.jaw_max_width) continue;
+          if (!config.jaw_gap_table.empty() && width + 2 * config.jaw_open_margin >= config.jaw_gap_table.back().second)
+            continue;
+          X_WE.linear() = X_WE.linear() * Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitZ()).toRotationMatrix();
+        }
+        X_WE.translation() += jaw_offset(d, X_WE, width);
+        const std::string on = jaw_fingers_hit(X_WE, width, d, seen);
+        if (!on.empty()) {
+          blocked_by = on;
+          continue;
+        }
+      }
       Isometry3d X_WE_pre = X_WE;
       X_WE_pre.translation() -= X_WE.linear().col(2) * config.approach_distance;
       VectorXd q_pre;
@@ -367,7 +418,13 @@ struct Cell::Impl {
         best = cost;
         plan.X_WE_grasp = X_WE;
         plan.q_pre = q_pre;
+        plan.jaw_width = width;
       }
+    }
+    if (!std::isfinite(best) && !blocked_by.empty()) {
+      why = "the jaw's fingers would land on the parcel at " + blocked_by;
+      plan.blocked = true;
+      return false;
     }
     if (!std::isfinite(best)) {
       const Vector3d& nn = d.grasp.normal_W;
@@ -403,6 +460,11 @@ struct Cell::Impl {
     // the grasp, no touch)
     Isometry3d X_WE_standoff = plan.X_WE_grasp;
     if (!jaw) X_WE_standoff.translation() -= plan.X_WE_grasp.linear().col(2) * config.standoff;
+    plan.label_to_pre = control::JointTrajectory();
+    if (jaw && plan.label_view) {
+      plan.label_to_pre = control::plan_joint_move(q_start, plan.q_pre, limits);
+      q_start = plan.q_pre;
+    }
     const control::CartesianResult down = planner->line(q_start, X_BW * X_WE_standoff, limits, cart);
     if (!down.ok()) {
       why = "approach: " + down.message;
@@ -434,9 +496,8 @@ struct Cell::Impl {
 
   // the jaw command that opens it to the detection's width plus the margins (fully open when
   // the table does not say, or the width is beyond it)
-  control::ToolCommand jaw_open_for(const perception::ParcelDetection& d) const {
+  control::ToolCommand jaw_open_for(double width) const {
     const auto& table = config.jaw_gap_table;
-    const double width = d.grasp.jaw_width > 0 ? d.grasp.jaw_width : d.size.y();
     const double gap = width + 2 * config.jaw_open_margin;
     if (table.size() < 2 || width <= 0 || gap >= table.back().second) return control::ToolCommand::hold(false);
     control::ToolCommand c = control::ToolCommand::hold(false);
@@ -455,12 +516,44 @@ struct Cell::Impl {
   // a jaw grasp's tool point from the face centre O (in W): down the parcel's side, halfway
   // or as far as the fingertips may go above the table, and across so that the fixed pad
   // stands jaw_side_gap off the face's side (the moving jaw pushes the parcel against it)
-  Vector3d jaw_offset(const perception::ParcelDetection& d, const Isometry3d& X_WE) const {
+  Vector3d jaw_offset(const perception::ParcelDetection& d, const Isometry3d& X_WE, double width) const {
     const Vector3d z = X_WE.linear().col(2), y = X_WE.linear().col(1);
     const double height = std::max(0.0, d.grasp.p_WO.z() - config.table_z);
     const double depth = std::min(height / 2, height - config.jaw_reach - config.jaw_tip_clearance);
-    const double half_width = d.grasp.jaw_width > 0 ? d.grasp.jaw_width / 2 : 0.5 * d.size.y();
-    return z * depth + y * (config.jaw_fixed_pad - half_width - config.jaw_side_gap);
+    return z * depth + y * (config.jaw_fixed_pad - width / 2 - config.jaw_side_gap);
+  }
+
+  // where the jaw's two fingers come down around a grasp at X_WE opened for `width`: the fixed
+  // one behind -jaw_fixed_pad, the moving one past the open gap, each jaw_finger_width wide
+  // along x and jaw_finger_thickness thick, with 3 mm to spare. Returns the position of the first
+  // other detection whose face they would land on (its top above the fingertips), or "".
+  std::string jaw_fingers_hit(const Isometry3d& X_WE, double width, const perception::ParcelDetection& self,
+                              const std::vector<perception::ParcelDetection>& seen) const {
+    const double margin = 0.003;
+    const double gap = std::min(width + 2 * config.jaw_open_margin,
+                                config.jaw_gap_table.empty() ? width + 2 * config.jaw_open_margin
+                                                             : config.jaw_gap_table.back().second);
+    const double tip_z = (X_WE * Vector3d(0, 0, config.jaw_reach)).z();
+    const double y_fixed = -config.jaw_fixed_pad, y_moving = -config.jaw_fixed_pad + gap;
+    const std::array<std::pair<double, double>, 2> fingers = {
+        std::make_pair(y_fixed - config.jaw_finger_thickness - margin, y_fixed),
+        std::make_pair(y_moving, y_moving + config.jaw_finger_thickness + margin)};
+    const double half_x = config.jaw_finger_width / 2 + margin;
+    for (const auto& o : seen) {
+      if ((o.grasp.p_WO - self.grasp.p_WO).norm() < config.same_place) continue;
+      if (o.grasp.p_WO.z() < tip_z) continue;  // the fingers pass above it
+      std::vector<Eigen::Vector2d> poly;
+      for (const auto& c : o.corners_W) poly.push_back(c.head<2>());
+      if (poly.size() < 3) continue;
+      for (const auto& [y0, y1] : fingers) {
+        std::vector<Eigen::Vector2d> box;
+        for (const auto& [sx, sy] : {std::make_pair(-half_x, y0), std::make_pair(half_x, y0),
+                                     std::make_pair(half_x, y1), std::make_pair(-half_x, y1)})
+          box.push_back((X_WE * Vector3d(sx, sy, 0)).head<2>());
+        if (convex_overlap(box, poly)) return where(o.grasp.p_WO);
+      }
+    }
+    return "";
   }
 
   // the force (N) the arm pushes with along the tool's approach axis, from a change in the
@@ -660,6 +753,7 @@ struct Cell::Impl {
       }
       const double perception_s = now() - cycle_start;
       if (faulted) break;
+
       const std::vector<int> order = pick_order(seen, config);
       if (order.empty()) {
         if (observer) observer->on_perception(input, seen, -1);
@@ -687,13 +781,14 @@ struct Cell::Impl {
         Place* pl = place_at(d.grasp.p_WO);
         if (pl && pl->skip) continue;
         std::string why;
-        if (plan_pick(d, q_now, plan, why)) {
+        if (plan_pick(d, seen.parcels, q_now, plan, why)) {
           chosen = i;
           break;
         }
         Place& skipped = place_for(d.grasp.p_WO);
         skipped.skip = true;
-        skipped.retryable = false;
+        // hemmed in by its neighbours: once they are gone it may be taken
+        skipped.retryable = plan.blocked;
         skipped.reason = why;
         PickRecord rec;
         rec.pick = pick;
@@ -744,7 +839,7 @@ struct Cell::Impl {
       };
 
       // a jaw opens only as wide as this parcel needs
-      const control::ToolCommand open = jaw ? jaw_open_for(target) : off;
+      const control::ToolCommand open = jaw ? jaw_open_for(plan.jaw_width) : off;
       timed("approach", [&] { play(plan.to_pre, open, 0.0); }, plan.label_view ? "to the label view" : "to the pre-grasp");
       if (faulted) break;
       rec.label = target.label;
@@ -752,6 +847,14 @@ struct Cell::Impl {
         const double t_label = now();
         rec.label = read_label(target, pick);
         rec.perception_s += now() - t_label;
+      }
+      // not read this time (another view, another light): what a failed grasp here read before
+      if (!rec.label) {
+        const Place* here = place_at(target.grasp.p_WO);
+        if (here && here->label) {
+          rec.label = here->label;
+          event("read_label", now(), pick, "remembered from the last attempt here: " + *rec.label);
+        }
       }
       const BinPlace* bin = bin_for(rec.label);
       if (!bin) {
@@ -769,6 +872,10 @@ struct Cell::Impl {
         continue;
       }
       rec.bin = bin->id;
+      if (!plan.label_to_pre.empty()) {
+        timed("approach", [&] { play(plan.label_to_pre, open, 0.0); }, "to the pre-grasp");
+        if (faulted) break;
+      }
       const control::ToolCommand on = control::ToolCommand::hold(true);
       timed("grasp", [&] {
         // the approach ends at rest; let the servos settle so their effort is a clean baseline
@@ -832,6 +939,10 @@ struct Cell::Impl {
       if (!held || !arm.tool_state().holding()) {
         Place& failed = place_for(target.grasp.p_WO);
         ++failed.failures;
+        // a parcel lost while lifting may have fallen anywhere: its label stays with it only
+        // if it never left
+        if (!held && rec.label) failed.label = rec.label;
+        if (held) failed.label.reset();
         rec.outcome = "grasp_failed";
         rec.reason = held ? "lost the parcel while lifting" : "the tool reported no hold";
         if (failed.failures % config.max_attempts_per_parcel == 0) {

@@ -75,6 +75,11 @@ struct CellConfig {
   // on the neighbours). Empty: fully open.
   std::vector<std::pair<double, double>> jaw_gap_table;  // (q rad, gap m)
   double jaw_open_margin = 0.008;
+  // the fingers' footprint (m): width along E's x, thickness along y (pad and finger); a jaw
+  // placement whose fingers would come down on a neighbouring face is not taken (the cell
+  // tries the other side, then across the long side, then another parcel)
+  double jaw_finger_width = 0.024;
+  double jaw_finger_thickness = 0.012;
 
   // motion
   double velocity_scale = 0.8;      // of the URDF joint velocity limits

@@ -8,6 +8,10 @@
 #include <iterator>
 #include <string>
 
+#include <chrono>
+#include <regex>
+#include <thread>
+
 #include "tests/support/temp_dir.h"
 
 namespace {
@@ -33,7 +37,7 @@ Run twinpick(const std::string& args) {
 
 TEST_CASE("every subcommand has --help", "[cli]") {
   for (const char* sub : {"", "render", "scenario", "calibrate", "perceive", "experiment", "experiment motion-stereo",
-                          "run", "sweep", "merge"}) {
+                          "run", "sweep", "merge", "emulate", "calibrate-servos", "deploy"}) {
     const Run r = twinpick(std::string(sub) + " --help");
     INFO(sub << ": " << r.output);
     CHECK(r.code == 0);
@@ -154,6 +158,77 @@ TEST_CASE("run: a failed expect: check exits 3 and the report is still written",
   // with the check it meets, the same episode passes
   std::ofstream(path) << "name: empty\nparcels: {count: 0}\nexpect: {stop_reason: table_clear}\n";
   CHECK(twinpick("run " + path + " --out " + out + " --quiet").code == 0);
+}
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+void write(const std::filesystem::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+TEST_CASE("deploy: a config that cannot work exits 2 naming the file and the key", "[cli]") {
+  twinpick::testing::TempDir dir("cli_deploy");
+  const std::string scenario = std::string(TWINPICK_SOURCE_DIR) + "/scenarios/so101_jaw.yaml";
+  const auto file = dir.path() / "deploy.yaml";
+  write(file, "scenario: " + scenario + "\ncalibration: cal.yaml\nservos: {calibration: s.yaml, port: /dev/null}\n"
+              "cameras: {top: 0}\nspeed: 3\n");
+  Run r = twinpick("deploy " + file.string());
+  CHECK(r.code == 2);
+  CHECK(r.output.find("deploy.yaml: speed: unknown key") != std::string::npos);
+  write(file, "scenario: " + scenario + "\ncalibration: cal.yaml\ncameras: {top: 0}\n");
+  r = twinpick("deploy " + file.string());
+  CHECK(r.code == 2);
+  CHECK(r.output.find("servos: missing") != std::string::npos);
+  r = twinpick("deploy " + (dir.path() / "nothing.yaml").string());
+  CHECK(r.code == 2);
+  CHECK(r.output.find("nothing.yaml: cannot read the deploy file") != std::string::npos);
+}
+
+TEST_CASE("deploy drives the twin through its pty and its MJPEG camera streams", "[cli][hil]") {
+  namespace fs = std::filesystem;
+  twinpick::testing::TempDir dir("cli_deploy");
+  const fs::path d = dir.path();
+  const std::string scenario = std::string(TWINPICK_SOURCE_DIR) + "/scenarios/so101_jaw.yaml";
+  REQUIRE(twinpick("calibrate " + scenario + " --out " + (d / "cal").string()).code == 0);
+  // the twin: servos on a pty, cameras on a free port, for at most 120 s
+  const std::string bin = std::string(TWINPICK_BINARY_DIR) + "/apps/twinpick/twinpick";
+  const std::string emu = bin + " emulate " + scenario + " --protocol feetech --calibration-out " +
+                          (d / "servos.yaml").string() + " --link " + (d / "tty").string() +
+                          " --mjpeg 0 --duration 120 > " + (d / "emulate.log").string() + " 2>&1 & echo $!";
+  FILE* p = popen(emu.c_str(), "r");
+  REQUIRE(p != nullptr);
+  char pid[32] = {0};
+  REQUIRE(fgets(pid, sizeof pid, p) != nullptr);
+  pclose(p);
+  std::smatch m;
+  std::string log;
+  const std::regex url("camera top: http://127\\.0\\.0\\.1:([0-9]+)/top\\.mjpg");
+  for (int i = 0; i < 600 && !std::regex_search(log, m, url); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    log = slurp(d / "emulate.log");
+  }
+  INFO(log);
+  REQUIRE(std::regex_search(log, m, url));
+  const std::string port = m[1];
+  write(d / "deploy.yaml", "scenario: " + scenario + "\ncalibration: cal/calibration.yaml\n"
+                           "servos: {calibration: servos.yaml, port: " + (d / "tty").string() + "}\n"
+                           "cameras:\n  top: http://127.0.0.1:" + port + "/top.mjpg\n"
+                           "  wrist: http://127.0.0.1:" + port + "/wrist.mjpg\n"
+                           "out: out\ntime_budget: 20\n");
+  const Run r = twinpick("deploy " + (d / "deploy.yaml").string() + " -q");
+  std::system(("kill -INT " + std::string(pid) + " 2>/dev/null; sleep 1").c_str());
+  INFO(r.output);
+  CHECK(r.code == 0);
+  const std::string report = slurp(d / "out" / "deploy.json");
+  REQUIRE(!report.empty());
+  // it saw the parcels through the stream and moved the arm to them over the bus
+  CHECK(std::regex_search(report, std::regex("\"perception_calls\": [1-9]")));
+  CHECK(report.find("\"kind\": \"grasp\"") != std::string::npos);
+  // and the emulator saw goals, none beyond the calibrated limits
+  const std::string emulated = slurp(d / "emulate.log");
+  INFO(emulated);
+  CHECK(std::regex_search(emulated, std::regex("[1-9][0-9]* goals written \\(0 outside the calibrated range\\)")));
 }
 
 }  // namespace

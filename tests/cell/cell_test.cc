@@ -301,6 +301,57 @@ TEST_CASE("cell: a jaw grasp straddles the parcel's side, opened only as wide as
   CHECK(jaw_on_approach == Approx(1.2 * (0.056 - 0.001) / 0.077).margin(1e-3));
 }
 
+TEST_CASE("cell: a jaw does not come down on a neighbour: another side, or another parcel", "[cell]") {
+  CellConfig cfg = config();
+  cfg.jaw_fixed_pad = 0.02;
+  cfg.jaw_reach = 0.023;
+  cfg.jaw_gap_table = {{0.0, 0.001}, {1.2, 0.078}};
+  cfg.min_face = 0.0;
+  control::IdealArm::Options opt;
+  opt.tool = control::ToolKind::kJaw;
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  SECTION("neighbours beside both long sides: it closes across the long side") {
+    // the target 6 x 4 cm; neighbours 1 cm beside its long sides (y), where fingers closing
+    // across the short side would land; nothing beyond its short sides (x)
+    ScriptedPipeline pipeline([](int call) {
+      if (call > 0) return std::vector<perception::ParcelDetection>{};
+      // (the target 2 cm higher than its neighbours, so that it is the one picked first)
+      return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.12, 0.06, 0.04),
+                                                      face(0.6, 0.1 + 0.05, 0.1, 0.06, 0.04),
+                                                      face(0.6, 0.1 - 0.05, 0.1, 0.06, 0.04)};
+    });
+    Eigen::Isometry3d X_WE = Eigen::Isometry3d::Identity();
+    bool seen = false;
+    const Run r = run_cell(cfg, pipeline, opt, [&](control::IdealArm& arm, const CellEvent& e) {
+      if (e.kind == "grasp" && !seen) {
+        X_WE = cfg.X_WB * control::tip_pose(chain, arm.read().q, kin) * cfg.X_TE;
+        seen = true;
+      }
+    });
+    REQUIRE(seen);
+    CHECK(std::abs(X_WE.linear().col(1).x()) == Approx(1.0).margin(1e-3));  // closing along x
+    CHECK(std::abs(X_WE.translation().y() - 0.1) < 1e-3);
+  }
+  SECTION("hemmed in on every side: skipped with the reason, for now") {
+    ScriptedPipeline pipeline([](int call) {
+      if (call > 0) return std::vector<perception::ParcelDetection>{};
+      std::vector<perception::ParcelDetection> v{face(0.6, 0.1, 0.12, 0.06, 0.04)};
+      for (const auto& [dx, dy] : {std::make_pair(0.0, 0.05), std::make_pair(0.0, -0.05),
+                                   std::make_pair(0.07, 0.0), std::make_pair(-0.07, 0.0)})
+        v.push_back(face(0.6 + dx, 0.1 + dy, 0.1, 0.06, 0.04));
+      return v;
+    });
+    const Run r = run_cell(cfg, pipeline, opt);
+    bool skipped = false;
+    for (const auto& p : r.result.picks)
+      if (std::abs(p.p_W_target.x() - 0.6) < 1e-6 && std::abs(p.p_W_target.y() - 0.1) < 1e-6 &&
+          p.reason.find("fingers would land") != std::string::npos)
+        skipped = true;
+    CHECK(skipped);
+  }
+}
+
 TEST_CASE("cell: a configuration that cannot work is refused, naming the field", "[cell]") {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;

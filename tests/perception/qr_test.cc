@@ -128,6 +128,46 @@ TEST_CASE("qr: labels from 4 to 16 px per module are read", "[qr]") {
   }
 }
 
+TEST_CASE("qr: a label that nearly fills a small, textured face is read", "[qr]") {
+  // a 2 cm label on a 3 cm face (the SO-101 cell's): the cardboard's grain lights the edge map
+  // all over the face and the box's side, one blob that is no label; its paper still stands out
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  const double size = 4.0 / px_per_m * 25.0;
+  QrParams params;
+  params.label_size = size;
+  const View v = draw("BIN:2;ID:P0011", size, label_pose(0.4, 0.0), 4);
+  cv::Mat img(v.frame.bgr.size(), CV_8UC3, cv::Scalar(150, 150, 150));  // the table
+  cv::Point2d c(0, 0);
+  for (const auto& p : v.symbol_px) c += p / 4.0;
+  std::vector<cv::Point> face;
+  for (const auto& p : v.symbol_px) {
+    const cv::Point2d q = c + 1.45 * (p - c);
+    face.emplace_back(cvRound(q.x), cvRound(q.y));
+  }
+  cv::Mat grain(img.size(), CV_8UC3);
+  cv::theRNG().state = 12345;
+  cv::randn(grain, cv::Scalar(70, 110, 150), cv::Scalar(30, 30, 30));
+  cv::Mat face_mask(img.size(), CV_8UC1, cv::Scalar(0));
+  cv::fillConvexPoly(face_mask, face, cv::Scalar(255));
+  grain.copyTo(img, face_mask);
+  // and the box's side and shadow beside it, as grainy: one long blob with the face in the
+  // edge map, too elongated to be a label
+  const cv::Rect side(cvRound(c.x) + 40, cvRound(c.y) - 30, 260, 60);
+  grain(side).copyTo(img(side));
+  img(side) -= cv::Scalar(40, 50, 60);
+  // the label's paper and modules (grey pixels of the drawn view) on top
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b b = v.frame.bgr.at<cv::Vec3b>(y, x);
+      if (b[0] == b[1] && b[1] == b[2] && b != cv::Vec3b(80, 120, 160)) img.at<cv::Vec3b>(y, x) = b;
+    }
+  Frame f = v.frame;
+  f.bgr = img;
+  const auto labels = read_labels(f, params);
+  REQUIRE(labels.size() == 1);
+  CHECK(labels[0].payload == "BIN:2;ID:P0011");
+}
+
 TEST_CASE("qr: payloads outside the regex and damaged symbols are not reported", "[qr]") {
   QrParams params;
   params.payload_regex = "BIN:[0-9]+;ID:P[0-9]{4}";

@@ -37,6 +37,29 @@ TEST_CASE("the same scenario builds the same scene, another seed another", "[sce
   CHECK(s1.mjcf != s3.mjcf);
 }
 
+TEST_CASE("parcels.drop.min_gap releases the parcels apart when the region has room", "[scene]") {
+  Scenario sc = small_scenario(6, 3);
+  sc.parcels.drop.region.x = {0.3, 0.9};
+  sc.parcels.drop.region.y = {-0.4, 0.4};
+  auto min_gap_of = [](const SceneSpec& spec) {
+    double gap = 1e9;
+    for (const auto& a : spec.parcels)
+      for (const auto& b : spec.parcels) {
+        if (a.index >= b.index) continue;
+        const double d = (a.X_WP_drop.translation() - b.X_WP_drop.translation()).head<2>().norm();
+        const double ra = 0.5 * Eigen::Vector2d(a.size.x(), a.size.y()).norm();
+        const double rb = 0.5 * Eigen::Vector2d(b.size.x(), b.size.y()).norm();
+        gap = std::min(gap, d - ra - rb);
+      }
+    return gap;
+  };
+  sc.parcels.drop.min_gap = 0.05;
+  CHECK(min_gap_of(build_scene(sc)) >= 0.05);
+  // without it, the same seed puts some closer (the check above is not vacuous)
+  sc.parcels.drop.min_gap = 0.0;
+  CHECK(min_gap_of(build_scene(sc)) < 0.05);
+}
+
 TEST_CASE("parcels carry labels naming non-reject bins, ids P0001..", "[scene]") {
   const SceneSpec spec = build_scene(small_scenario(10, 2));
   REQUIRE(spec.parcels.size() == 10);

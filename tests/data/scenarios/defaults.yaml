@@ -55,6 +55,7 @@ parcels:
       y: [-0.32, 0.32]
     height: [0.02, 0.3]
     tilt_max_deg: 20
+    min_gap: 0
   settle:
     max_time: 6
     linear_tol: 0.005

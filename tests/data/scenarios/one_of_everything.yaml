@@ -47,6 +47,7 @@ parcels:
       y: [-0.2, 0.25]
     height: [0.0, 0.1]
     tilt_max_deg: 45
+    min_gap: 0.01
   settle:
     max_time: 3.5
     linear_tol: 0.01
