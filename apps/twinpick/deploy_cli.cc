@@ -47,8 +47,8 @@ struct DeployConfig {
   std::string servo_calibration;
   std::string port;
   int baud = 1000000;
-  double period = 0.01;    // s, control period on the bus
-  double max_velocity = 1.0;  // rad/s goal step limit
+  double period = 0.01;                        // s, control period on the bus
+  double max_velocity = 1.0;                   // rad/s goal step limit
   std::map<std::string, std::string> cameras;  // name -> source
   double camera_timeout = 2.0;
   std::string out = "out/deploy";
@@ -68,9 +68,12 @@ DeployConfig load_deploy(const std::string& path) {
   } catch (const YAML::Exception& e) {
     throw std::invalid_argument(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
-  if (!root.IsMap()) bad(path, "(top)", "expected a mapping of scenario, calibration, servos, cameras");
+  if (!root.IsMap())
+    bad(path, "(top)", "expected a mapping of scenario, calibration, servos, cameras");
   const fs::path dir = fs::path(path).parent_path();
-  auto rel = [&](const std::string& p) { return fs::path(p).is_absolute() || p.empty() ? p : (dir / p).string(); };
+  auto rel = [&](const std::string& p) {
+    return fs::path(p).is_absolute() || p.empty() ? p : (dir / p).string();
+  };
   auto str = [&](const YAML::Node& n, const std::string& key) {
     if (!n.IsScalar()) bad(path, key, "expected a string");
     return n.as<std::string>();
@@ -83,14 +86,19 @@ DeployConfig load_deploy(const std::string& path) {
     }
   };
   DeployConfig c;
-  const std::set<std::string> top = {"scenario", "calibration", "servos", "cameras", "out", "time_budget", "camera_timeout"};
+  const std::set<std::string> top = {"scenario", "calibration", "servos",        "cameras",
+                                     "out",      "time_budget", "camera_timeout"};
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
-    if (!top.count(key)) bad(path, key, "unknown key (expected one of scenario, calibration, servos, cameras, out, time_budget, camera_timeout)");
+    if (!top.count(key))
+      bad(path, key,
+          "unknown key (expected one of scenario, calibration, servos, cameras, out, time_budget, "
+          "camera_timeout)");
   }
   if (!root["scenario"]) bad(path, "scenario", "missing: the scenario whose cell is deployed");
   c.scenario = rel(str(root["scenario"], "scenario"));
-  if (!root["calibration"]) bad(path, "calibration", "missing: the rig calibration (twinpick calibrate)");
+  if (!root["calibration"])
+    bad(path, "calibration", "missing: the rig calibration (twinpick calibrate)");
   c.calibration = rel(str(root["calibration"], "calibration"));
   if (root["out"]) c.out = rel(str(root["out"], "out"));
   if (root["time_budget"]) c.time_budget = num(root["time_budget"], "time_budget");
@@ -100,9 +108,12 @@ DeployConfig load_deploy(const std::string& path) {
   const std::set<std::string> skeys = {"calibration", "port", "baud", "period", "max_velocity"};
   for (const auto& kv : s) {
     const std::string key = kv.first.as<std::string>();
-    if (!skeys.count(key)) bad(path, "servos." + key, "unknown key (expected calibration, port, baud, period, max_velocity)");
+    if (!skeys.count(key))
+      bad(path, "servos." + key,
+          "unknown key (expected calibration, port, baud, period, max_velocity)");
   }
-  if (!s["calibration"]) bad(path, "servos.calibration", "missing: the servo calibration (twinpick calibrate-servos)");
+  if (!s["calibration"])
+    bad(path, "servos.calibration", "missing: the servo calibration (twinpick calibrate-servos)");
   c.servo_calibration = rel(str(s["calibration"], "servos.calibration"));
   if (!s["port"]) bad(path, "servos.port", "missing: the serial device (e.g. /dev/ttyACM0)");
   c.port = str(s["port"], "servos.port");
@@ -112,7 +123,9 @@ DeployConfig load_deploy(const std::string& path) {
   if (c.period <= 0 || c.period > 0.1) bad(path, "servos.period", "must be in (0, 0.1] s");
   const YAML::Node cams = root["cameras"];
   if (!cams || !cams.IsMap() || cams.size() == 0)
-    bad(path, "cameras", "missing: camera name -> source (a V4L2 index or device, a video file, an http://.../NAME.mjpg URL)");
+    bad(path, "cameras",
+        "missing: camera name -> source (a V4L2 index or device, a video file, an "
+        "http://.../NAME.mjpg URL)");
   for (const auto& kv : cams) {
     const std::string name = kv.first.as<std::string>();
     c.cameras[name] = str(kv.second, "cameras." + name);
@@ -126,7 +139,8 @@ class DeployRig : public cell::CameraRig {
   cv::Mat capture(const std::string& camera) override {
     const auto it = cameras.find(camera);
     if (it == cameras.end())
-      throw std::runtime_error("camera '" + camera + "' has no source in the deploy file's cameras:");
+      throw std::runtime_error("camera '" + camera +
+                               "' has no source in the deploy file's cameras:");
     return it->second->capture().bgr;
   }
   std::map<std::string, std::unique_ptr<hardware::VideoCamera>> cameras;
@@ -137,7 +151,8 @@ class Log : public cell::CellObserver {
   explicit Log(bool quiet) : quiet_(quiet) {}
   void on_event(const cell::CellEvent& e) override {
     if (quiet_) return;
-    std::printf("  [%.2f s] %s%s%s\n", e.t, e.kind.c_str(), e.pick >= 0 ? (" #" + std::to_string(e.pick)).c_str() : "",
+    std::printf("  [%.2f s] %s%s%s\n", e.t, e.kind.c_str(),
+                e.pick >= 0 ? (" #" + std::to_string(e.pick)).c_str() : "",
                 e.detail.empty() ? "" : (": " + e.detail).c_str());
     std::fflush(stdout);
   }
@@ -172,7 +187,11 @@ nlohmann::json report_of(const cell::CellResult& r, const DeployConfig& c) {
   j["sorted"] = sorted;
   j["events"] = json::array();
   for (const auto& e : r.events)
-    j["events"].push_back({{"t", e.t}, {"duration", e.duration}, {"kind", e.kind}, {"pick", e.pick}, {"detail", e.detail}});
+    j["events"].push_back({{"t", e.t},
+                           {"duration", e.duration},
+                           {"kind", e.kind},
+                           {"pick", e.pick},
+                           {"detail", e.detail}});
   return j;
 }
 
@@ -197,16 +216,19 @@ int cmd_deploy(const DeployArgs& a) {
   const hardware::ServoCalibration servos = hardware::load_servo_calibration(c.servo_calibration);
 
   // the stack, as `twinpick run` builds it
-  const auto pipeline = perception::make_pipeline(scenario.perception.pipeline, scenario.perception.settings);
+  const auto pipeline =
+      perception::make_pipeline(scenario.perception.pipeline, scenario.perception.settings);
   std::unique_ptr<perception::Pipeline> fallback;
   if (!scenario.perception.fallback.empty())
-    fallback = perception::make_pipeline(scenario.perception.fallback, scenario.perception.settings);
+    fallback =
+        perception::make_pipeline(scenario.perception.fallback, scenario.perception.settings);
   std::string label_camera;
   for (const sim::Camera& cam : scenario.cameras)
     if (cam.kind == sim::CameraKind::kWrist && label_camera.empty()) label_camera = cam.name;
   const perception::QrPipeline qr(sim::label_reader(scenario, label_camera));
   cell::CellConfig cc = sim::cell_config(scenario, world);
-  cc.label_camera = calibration.camera(label_camera) && c.cameras.count(label_camera) ? label_camera : "";
+  cc.label_camera =
+      calibration.camera(label_camera) && c.cameras.count(label_camera) ? label_camera : "";
   // real time has passed already for a real perception; the loop runs at the bus's rate
   cc.perception_latency = 0.0;
   cc.planning_latency = 0.0;
@@ -224,9 +246,12 @@ int cmd_deploy(const DeployArgs& a) {
   for (const std::string& name : needed) {
     const auto src = c.cameras.find(name);
     if (src == c.cameras.end())
-      throw std::invalid_argument(a.config + ": cameras: no source for camera '" + name + "', which the pipeline reads");
+      throw std::invalid_argument(a.config + ": cameras: no source for camera '" + name +
+                                  "', which the pipeline reads");
     const perception::CalibratedCamera* cal = calibration.camera(name);
-    if (!cal) throw std::invalid_argument(c.calibration + ": no camera '" + name + "' (calibrate it: twinpick calibrate)");
+    if (!cal)
+      throw std::invalid_argument(c.calibration + ": no camera '" + name +
+                                  "' (calibrate it: twinpick calibrate)");
     perception::CameraInfo info;
     info.name = name;
     info.model = cal->model;
@@ -244,8 +269,8 @@ int cmd_deploy(const DeployArgs& a) {
   if (fallback) cell.set_fallback(fallback.get());
   Log log(a.quiet);
   cell.set_observer(&log);
-  std::printf("twinpick deploy: %s (%s) on %s, cameras %zu, pipeline %s\n", scenario.name.c_str(), rs.model.c_str(),
-              c.port.c_str(), rig.cameras.size(), pipeline->name().c_str());
+  std::printf("twinpick deploy: %s (%s) on %s, cameras %zu, pipeline %s\n", scenario.name.c_str(),
+              rs.model.c_str(), c.port.c_str(), rig.cameras.size(), pipeline->name().c_str());
   std::fflush(stdout);
   const cell::CellResult r = cell.run();
   if (arm.status().state == control::DriverState::kEnabled) arm.disable();
@@ -254,9 +279,10 @@ int cmd_deploy(const DeployArgs& a) {
   fs::create_directories(c.out);
   const nlohmann::json j = report_of(r, c);
   sim::write_file_atomic((fs::path(c.out) / "deploy.json").string(), j.dump(2) + "\n");
-  std::printf("twinpick deploy: stopped: %s%s; %d sorted of %zu attempts in %.1f s; report %s\n", r.stop_reason.c_str(),
-              r.message.empty() ? "" : (" (" + r.message + ")").c_str(), j["sorted"].get<int>(), r.picks.size(),
-              r.duration, (fs::path(c.out) / "deploy.json").string().c_str());
+  std::printf("twinpick deploy: stopped: %s%s; %d sorted of %zu attempts in %.1f s; report %s\n",
+              r.stop_reason.c_str(), r.message.empty() ? "" : (" (" + r.message + ")").c_str(),
+              j["sorted"].get<int>(), r.picks.size(), r.duration,
+              (fs::path(c.out) / "deploy.json").string().c_str());
   return r.stop_reason == "driver_fault" ? kExitRuntime : 0;
 }
 
@@ -271,7 +297,9 @@ void add_deploy_command(CLI::App& app) {
   d->add_option("config", a->config, "Deploy YAML (docs/deploy.md)")->required();
   d->add_option("--out", a->out, "Output directory (overrides the file's out:)");
   d->add_flag("-q,--quiet", a->quiet, "Only the first and last lines");
-  d->callback([a] { finish<hardware::CalibrationError, std::invalid_argument>([&] { return cmd_deploy(*a); }); });
+  d->callback([a] {
+    finish<hardware::CalibrationError, std::invalid_argument>([&] { return cmd_deploy(*a); });
+  });
 }
 
 }  // namespace twinpick::apps
