@@ -31,8 +31,8 @@ parcels:
     tape: false
   drop:
     region:
-      x: [0.14, 0.22]
-      y: [-0.055, 0.055]
+      x: [0.12, 0.22]
+      y: [-0.06, 0.06]
     height: [0.0, 0.01]
     tilt_max_deg: 0
     min_gap: 0.015  # apart, as the second paper's parcels lie, with room for the jaw's fingers
