@@ -11,13 +11,14 @@ cell:
     height: 0.75
   # four areas and the reject bin on an arc 19 cm around the base (50, 80 and 105 deg): where
   # the arm still reaches top-down 7.5 cm above the table (twinpick's SO-101: 10-22 cm out at
-  # that height; its base turns +-110 deg), clear of the parcels in front of it
+  # that height; its base turns +-110 deg), clear of the parcels in front of it; shallow trays
+  # (2.5 cm walls), so that the transfers, 7.5 cm up, carry a parcel clear of those sorted
   bins:
-    - {id: 1, position: [0.122, 0.146, 0], size: [0.08, 0.08, 0.04]}
-    - {id: 2, position: [0.122, -0.146, 0], size: [0.08, 0.08, 0.04]}
-    - {id: 3, position: [0.033, 0.187, 0], size: [0.08, 0.08, 0.04]}
-    - {id: 4, position: [0.033, -0.187, 0], size: [0.08, 0.08, 0.04]}
-    - {id: 9, position: [-0.049, 0.184, 0], size: [0.08, 0.08, 0.04], reject: true}
+    - {id: 1, position: [0.122, 0.146, 0], size: [0.09, 0.09, 0.025]}
+    - {id: 2, position: [0.122, -0.146, 0], size: [0.09, 0.09, 0.025]}
+    - {id: 3, position: [0.033, 0.187, 0], size: [0.09, 0.09, 0.025]}
+    - {id: 4, position: [0.033, -0.187, 0], size: [0.09, 0.09, 0.025]}
+    - {id: 9, position: [-0.049, 0.184, 0], size: [0.09, 0.09, 0.025], reject: true}
 parcels:
   count: 3
   size:
@@ -76,7 +77,7 @@ episode:
   label_distance: 0.10
   drop_height: 0.01
 # a regression test (ctest "scenario: so101_jaw"), held to what the stack does today on this
-# seed (README "Measured": over seeds 1-8 it sorts 0-1 of 3; the second paper's target is all)
+# seed (README "Measured": over seeds 1-8 it sorts 0-3 of 3; the second paper's target is all)
 expect:
-  min_sorted: 1
+  min_sorted: 2
   max_mis_sorted: 0

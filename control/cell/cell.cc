@@ -145,6 +145,9 @@ struct Cell::Impl {
     // the label read here by a grasp that then did not hold: the parcel is still there, and
     // the next attempt need not read it again (another view may not see it)
     std::optional<std::string> label;
+    // rounds this place was given back while hemmed in by its neighbours (a jaw's fingers
+    // would land on them): it only gets a round when another parcel was sorted, or twice
+    int blocked_rounds = 0;
   };
   // a planned pick (before it moves)
   struct PickPlan {
@@ -337,18 +340,20 @@ struct Cell::Impl {
   }
   Place& place_for(const Vector3d& p) {
     if (Place* pl = place_at(p)) return *pl;
-    places.push_back({p, 0, false, false, "", std::nullopt});
+    places.push_back({p, 0, false, false, "", std::nullopt, 0});
     return places.back();
   }
   // the places skipped for failed grasps get another round (the table has changed, or nothing
   // else is left), within 2 x max_attempts_per_parcel failures in all; true if any did
-  bool another_round() {
+  // `sorted`: a parcel was just sorted (the table changed); otherwise nothing else is left
+  bool another_round(bool sorted) {
     bool any = false;
     for (Place& p : places) {
-      if (p.skip && p.retryable && p.failures < 2 * config.max_attempts_per_parcel) {
-        p.skip = false;
-        any = true;
-      }
+      if (!p.skip || !p.retryable || p.failures >= 2 * config.max_attempts_per_parcel) continue;
+      if (p.blocked_rounds > 0 && !sorted && p.blocked_rounds >= 2) continue;
+      if (p.blocked_rounds > 0 && sorted) p.blocked_rounds = 1;
+      p.skip = false;
+      any = true;
     }
     return any;
   }
@@ -789,6 +794,7 @@ struct Cell::Impl {
         skipped.skip = true;
         // hemmed in by its neighbours: once they are gone it may be taken
         skipped.retryable = plan.blocked;
+        if (plan.blocked) ++skipped.blocked_rounds;
         skipped.reason = why;
         PickRecord rec;
         rec.pick = pick;
@@ -806,7 +812,7 @@ struct Cell::Impl {
       if (observer) observer->on_perception(input, seen, chosen);
       if (chosen < 0) {
         // before giving up: the places skipped for failed grasps get their second round
-        if (another_round()) continue;
+        if (another_round(false)) continue;
         result.stop_reason = "nothing_pickable";
         result.message = "every parcel the cameras see was skipped";
         break;
@@ -1052,7 +1058,7 @@ struct Cell::Impl {
       result.picks.push_back(rec);
       if (observer) observer->on_released(result.picks.back());
       // the table changed: a parcel that would not come free may now
-      if (rec.outcome == "sorted") another_round();
+      if (rec.outcome == "sorted") another_round(true);
       ++pick;
     }
     return finish();

@@ -344,12 +344,34 @@ TEST_CASE("cell: a jaw does not come down on a neighbour: another side, or anoth
     });
     const Run r = run_cell(cfg, pipeline, opt);
     bool skipped = false;
+    // (and the place hemmed in does not come back round after round: see the next case)
     for (const auto& p : r.result.picks)
       if (std::abs(p.p_W_target.x() - 0.6) < 1e-6 && std::abs(p.p_W_target.y() - 0.1) < 1e-6 &&
           p.reason.find("fingers would land") != std::string::npos)
         skipped = true;
     CHECK(skipped);
   }
+}
+
+TEST_CASE("cell: a parcel hemmed in for good ends the episode, not an endless round of retries", "[cell]") {
+  CellConfig cfg = config();
+  cfg.jaw_fixed_pad = 0.02;
+  cfg.jaw_reach = 0.023;
+  cfg.jaw_gap_table = {{0.0, 0.001}, {1.2, 0.078}};
+  cfg.min_face = 0.0;
+  control::IdealArm::Options opt;
+  opt.tool = control::ToolKind::kJaw;
+  // the target, walled in by four faces too high to be parcels (never picked, always in the way)
+  ScriptedPipeline pipeline([](int) {
+    std::vector<perception::ParcelDetection> v{face(0.6, 0.1, 0.12, 0.06, 0.04)};
+    for (const auto& [dx, dy] : {std::make_pair(0.0, 0.05), std::make_pair(0.0, -0.05),
+                                 std::make_pair(0.07, 0.0), std::make_pair(-0.07, 0.0)})
+      v.push_back(face(0.6 + dx, 0.1 + dy, 0.6, 0.06, 0.04));
+    return v;
+  });
+  const Run r = run_cell(cfg, pipeline, opt);
+  CHECK(r.result.stop_reason == "nothing_pickable");
+  CHECK(r.perceptions <= 3);
 }
 
 TEST_CASE("cell: a configuration that cannot work is refused, naming the field", "[cell]") {
