@@ -343,7 +343,10 @@ control::JointState ServoBusArm::on_read(control::ToolState& tool) {
     tool.jaw_position = q_[k];
     const bool still = std::abs(qd_[k]) < options_.grip_still;
     const bool short_of_closed = std::abs(q_[k] - g.closed) > options_.grip_margin;
-    tool.gripping = jaw_closing_ && still && short_of_closed && std::abs(load_[k]) >= g.grip_load;
+    // judged once the (velocity-limited) goal has reached closed: before that a jaw that has
+    // not started to move, its load rising with the goal, looks like one stopped on an object
+    const bool goal_closed = std::abs(jaw_goal_ - g.clamp(g.closed)) < 1e-3;
+    tool.gripping = jaw_closing_ && goal_closed && still && short_of_closed && std::abs(load_[k]) >= g.grip_load;
   }
   return s;
 }

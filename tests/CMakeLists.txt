@@ -42,8 +42,10 @@ function(twinpick_test_folder folder)
                        PROPERTIES LABELS slow ${twinpick_test_properties})
   catch_discover_tests(${exe} TEST_SPEC "[scenario]"
                        PROPERTIES LABELS scenario ${twinpick_test_properties})
+  # (alone: the twin's physics follows wall time, and a starved emulator lags its servos'
+  # goals until the driver's following-error check faults)
   catch_discover_tests(${exe} TEST_SPEC "[hil]"
-                       PROPERTIES LABELS hil ${twinpick_test_properties})
+                       PROPERTIES LABELS hil RUN_SERIAL TRUE ${twinpick_test_properties})
 endfunction()
 
 twinpick_test_folder(perception twinpick_perception)

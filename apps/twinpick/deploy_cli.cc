@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +16,7 @@
 
 #include "apps/twinpick/exit_codes.h"
 #include "control/cell/cell.h"
+#include "control/chain.h"
 #include "control/control_loop.h"
 #include "control/robot_description.h"
 #include "hardware/servo_bus_arm.h"
@@ -48,7 +50,9 @@ struct DeployConfig {
   std::string port;
   int baud = 1000000;
   double period = 0.01;                        // s, control period on the bus
-  double max_velocity = 1.0;                   // rad/s goal step limit
+  // rad/s, the driver's goal step limit; 0: just above the fastest joint speed the cell plans
+  // (a lower limit slows the cell's plans to it, so that the arm keeps up with them)
+  double max_velocity = 0.0;
   std::map<std::string, std::string> cameras;  // name -> source
   double camera_timeout = 2.0;
   std::string out = "out/deploy";
@@ -263,7 +267,16 @@ int cmd_deploy(const DeployArgs& a) {
   control::WallClock clock;
   hardware::ServoBusArmOptions so;
   so.period = c.period;
-  so.max_velocity = c.max_velocity;
+  // the cell plans joint moves at velocity_scale x the URDF limits; a driver that clamps goals
+  // below that would leave the arm behind its plan (the jaw would close before it arrives)
+  const control::Chain chain(robot, rs.flange_link);
+  const double v_urdf = chain.velocity_limits().maxCoeff();
+  const double v_plan = cc.velocity_scale * v_urdf;
+  if (c.max_velocity > 0 && c.max_velocity < v_plan) {
+    cc.velocity_scale = c.max_velocity / v_urdf;
+    cc.tool_speed = std::min(cc.tool_speed, cc.tool_speed * c.max_velocity / v_plan);
+  }
+  so.max_velocity = c.max_velocity > 0 ? c.max_velocity : 1.1 * v_plan;
   hardware::ServoBusArm arm(servos, hardware::SerialConfig{c.port, c.baud}, clock, so);
   cell::Cell cell(cc, robot, rs.flange_link, *pipeline, qr, calibration, arm, clock, rig);
   if (fallback) cell.set_fallback(fallback.get());

@@ -9,7 +9,9 @@
 #include <string>
 
 #include <chrono>
+#include <nlohmann/json.hpp>
 #include <regex>
+#include <set>
 #include <thread>
 
 #include "tests/support/temp_dir.h"
@@ -185,11 +187,18 @@ TEST_CASE("deploy: a config that cannot work exits 2 naming the file and the key
   CHECK(r.output.find("nothing.yaml: cannot read the deploy file") != std::string::npos);
 }
 
-TEST_CASE("deploy drives the twin through its pty and its MJPEG camera streams", "[cli][hil]") {
+TEST_CASE("deploy drives the twin through its pty and its MJPEG streams, as run drives the sim", "[cli][hil]") {
   namespace fs = std::filesystem;
   twinpick::testing::TempDir dir("cli_deploy");
   const fs::path d = dir.path();
   const std::string scenario = std::string(TWINPICK_SOURCE_DIR) + "/scenarios/so101_jaw.yaml";
+  // what the cell does in simulation
+  REQUIRE(twinpick("run " + scenario + " --out " + (d / "run").string() + " --quiet --no-html").code == 0);
+  const nlohmann::json run = nlohmann::json::parse(slurp(d / "run" / "report.json"));
+  std::set<std::pair<std::string, int>> in_sim;
+  for (const auto& p : run["parcels"])
+    if (p["outcome"] == "sorted") in_sim.insert({p["id"].get<std::string>(), p["chosen_bin"].get<int>()});
+  REQUIRE(in_sim.size() >= 2);
   REQUIRE(twinpick("calibrate " + scenario + " --out " + (d / "cal").string()).code == 0);
   // the twin: servos on a pty, cameras on a free port, for at most 120 s
   const std::string bin = std::string(TWINPICK_BINARY_DIR) + "/apps/twinpick/twinpick";
@@ -211,20 +220,30 @@ TEST_CASE("deploy drives the twin through its pty and its MJPEG camera streams",
   INFO(log);
   REQUIRE(std::regex_search(log, m, url));
   const std::string port = m[1];
+  // (servo goals limited to 2 rad/s: the twin's servos do not follow the plans' 4.7 rad/s)
   write(d / "deploy.yaml", "scenario: " + scenario + "\ncalibration: cal/calibration.yaml\n"
-                           "servos: {calibration: servos.yaml, port: " + (d / "tty").string() + "}\n"
+                           "servos: {calibration: servos.yaml, port: " + (d / "tty").string() + ", max_velocity: 2.0}\n"
                            "cameras:\n  top: http://127.0.0.1:" + port + "/top.mjpg\n"
                            "  wrist: http://127.0.0.1:" + port + "/wrist.mjpg\n"
-                           "out: out\ntime_budget: 20\n");
+                           "out: out\ntime_budget: 60\n");
   const Run r = twinpick("deploy " + (d / "deploy.yaml").string() + " -q");
   std::system(("kill -INT " + std::string(pid) + " 2>/dev/null; sleep 1").c_str());
   INFO(r.output);
   CHECK(r.code == 0);
   const std::string report = slurp(d / "out" / "deploy.json");
   REQUIRE(!report.empty());
-  // it saw the parcels through the stream and moved the arm to them over the bus
-  CHECK(std::regex_search(report, std::regex("\"perception_calls\": [1-9]")));
-  CHECK(report.find("\"kind\": \"grasp\"") != std::string::npos);
+  const nlohmann::json deployed = nlohmann::json::parse(report);
+  CHECK(deployed["perception_calls"].get<int>() >= 1);
+  // the same parcels to the same bins (the parcel named by the label the cell read)
+  std::set<std::pair<std::string, int>> on_the_bus;
+  for (const auto& pick : deployed["picks"]) {
+    if (pick["outcome"] != "sorted") continue;
+    const std::string label = pick["label"];
+    const auto at = label.find("ID:");
+    on_the_bus.insert({at == std::string::npos ? label : label.substr(at + 3), pick["bin"].get<int>()});
+  }
+  CHECK(on_the_bus == in_sim);
+  CHECK(deployed["stop_reason"] == run["result"]["stop_reason"]);
   // and the emulator saw goals, none beyond the calibrated limits
   const std::string emulated = slurp(d / "emulate.log");
   INFO(emulated);
