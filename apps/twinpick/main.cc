@@ -198,7 +198,9 @@ int cmd_run(const std::string& scenario_path, twinpick::sim::EpisodeOptions opti
     for (const auto& c : r.expect)
       std::printf("  expect %-22s %-8s limit %-8s measured %s\n", c.name.c_str(), c.passed ? "ok" : "FAILED",
                   c.limit.c_str(), c.value.c_str());
-    std::printf("  %s; outputs in %s/: report.json, junit.xml%s, keyframes/\n", r.passed ? "PASSED" : "FAILED",
+    // without an expect: block nothing was checked: say so rather than "PASSED"
+    const char* verdict = !r.passed ? "FAILED" : r.expect.empty() ? "done (no expect: checks in the scenario)" : "PASSED";
+    std::printf("  %s; outputs in %s/: report.json, junit.xml%s, keyframes/\n", verdict,
                 options.out_dir.c_str(), options.html ? ", report.html" : "");
   }
   return r.passed ? 0 : kExitExpect;
