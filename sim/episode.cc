@@ -193,8 +193,7 @@ class Evaluator : public cell::CellObserver {
 
   void on_event(const cell::CellEvent& e) override {
     if (options_.log) {
-      options_.log("[" + fmt(e.t, 2) + " s] " + e.kind + (e.pick >= 0 ? " #" + std::to_string(e.pick) : "") +
-                   (e.detail.empty() ? "" : ": " + e.detail));
+      options_.log(cell::to_string(e));
     }
   }
 

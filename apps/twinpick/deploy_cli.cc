@@ -155,9 +155,7 @@ class Log : public cell::CellObserver {
   explicit Log(bool quiet) : quiet_(quiet) {}
   void on_event(const cell::CellEvent& e) override {
     if (quiet_) return;
-    std::printf("  [%.2f s] %s%s%s\n", e.t, e.kind.c_str(),
-                e.pick >= 0 ? (" #" + std::to_string(e.pick)).c_str() : "",
-                e.detail.empty() ? "" : (": " + e.detail).c_str());
+    std::printf("  %s\n", cell::to_string(e).c_str());
     std::fflush(stdout);
   }
 

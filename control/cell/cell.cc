@@ -108,6 +108,15 @@ bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eig
 
 }  // namespace
 
+std::string to_string(const CellEvent& e) {
+  std::ostringstream s;
+  s.precision(2);
+  s << std::fixed << "[" << e.t << " s] " << e.kind;
+  if (e.pick >= 0) s << " #" << e.pick;
+  if (!e.detail.empty()) s << ": " << e.detail;
+  return s.str();
+}
+
 Isometry3d grasp_tool_pose(const perception::ParcelDetection& d, bool jaw, const Vector3d& x_hint_W) {
   Vector3d n = d.grasp.normal_W.normalized();
   if (n.z() < 0) n = -n;  // toward the camera, i.e. up
@@ -389,11 +398,12 @@ struct Cell::Impl {
     // opens that wide; a placement whose fingers would land on a neighbour is not taken
     const double short_side = d.grasp.jaw_width > 0 ? d.grasp.jaw_width : d.size.y();
     const double long_side = d.size.x() > 0 ? d.size.x() : short_side;
-    const int yaws = 4;
+    // candidates k = 0..3: suction, the four yaws a quarter turn apart; a jaw, the two sides
+    // (k even / odd) closing across the short side (k < 2) or across the long side
     double best = std::numeric_limits<double>::infinity();
     std::string last_why = "no IK", blocked_by;
-    for (int k = 0; k < yaws; ++k) {
-      const double a = (jaw ? M_PI : M_PI / 2) * k;
+    for (int k = 0; k < 4; ++k) {
+      const double a = jaw ? M_PI * (k % 2) : M_PI / 2 * k;
       const Vector3d hint = Eigen::AngleAxisd(a, Vector3d::UnitZ()) * hint0;
       Isometry3d X_WE = grasp_tool_pose(d, jaw, hint);
       double width = 0.0;

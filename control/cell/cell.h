@@ -157,6 +157,9 @@ struct CellResult {
   double duration = 0.0;  // s on the Clock
 };
 
+// One line for a log: "[12.34 s] grasp #3: detail" (the pick and the detail when there are).
+std::string to_string(const CellEvent& e);
+
 // Where images come from: the simulator renders, hardware grabs. capture() returns the image
 // taken now (the arm still), BGR CV_8UC3. Throws std::runtime_error naming the camera.
 class CameraRig {

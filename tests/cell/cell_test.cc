@@ -134,6 +134,33 @@ int count(const std::vector<std::string>& v, const std::string& s) {
   return static_cast<int>(std::count(v.begin(), v.end(), s));
 }
 
+// a jaw cell: the fixed pad 20 mm from E, fingertips 23 mm past it, a jaw opening linearly to
+// 78 mm at 1.2 rad, faces of any width
+CellConfig jaw_config() {
+  CellConfig c = config();
+  c.jaw_fixed_pad = 0.02;
+  c.jaw_reach = 0.023;
+  c.jaw_gap_table = {{0.0, 0.001}, {1.2, 0.078}};
+  c.min_face = 0.0;  // a jaw takes faces narrower than a suction cup
+  return c;
+}
+
+control::IdealArm::Options jaw_arm() {
+  control::IdealArm::Options o;
+  o.tool = control::ToolKind::kJaw;
+  return o;
+}
+
+// a 6 x 4 cm target 12 cm high at (0.6, 0.1), with a neighbour 1 cm beyond each of its four
+// sides, their tops at `neighbour_z`
+std::vector<perception::ParcelDetection> hemmed_in(double neighbour_z) {
+  std::vector<perception::ParcelDetection> v{face(0.6, 0.1, 0.12, 0.06, 0.04)};
+  for (const auto& [dx, dy] : {std::make_pair(0.0, 0.05), std::make_pair(0.0, -0.05),
+                               std::make_pair(0.07, 0.0), std::make_pair(-0.07, 0.0)})
+    v.push_back(face(0.6 + dx, 0.1 + dy, neighbour_z, 0.06, 0.04));
+  return v;
+}
+
 TEST_CASE("cell: sorts each perceived parcel, then stops on an empty table", "[cell]") {
   // three parcels seen, one fewer after every pick; labels read by the pipeline itself
   const std::vector<perception::ParcelDetection> all = [] {
@@ -267,17 +294,12 @@ TEST_CASE("cell: the tool pose follows the face normal; the jaw closes across th
 }
 
 TEST_CASE("cell: a jaw grasp straddles the parcel's side, opened only as wide as it needs", "[cell]") {
-  CellConfig cfg = config();
-  cfg.jaw_fixed_pad = 0.02;
-  cfg.jaw_reach = 0.023;
-  cfg.jaw_gap_table = {{0.0, 0.001}, {1.2, 0.078}};
-  cfg.min_face = 0.0;  // a jaw takes faces narrower than a suction cup
+  const CellConfig cfg = jaw_config();
   ScriptedPipeline pipeline([](int call) {
     return call == 0 ? std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.1, 0.08, 0.04)}
                      : std::vector<perception::ParcelDetection>{};
   });
-  control::IdealArm::Options opt;
-  opt.tool = control::ToolKind::kJaw;
+  const control::IdealArm::Options opt = jaw_arm();
   const control::Chain chain(ur5e(), "tool0");
   control::ChainData kin(chain);
   Eigen::Isometry3d X_WE_grasp = Eigen::Isometry3d::Identity();
@@ -302,13 +324,8 @@ TEST_CASE("cell: a jaw grasp straddles the parcel's side, opened only as wide as
 }
 
 TEST_CASE("cell: a jaw does not come down on a neighbour: another side, or another parcel", "[cell]") {
-  CellConfig cfg = config();
-  cfg.jaw_fixed_pad = 0.02;
-  cfg.jaw_reach = 0.023;
-  cfg.jaw_gap_table = {{0.0, 0.001}, {1.2, 0.078}};
-  cfg.min_face = 0.0;
-  control::IdealArm::Options opt;
-  opt.tool = control::ToolKind::kJaw;
+  const CellConfig cfg = jaw_config();
+  const control::IdealArm::Options opt = jaw_arm();
   const control::Chain chain(ur5e(), "tool0");
   control::ChainData kin(chain);
   SECTION("neighbours beside both long sides: it closes across the long side") {
@@ -336,11 +353,7 @@ TEST_CASE("cell: a jaw does not come down on a neighbour: another side, or anoth
   SECTION("hemmed in on every side: skipped with the reason, for now") {
     ScriptedPipeline pipeline([](int call) {
       if (call > 0) return std::vector<perception::ParcelDetection>{};
-      std::vector<perception::ParcelDetection> v{face(0.6, 0.1, 0.12, 0.06, 0.04)};
-      for (const auto& [dx, dy] : {std::make_pair(0.0, 0.05), std::make_pair(0.0, -0.05),
-                                   std::make_pair(0.07, 0.0), std::make_pair(-0.07, 0.0)})
-        v.push_back(face(0.6 + dx, 0.1 + dy, 0.1, 0.06, 0.04));
-      return v;
+      return hemmed_in(0.1);
     });
     const Run r = run_cell(cfg, pipeline, opt);
     bool skipped = false;
@@ -354,20 +367,11 @@ TEST_CASE("cell: a jaw does not come down on a neighbour: another side, or anoth
 }
 
 TEST_CASE("cell: a parcel hemmed in for good ends the episode, not an endless round of retries", "[cell]") {
-  CellConfig cfg = config();
-  cfg.jaw_fixed_pad = 0.02;
-  cfg.jaw_reach = 0.023;
-  cfg.jaw_gap_table = {{0.0, 0.001}, {1.2, 0.078}};
-  cfg.min_face = 0.0;
-  control::IdealArm::Options opt;
-  opt.tool = control::ToolKind::kJaw;
+  const CellConfig cfg = jaw_config();
+  const control::IdealArm::Options opt = jaw_arm();
   // the target, walled in by four faces too high to be parcels (never picked, always in the way)
   ScriptedPipeline pipeline([](int) {
-    std::vector<perception::ParcelDetection> v{face(0.6, 0.1, 0.12, 0.06, 0.04)};
-    for (const auto& [dx, dy] : {std::make_pair(0.0, 0.05), std::make_pair(0.0, -0.05),
-                                 std::make_pair(0.07, 0.0), std::make_pair(-0.07, 0.0)})
-      v.push_back(face(0.6 + dx, 0.1 + dy, 0.6, 0.06, 0.04));
-    return v;
+    return hemmed_in(0.6);
   });
   const Run r = run_cell(cfg, pipeline, opt);
   CHECK(r.result.stop_reason == "nothing_pickable");
