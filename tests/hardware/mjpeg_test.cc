@@ -17,6 +17,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <thread>
 
+#include "tests/support/test_images.h"
+
 namespace twinpick::hardware {
 namespace {
 
@@ -27,27 +29,9 @@ using std::chrono::milliseconds;
 
 constexpr double kJpegTolerance = 6.0;  // per channel, flat colours at quality 90
 
-// 64x48: the top-left quadrant in one colour, the rest in another, both from k
-cv::Mat test_image(int k) {
-  cv::Mat image(48, 64, CV_8UC3, cv::Scalar(20 + 10 * k, 200 - 10 * k, 60));
-  image(cv::Rect(0, 0, 32, 24)).setTo(cv::Scalar(240, 30, 30 + 20 * k));
-  return image;
-}
-
 // whether `got` is test_image(k) as far as JPEG allows
-bool looks_like(const cv::Mat& got, int k) {
-  if (got.size() != cv::Size(64, 48) || got.type() != CV_8UC3) return false;
-  const cv::Mat want = test_image(k);
-  // compare away from the quadrant's edges, where JPEG rings
-  for (const cv::Rect r : {cv::Rect(4, 4, 24, 16), cv::Rect(40, 28, 20, 16)}) {
-    const cv::Scalar a = cv::mean(got(r));
-    const cv::Scalar b = cv::mean(want(r));
-    for (int c = 0; c < 3; ++c) {
-      if (std::abs(a[c] - b[c]) > kJpegTolerance) return false;
-    }
-  }
-  return true;
-}
+using testing::test_image;
+bool looks_like(const cv::Mat& got, int k) { return testing::looks_like(got, k, kJpegTolerance); }
 
 // polls `done` every millisecond until it holds or `ms` passed
 bool eventually(const std::function<bool()>& done, int ms = 1000) {

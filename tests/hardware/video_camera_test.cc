@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "tests/support/temp_dir.h"
+#include "tests/support/test_images.h"
 
 namespace twinpick::hardware {
 namespace {
@@ -20,26 +21,8 @@ using Catch::Matchers::StartsWith;
 using std::chrono::milliseconds;
 using testing::TempDir;
 
-// 64x48, colours from k: the top-left quadrant differs from the rest (a flip shows)
-cv::Mat test_image(int k, cv::Size size = {64, 48}) {
-  cv::Mat image(size, CV_8UC3, cv::Scalar(20 + 25 * k, 200 - 25 * k, 60));
-  image(cv::Rect(0, 0, size.width / 2, size.height / 2)).setTo(cv::Scalar(240, 30, 30 + 25 * k));
-  return image;
-}
-
-// mean colours of the two regions within `tolerance` (0 for lossless PNG)
-bool looks_like(const cv::Mat& got, int k, double tolerance) {
-  if (got.size() != cv::Size(64, 48) || got.type() != CV_8UC3) return false;
-  const cv::Mat want = test_image(k);
-  for (const cv::Rect r : {cv::Rect(4, 4, 24, 16), cv::Rect(40, 28, 20, 16)}) {
-    const cv::Scalar a = cv::mean(got(r));
-    const cv::Scalar b = cv::mean(want(r));
-    for (int c = 0; c < 3; ++c) {
-      if (std::abs(a[c] - b[c]) > tolerance) return false;
-    }
-  }
-  return true;
-}
+using testing::looks_like;
+using testing::test_image;
 
 perception::CameraInfo camera_info(const std::string& name, cv::Size size = {64, 48}) {
   perception::CameraInfo info;
