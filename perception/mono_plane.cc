@@ -478,7 +478,8 @@ PerceptionResult MonoPlanePipeline::run(const PerceptionInput& input) const {
                      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(p.close_px, p.close_px)));
   // laplace edges: the blob's own boundary pixels (negative response inside the boundary)
   cv::Mat lap;
-  cv::Laplacian(mask, lap, CV_16S, 1);
+  // (zero outside the crop: a blob at its edge gets a closed boundary)
+  cv::Laplacian(mask, lap, CV_16S, 1, 1.0, 0.0, cv::BORDER_CONSTANT);
   cv::Mat edges = lap < 0;
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(edges, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
@@ -618,11 +619,20 @@ PerceptionResult MonoPlanePipeline::run(const PerceptionInput& input) const {
     return out;
   };
 
+  // a blob cut by the work area's edge (or the image's) is a parcel only partly seen: its face
+  // cannot be measured, and splitting it would pass a piece of it (its label, say) for a parcel
+  cv::Mat inside;
+  cv::erode(roi_c, inside, cv::Mat(), cv::Point(-1, -1), 2, cv::BORDER_CONSTANT, cv::Scalar(0));
+  int clipped = 0;
   // blobs: accept rectangular ones, split the others once
   std::vector<std::vector<cv::Point>> blobs;
   for (auto& c : contours) {
     const double area = cv::contourArea(c);
     if (area < min_area_px) continue;
+    if (std::any_of(c.begin(), c.end(), [&](const cv::Point& q) { return inside.at<std::uint8_t>(q) == 0; })) {
+      ++clipped;
+      continue;
+    }
     const cv::RotatedRect r = cv::minAreaRect(c);
     const double rectangularity = area / std::max(1.0, static_cast<double>(r.size.area()));
     const double long_side = std::max(r.size.width, r.size.height) * m_per_px;
@@ -684,7 +694,10 @@ PerceptionResult MonoPlanePipeline::run(const PerceptionInput& input) const {
     result.parcels.push_back(std::move(det));
   }
   result.timings_ms["fit"] = ms_since(t0);
-  if (result.parcels.empty()) result.flags.push_back("empty_scene");
+  if (clipped > 0)
+    result.flags.push_back("clipped_by_work_area: " + std::to_string(clipped) +
+                           " blob(s) cut by the edge of the work area (roi_*) or of the image: widen the work area");
+  if (result.parcels.empty() && clipped == 0) result.flags.push_back("empty_scene");
   result.timings_ms["total"] = ms_since(t_start);
   return result;
 }

@@ -58,7 +58,9 @@ struct MonoPlaneParams {
 // Parcels located by MonoPlanePipeline: top-face corners in W at z = table_z + top_height
 // (detection_from_corners), outline_px (the face's corners in the image), range (depth of the
 // face centre along the camera's optical axis, m), score (edge support of the fitted face, 0..1).
-// Flags: "no_frame: <camera>", "underexposed", "overexposed", "empty_scene".
+// Flags: "no_frame: <camera>", "underexposed", "overexposed", "empty_scene", and
+// "clipped_by_work_area: ..." when blobs cross the edge of the work area or of the image: such a
+// parcel is not reported (its face is only partly seen), and the table is not called empty.
 class MonoPlanePipeline : public Pipeline {
  public:
   explicit MonoPlanePipeline(MonoPlaneParams params = {});

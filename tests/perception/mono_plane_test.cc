@@ -197,6 +197,32 @@ TEST_CASE("mono_plane: touching boxes are split", "[mono_plane]") {
   }
 }
 
+TEST_CASE("mono_plane: a parcel across the work area's edge is flagged, not measured", "[mono_plane]") {
+  RigCalibration cal;
+  Box inside{0.52, 0.10, 0.3, 0.12, 0.08, 0.05};
+  Box across{0.40, -0.20, 0.5, 0.12, 0.10, 0.05};
+  // a white label in the middle of the cut box: splitting its clipped blob used to pass the
+  // label for a parcel of its own
+  Box label{0.40, -0.20, 0.5, 0.05, 0.05, 0.0505};
+  label.top = cv::Scalar(240, 240, 240);
+  const Frame f = draw({inside, across, label});
+  MonoPlaneParams p = known_height(0.05);
+  const PerceptionResult whole = run(MonoPlanePipeline(p), f, &cal);
+  CHECK(whole.ok());
+  CHECK(whole.parcels.size() == 2);
+  p.roi_y_min = -0.20;  // the work area's edge runs through the second box
+  const PerceptionResult r = run(MonoPlanePipeline(p), f, &cal);
+  REQUIRE(r.parcels.size() == 1);
+  CHECK((r.parcels[0].X_WP.translation().head<2>() - Eigen::Vector2d(inside.x, inside.y)).norm() < 1e-3);
+  REQUIRE(r.flags.size() == 1);
+  CHECK(r.flags[0].rfind("clipped_by_work_area: 1 blob", 0) == 0);
+  // nothing but the cut box: flagged, not an empty table
+  const PerceptionResult only = run(MonoPlanePipeline(p), draw({across, label}), &cal);
+  CHECK(only.parcels.empty());
+  REQUIRE(only.flags.size() == 1);
+  CHECK(only.flags[0].rfind("clipped_by_work_area", 0) == 0);
+}
+
 TEST_CASE("mono_plane: gray Otsu and adaptive binarization", "[mono_plane]") {
   RigCalibration cal;
   Box b{0.60, 0.15, 0.9, 0.14, 0.10, 0.05};
