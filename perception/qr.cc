@@ -110,6 +110,10 @@ double structure_score(const cv::Mat& gray, const std::array<cv::Point2f, 4>& co
 // grey level above which a pixel may be label paper (white, under the cells' lighting)
 constexpr int kPaperGrey = 190;
 
+// candidates per frame (largest first) that get the decoder's scale ladder when they do not
+// read at their own scale
+constexpr int kLadderCandidates = 4;
+
 // Candidate label regions in full-resolution pixels, largest first.
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
   std::vector<cv::RotatedRect> out;
@@ -245,7 +249,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     (*timings_ms)["candidate_count"] += static_cast<double>(candidates.size());
   }
   t0 = Clock::now();
-  int tried = 0;
+  int tried = 0, ladders = 0;
   for (const auto& cand : candidates) {
     if (tried >= p.max_candidates) break;
     // already read: a candidate inside a decoded symbol
@@ -276,18 +280,38 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
       }
     };
     std::vector<std::string> texts = decode(crop);
-    if (texts.empty()) {
-      // clutter around the label (box edges, shadows) can defeat the decoder's binarizer: retry
-      // on the label's paper alone
+    // clutter around the label (box edges, shadows) can defeat the decoder's binarizer: retry
+    // on the label's paper alone
+    cv::Rect tight;
+    {
       std::array<cv::Point2f, 4> paper;
-      if (!paper_quad(gray, roi, cand.center, module_guess, &paper)) continue;
-      cv::Rect tight = cv::boundingRect(std::vector<cv::Point2f>(paper.begin(), paper.end()));
-      const int m = static_cast<int>(std::ceil(2.0 * module_guess)) + 2;
-      tight = cv::Rect(tight.x - m, tight.y - m, tight.width + 2 * m, tight.height + 2 * m) & image;
-      if (tight.width < 16 || tight.height < 16) continue;
+      if (texts.empty() && paper_quad(gray, roi, cand.center, module_guess, &paper)) {
+        tight = cv::boundingRect(std::vector<cv::Point2f>(paper.begin(), paper.end()));
+        const int m = static_cast<int>(std::ceil(2.0 * module_guess)) + 2;
+        tight = cv::Rect(tight.x - m, tight.y - m, tight.width + 2 * m, tight.height + 2 * m) & image;
+        if (tight.width < 16 || tight.height < 16) tight = cv::Rect();
+      }
+    }
+    const auto decode_at = [&](const cv::Rect& r, double s) {
       cv::Mat region;
-      cv::resize(gray(tight), region, cv::Size(), up, up, up > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
-      texts = decode(region);
+      cv::resize(gray(r), region, cv::Size(), s, s, s > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
+      return decode(region);
+    };
+    if (texts.empty() && tight.area() > 0) texts = decode_at(tight, up);
+    // WeChat's detector (without its CNN models) misses small symbols at one scale and reads
+    // them at another, not monotonically: rendered labels of 3-4 px per module failed at 1x
+    // and 2x and read at 1.5x or 3x. A ladder of scales for the largest candidates
+    if (texts.empty() && module_guess < 6.0 && ladders < kLadderCandidates) {
+      ++ladders;
+      for (const double s : {1.5, 2.0, 3.0}) {
+        if (std::abs(s - up) < 1e-9) continue;
+        for (const cv::Rect& r : {roi, tight}) {
+          if (r.area() == 0 || s * std::max(r.width, r.height) > 1000.0) continue;
+          texts = decode_at(r, s);
+          if (!texts.empty()) break;
+        }
+        if (!texts.empty()) break;
+      }
     }
     if (texts.size() != 1 || texts[0].empty()) continue;  // none, or ambiguous
     const std::string& payload = texts[0];
