@@ -39,7 +39,9 @@ JointState IdealArm::on_read(ToolState& tool) {
                          0;
     if (options_.object_at_tool && closing) target = options_.object_jaw_position;
     tool.jaw_position = target;
-    tool.gripping = jaw == ToolCommand::Jaw::kClosed && options_.object_at_tool;
+    const bool on_object = jaw == ToolCommand::Jaw::kClosed && options_.object_at_tool;
+    closed_reads_ = on_object ? closed_reads_ + 1 : 0;
+    tool.gripping = on_object && (closed_reads_ == 1 || closed_reads_ > 1 + options_.grip_bounce_reads);
   }
   return {clock_.now(), q_, qd_, Eigen::VectorXd()};
 }

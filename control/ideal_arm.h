@@ -34,6 +34,10 @@ class IdealArm : public ArmDriver {
     // what the tool finds when it closes or sucks: an object (it holds) or nothing
     bool object_at_tool = true;
     double object_jaw_position = 0.4;  // rad, where the jaw stops on that object
+    // a jaw that bounces off the object, as a real (or MuJoCo) jaw does: once it is closed on
+    // it, `gripping` reads true once (the first contact), then false for this many reads (the
+    // jaw springing back), then true. 0: true from the first read
+    int grip_bounce_reads = 0;
   };
 
   // The chain's joints (names and limits) at q0 (n; clamped into the limits), time from clock.
@@ -58,6 +62,7 @@ class IdealArm : public ArmDriver {
  private:
   std::vector<std::string> names_;
   Eigen::VectorXd lower_, upper_;  // position limits (n)
+  int closed_reads_ = 0;            // reads since the jaw closed on the object
   Clock& clock_;
   Options options_;
   Eigen::VectorXd q_, qd_;  // (n)

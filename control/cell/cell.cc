@@ -902,8 +902,18 @@ struct Cell::Impl {
         if (jaw) {
           // close where the approach stopped, until the jaw stops on the parcel
           const VectorXd q_here = start.q;
-          hold_at(q_here, on, config.seal_timeout,
-                  [](const control::JointState&, const control::ToolState& s) { return s.holding(); });
+          // a jaw springs back off the parcel when it first meets it: the grip counts once it
+          // has held for jaw_grip_confirm without a break
+          double held_since = -1.0;
+          hold_at(q_here, on, config.seal_timeout + config.jaw_grip_confirm,
+                  [&](const control::JointState& js, const control::ToolState& s) {
+                    if (!s.holding()) {
+                      held_since = -1.0;
+                      return false;
+                    }
+                    if (held_since < 0) held_since = js.t;
+                    return js.t - held_since >= config.jaw_grip_confirm - 1e-9;
+                  });
           if (faulted) return;
           hold_at(q_here, on, config.settle_time);
           return;

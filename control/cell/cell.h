@@ -80,6 +80,9 @@ struct CellConfig {
   // tries the other side, then across the long side, then another parcel)
   double jaw_finger_width = 0.024;
   double jaw_finger_thickness = 0.012;
+  // s the jaw must report a grip without a break before the grasp counts (a jaw springs back
+  // off the parcel when it first meets it: the first instant it stands still is no grip)
+  double jaw_grip_confirm = 0.1;
 
   // motion
   double velocity_scale = 0.8;      // of the URDF joint velocity limits

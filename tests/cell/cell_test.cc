@@ -323,6 +323,31 @@ TEST_CASE("cell: a jaw grasp straddles the parcel's side, opened only as wide as
   CHECK(jaw_on_approach == Approx(1.2 * (0.056 - 0.001) / 0.077).margin(1e-3));
 }
 
+TEST_CASE("cell: a jaw that springs back off the parcel still counts as a grip once it holds", "[cell]") {
+  // the jaw reads "gripping" at first contact, then not for 40 reads (it bounces back), then
+  // for good: the grasp waits for a grip that lasts jaw_grip_confirm
+  ScriptedPipeline pipeline([](int call) {
+    return call == 0 ? std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.1, 0.08, 0.04)}
+                     : std::vector<perception::ParcelDetection>{};
+  });
+  control::IdealArm::Options opt = jaw_arm();
+  opt.grip_bounce_reads = 40;
+  CellConfig cfg = jaw_config();
+  REQUIRE(cfg.settle_time < 40 * cfg.control_period);  // the bounce outlasts the settle
+  SECTION("confirmed") {
+    const Run r = run_cell(cfg, pipeline, opt);
+    REQUIRE(r.result.picks.size() == 1);
+    CHECK(r.result.picks[0].outcome == "sorted");
+    CHECK(r.result.picks[0].attempt == 1);
+  }
+  SECTION("taken at the first contact (no confirmation): the bounce reads as no grip") {
+    cfg.jaw_grip_confirm = 0.0;
+    const Run r = run_cell(cfg, pipeline, opt);
+    REQUIRE(!r.result.picks.empty());
+    CHECK(r.result.picks[0].outcome != "sorted");
+  }
+}
+
 TEST_CASE("cell: a jaw does not come down on a neighbour: another side, or another parcel", "[cell]") {
   const CellConfig cfg = jaw_config();
   const control::IdealArm::Options opt = jaw_arm();
