@@ -20,6 +20,9 @@ namespace twinpick::cell {
 
 namespace {
 
+// m inside a bin's outer size taken by its walls (the twin's trays have 8 mm walls)
+constexpr double kBinWallAllowance = 0.01;
+
 using Eigen::Isometry3d;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
@@ -988,8 +991,14 @@ struct Cell::Impl {
       const int k = drops_per_bin[bin->id]++;
       const double h = target.size.z() > 0 ? target.size.z()
                                            : std::max(0.02, target.grasp.p_WO.z() - config.table_z);
-      Vector3d p_drop = bin->p_W + Vector3d((k & 1 ? 1 : -1) * bin->size.x() / 8,
-                                            (k & 2 ? 1 : -1) * bin->size.y() / 8, 0);
+      // (no farther out than keeps the parcel, whatever its yaw, clear of the walls: a parcel
+      // dropped half over a wall, or half onto the last one, tips out of a small bin)
+      const double half_diag = 0.5 * std::hypot(target.size.x(), target.size.y());
+      auto spread = [&](double side) {
+        return std::clamp(side / 2 - kBinWallAllowance - half_diag - 0.005, 0.0, side / 8);
+      };
+      Vector3d p_drop = bin->p_W + Vector3d((k & 1 ? 1 : -1) * spread(bin->size.x()),
+                                            (k & 2 ? 1 : -1) * spread(bin->size.y()), 0);
       // no lower than the transfer height: the joint-space transfer stays level, so the parcel
       // never sweeps through a bin wall on the way in
       p_drop.z() = std::max(bin->p_W.z() + bin->size.z() + h + config.drop_height,

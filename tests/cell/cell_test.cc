@@ -323,6 +323,36 @@ TEST_CASE("cell: a jaw grasp straddles the parcel's side, opened only as wide as
   CHECK(jaw_on_approach == Approx(1.2 * (0.056 - 0.001) / 0.077).margin(1e-3));
 }
 
+TEST_CASE("cell: drops spread over a bin only as far as keeps the parcel clear of its walls", "[cell]") {
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  auto releases = [&](const CellConfig& cfg) {
+    // two 16 x 10 cm parcels (labels unread: both to the reject bin 4)
+    ScriptedPipeline pipeline([](int call) {
+      if (call == 0) return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.1), face(0.6, -0.15, 0.08)};
+      if (call == 1) return std::vector<perception::ParcelDetection>{face(0.6, -0.15, 0.08)};
+      return std::vector<perception::ParcelDetection>{};
+    });
+    std::vector<Vector3d> at;
+    run_cell(cfg, pipeline, {}, [&](control::IdealArm& arm, const CellEvent& e) {
+      if (e.kind == "release") at.push_back((cfg.X_WB * control::tip_pose(chain, arm.read().q, kin) * cfg.X_TE).translation());
+    });
+    return at;
+  };
+  CellConfig cfg = config();
+  const Vector3d bin = cfg.bins[2].p_W;
+  // a 40 x 35 cm bin: the drops a quarter of it apart (size / 8 either side of its centre)
+  const std::vector<Vector3d> wide = releases(cfg);
+  REQUIRE(wide.size() == 2);
+  CHECK(std::abs(wide[0].x() - bin.x()) == Approx(0.05).margin(2e-3));
+  CHECK((wide[0] - wide[1]).head<2>().norm() > 0.04);
+  // a 22 x 22 cm bin leaves a parcel 9.4 cm in half-diagonal no room to spread: both over its centre
+  cfg.bins[2].size = Vector3d(0.22, 0.22, 0.15);
+  const std::vector<Vector3d> small = releases(cfg);
+  REQUIRE(small.size() == 2);
+  for (const auto& p : small) CHECK((p - bin).head<2>().norm() < 2e-3);
+}
+
 TEST_CASE("cell: a jaw that springs back off the parcel still counts as a grip once it holds", "[cell]") {
   // the jaw reads "gripping" at first contact, then not for 40 reads (it bounces back), then
   // for good: the grasp waits for a grip that lasts jaw_grip_confirm
