@@ -335,6 +335,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.tool_acceleration = ep.tool_acceleration;
   cc.approach_distance = ep.approach_distance;
   cc.clearance = ep.clearance;
+  cc.transfer_radius = ep.transfer_radius;
   cc.label_distance = ep.label_distance;
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;

@@ -307,6 +307,7 @@ struct Episode {
   double tool_acceleration = 8.0;   // m/s^2
   double approach_distance = 0.15;  // m: pre-grasp distance out along the face normal
   double clearance = 0.30;          // m above the table top for transfers
+  double transfer_radius = 0.0;     // m from the base: transfers turn no farther out (0 = off)
   double label_distance = 0.25;     // m from the wrist camera to the face whose label it reads
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal

@@ -1047,14 +1047,33 @@ struct Cell::Impl {
       }
       if (rec.outcome.empty()) {
         // through the lift posture turned toward the bin (only the base moves there, so the
-        // tool keeps its height), without stopping: one spline through the three postures
+        // tool keeps its height), without stopping: one spline through the postures
         VectorXd q_turn = q_lift;
         q_turn[0] = seed[0];
-        Eigen::MatrixXd knots(q_lift.size(), 3);
-        knots << q_lift, q_turn, q_drop;
-        const double s1 = std::max(1e-3, (q_turn - q_lift).norm());
-        const double s2 = s1 + std::max(1e-3, (q_drop - q_turn).norm());
-        const control::JointPath path(knots, Eigen::Vector3d(0.0, s1, s2));
+        std::vector<VectorXd> via{q_lift, q_turn, q_drop};
+        // inside a ring of bins: in to transfer_radius, round, and out to the bin, so that the
+        // parcel does not pass over the bins (and what is sorted in them) on the way
+        const Vector3d b = config.X_WB.translation();
+        const Eigen::Vector2d lift_xy = X_WE_lift.translation().head<2>() - b.head<2>();
+        if (config.transfer_radius > 0 && lift_xy.norm() > config.transfer_radius) {
+          Isometry3d X_in = X_WE_lift, X_round = X_WE_lift;
+          X_in.translation().head<2>() = b.head<2>() + lift_xy * (config.transfer_radius / lift_xy.norm());
+          const Eigen::AngleAxisd turn_z(seed[0] - q_lift[0], Vector3d::UnitZ());
+          X_round.linear() = turn_z.toRotationMatrix() * X_WE_lift.linear();
+          X_round.translation() = b + turn_z * (X_in.translation() - b);
+          VectorXd q_in, q_round;
+          std::string ignored;
+          if (solve(X_in, q_lift, q_in, ignored) && solve(X_round, q_turn, q_round, ignored))
+            via = {q_lift, q_in, q_round, q_drop};
+        }
+        Eigen::MatrixXd knots(q_lift.size(), static_cast<Eigen::Index>(via.size()));
+        Eigen::VectorXd arc(static_cast<Eigen::Index>(via.size()));
+        for (std::size_t i = 0; i < via.size(); ++i) {
+          const auto c = static_cast<Eigen::Index>(i);
+          knots.col(c) = via[i];
+          arc[c] = i == 0 ? 0.0 : arc[c - 1] + std::max(1e-3, (via[i] - via[i - 1]).norm());
+        }
+        const control::JointPath path(knots, arc);
         control::JointTrajectory transfer;
         transfer.append(path, control::fastest_scaling(path, limits));
         timed("transfer", [&] {

@@ -95,6 +95,11 @@ struct CellConfig {
   double touch_speed = 0.08;        // m/s of the guarded move
   double touch_force = 20.0;        // N: the guarded move also ends when the arm pushes this hard
   double clearance = 0.30;          // m above the table top for transfers
+  // m from the base (xy): > 0, a transfer from farther out first comes in to this radius, turns
+  // there and goes out to the bin (for a ring of bins around a small arm: the parcel does not
+  // pass over the bins, or what is sorted in them, at a transfer height that clears only the
+  // rims). 0: straight round at the pick's radius
+  double transfer_radius = 0.0;
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's signal
   double release_time = 0.2;        // s with the tool off above the bin

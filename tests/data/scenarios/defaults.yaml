@@ -263,6 +263,7 @@ episode:
   tool_acceleration: 8
   approach_distance: 0.15
   clearance: 0.3
+  transfer_radius: 0
   label_distance: 0.25
   drop_height: 0.03
   seal_timeout: 0.4
