@@ -19,6 +19,9 @@ namespace twinpick::sim {
 
 namespace {
 
+// random draws of a release point before a parcel that cannot keep parcels.drop.min_gap fails
+constexpr int kDrawsForGap = 2000;
+
 constexpr double kPi = 3.14159265358979323846;
 
 // collision bits (MuJoCo: two geoms collide if contype & conaffinity match either way). Every
@@ -394,9 +397,19 @@ class Builder {
           if ((at - q.c).head<2>().norm() < r_xy + q.r_xy + p.drop.min_gap) return true;
         return false;
       };
-      for (int tries = 0; p.drop.min_gap > 0 && tries < 500 && crowded(c); ++tries) {
+      for (int tries = 0; p.drop.min_gap > 0 && tries < kDrawsForGap && crowded(c); ++tries) {
         c = Eigen::Vector3d(rng.uniform(p.drop.region.x.min, p.drop.region.x.max),
                             rng.uniform(p.drop.region.y.min, p.drop.region.y.max), 0.0);
+      }
+      // a gap asked for and not kept would release this parcel onto the others
+      if (p.drop.min_gap > 0 && crowded(c)) {
+        char what[200];
+        std::snprintf(what, sizeof(what),
+                      "parcel %d of %d finds no place %.0f mm from the others in the region in %d draws "
+                      "(seed %llu): enlarge parcels.drop.region, or lower parcels.count or min_gap",
+                      i + 1, p.count, 1000 * p.drop.min_gap, kDrawsForGap + 1,
+                      static_cast<unsigned long long>(s_.seed));
+        fail("parcels.drop.min_gap", what);
       }
       const double half_height = 0.5 * (R.cwiseAbs() * ps.size).z();
       c.z() = s_.cell.table.top_z + rng.uniform(p.drop.height.min, p.drop.height.max) + half_height;

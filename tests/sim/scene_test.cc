@@ -58,6 +58,19 @@ TEST_CASE("parcels.drop.min_gap releases the parcels apart when the region has r
   // without it, the same seed puts some closer (the check above is not vacuous)
   sc.parcels.drop.min_gap = 0.0;
   CHECK(min_gap_of(build_scene(sc)) < 0.05);
+  // a region without room for the gap asked for: an error naming the key, not a pile
+  sc.parcels.drop.region.x = {0.5, 0.55};
+  sc.parcels.drop.region.y = {0.0, 0.05};
+  sc.parcels.drop.min_gap = 0.05;
+  try {
+    build_scene(sc);
+    FAIL("no error for a min_gap the region has no room for");
+  } catch (const ScenarioError& e) {
+    const std::string what = e.what();
+    CHECK(what.find("parcels.drop.min_gap") != std::string::npos);
+    CHECK(what.find("parcel 2 of 6 finds no place 50 mm from the others") != std::string::npos);
+    CHECK(what.find("enlarge parcels.drop.region") != std::string::npos);
+  }
 }
 
 TEST_CASE("parcels carry labels naming non-reject bins, ids P0001..", "[scene]") {
