@@ -2,28 +2,29 @@
 # QR-labelled parcels, a fixed top camera and a wrist camera, four sorting areas.
 name: so101_jaw
 description: SO-101-class arm with a jaw, small parcels, top and wrist cameras, four bins
-seed: 7
+seed: 1
 cell:
   table:
     size: [0.6, 0.7]
     center: [0.15, 0]
     top_z: 0
     height: 0.75
-  # four areas and the reject bin on an arc 19 cm around the base (50, 80 and 105 deg): where
-  # the arm still reaches top-down 7.5 cm above the table (twinpick's SO-101: 10-22 cm out at
-  # that height; its base turns +-110 deg), clear of the parcels in front of it; shallow trays
-  # (2.5 cm walls), so that the transfers, 7.5 cm up, carry a parcel clear of those sorted
+  # four areas and the reject bin on an arc 19-20 cm around the base (52, 80 and 105 deg):
+  # where the arm still reaches top-down 7.5 cm above the table (twinpick's SO-101: 10-22 cm
+  # out at that height; its base turns +-110 deg), clear of the parcels in front of it; shallow
+  # trays (2.5 cm walls), so that the transfers, 7.5 cm up, carry a parcel clear of their rims
+  # (and, turning 11 cm from the base: episode.transfer_radius, of what is sorted in them)
   bins:
-    - {id: 1, position: [0.122, 0.146, 0], size: [0.09, 0.09, 0.025]}
-    - {id: 2, position: [0.122, -0.146, 0], size: [0.09, 0.09, 0.025]}
+    - {id: 1, position: [0.12, 0.156, 0], size: [0.09, 0.09, 0.025]}
+    - {id: 2, position: [0.12, -0.156, 0], size: [0.09, 0.09, 0.025]}
     - {id: 3, position: [0.033, 0.187, 0], size: [0.09, 0.09, 0.025]}
     - {id: 4, position: [0.033, -0.187, 0], size: [0.09, 0.09, 0.025]}
     - {id: 9, position: [-0.049, 0.184, 0], size: [0.09, 0.09, 0.025], reject: true}
 parcels:
-  count: 3
+  count: 4
   size:
-    x: [0.042, 0.05]  # no side shorter than the height: they lie on their bottoms
-    y: [0.042, 0.05]
+    x: [0.034, 0.04]
+    y: [0.034, 0.04]
     z: [0.04, 0.04]  # one height: the top camera's monocular ranging knows it
   mass: [0.02, 0.12]
   labels:
@@ -32,11 +33,11 @@ parcels:
     tape: false
   drop:
     region:
-      x: [0.12, 0.22]
-      y: [-0.06, 0.06]
+      x: [0.11, 0.21]
+      y: [-0.065, 0.065]
     height: [0.0, 0.01]
     tilt_max_deg: 0
-    min_gap: 0.015  # apart, as the second paper's parcels lie, with room for the jaw's fingers
+    min_gap: 0.008  # apart, as the second paper's parcels lie, with room for the jaw's fingers
 robot:
   model: so101
   tool: jaw
@@ -48,10 +49,12 @@ perception:
   mono_plane:
     camera: top
     top_height: 0.04
-    roi_x_min: 0.1
+    # the work area: the drop region with room for the top faces' perspective and a push,
+    # clear of the bins (a blob cut by its edge is flagged, not measured)
+    roi_x_min: 0.07
     roi_x_max: 0.28
-    roi_y_min: -0.12
-    roi_y_max: 0.12
+    roi_y_min: -0.106
+    roi_y_max: 0.106
     min_side: 0.02
 cameras:
   - name: top
@@ -74,10 +77,13 @@ lighting:
 episode:
   approach_distance: 0.04
   clearance: 0.075
+  transfer_radius: 0.11
   label_distance: 0.10
   drop_height: 0.01
 # a regression test (ctest "scenario: so101_jaw"), held to what the stack does today on this
-# seed (README "Measured": over seeds 1-8 it sorts 0-3 of 3; the second paper's target is all)
+# seed: all four sorted (README "Measured": over seeds 1-16 it sorts 61-66 %; what it loses is
+# a second parcel dropped into a tray that already holds one: it tips off the first and out of
+# the 2.5 cm tray). The second paper's target is all of them
 expect:
-  min_sorted: 2
+  min_sorted: 4
   max_mis_sorted: 0

@@ -198,13 +198,13 @@ TEST_CASE("deploy drives the twin through its pty and its MJPEG streams, as run 
   std::set<std::pair<std::string, int>> in_sim;
   for (const auto& p : run["parcels"])
     if (p["outcome"] == "sorted") in_sim.insert({p["id"].get<std::string>(), p["chosen_bin"].get<int>()});
-  REQUIRE(in_sim.size() >= 2);
+  REQUIRE(in_sim.size() >= 4);  // issue 6: at least four parcels sorted through the wire
   REQUIRE(twinpick("calibrate " + scenario + " --out " + (d / "cal").string()).code == 0);
-  // the twin: servos on a pty, cameras on a free port, for at most 120 s
+  // the twin: servos on a pty, cameras on a free port, for at most 240 s
   const std::string bin = std::string(TWINPICK_BINARY_DIR) + "/apps/twinpick/twinpick";
   const std::string emu = bin + " emulate " + scenario + " --protocol feetech --calibration-out " +
                           (d / "servos.yaml").string() + " --link " + (d / "tty").string() +
-                          " --mjpeg 0 --duration 120 > " + (d / "emulate.log").string() + " 2>&1 & echo $!";
+                           " --mjpeg 0 --duration 240 > " + (d / "emulate.log").string() + " 2>&1 & echo $!";
   FILE* p = popen(emu.c_str(), "r");
   REQUIRE(p != nullptr);
   char pid[32] = {0};
@@ -225,7 +225,7 @@ TEST_CASE("deploy drives the twin through its pty and its MJPEG streams, as run 
                            "servos: {calibration: servos.yaml, port: " + (d / "tty").string() + ", max_velocity: 2.0}\n"
                            "cameras:\n  top: http://127.0.0.1:" + port + "/top.mjpg\n"
                            "  wrist: http://127.0.0.1:" + port + "/wrist.mjpg\n"
-                           "out: out\ntime_budget: 60\n");
+                           "out: out\ntime_budget: 150\n");
   const Run r = twinpick("deploy " + (d / "deploy.yaml").string() + " -q");
   std::system(("kill -INT " + std::string(pid) + " 2>/dev/null; sleep 1").c_str());
   INFO(r.output);
@@ -243,6 +243,7 @@ TEST_CASE("deploy drives the twin through its pty and its MJPEG streams, as run 
     on_the_bus.insert({at == std::string::npos ? label : label.substr(at + 3), pick["bin"].get<int>()});
   }
   CHECK(on_the_bus == in_sim);
+  CHECK(on_the_bus.size() >= 4);
   CHECK(deployed["stop_reason"] == run["result"]["stop_reason"]);
   // and the emulator saw goals, none beyond the calibrated limits
   const std::string emulated = slurp(d / "emulate.log");
