@@ -240,6 +240,10 @@ void MjpegServer::add_stream(const std::string& stream) {
 }
 
 uint64_t MjpegServer::publish(const std::string& stream, std::vector<uint8_t> jpeg) {
+  return publish_at(stream, std::move(jpeg), Clock::now());
+}
+
+uint64_t MjpegServer::publish_at(const std::string& stream, std::vector<uint8_t> jpeg, Clock::time_point captured) {
   check_stream_name(stream);
   auto frame = std::make_shared<const std::vector<uint8_t>>(std::move(jpeg));
   uint64_t sequence = 0;
@@ -247,7 +251,7 @@ uint64_t MjpegServer::publish(const std::string& stream, std::vector<uint8_t> jp
     std::lock_guard<std::mutex> lock(mutex_);
     Stream& s = streams_[stream];
     s.jpeg = std::move(frame);
-    s.published = Clock::now();
+    s.published = std::min(captured, Clock::now());
     sequence = ++s.sequence;
   }
   frame_cv_.notify_all();
@@ -255,13 +259,17 @@ uint64_t MjpegServer::publish(const std::string& stream, std::vector<uint8_t> jp
 }
 
 uint64_t MjpegServer::publish(const std::string& stream, const cv::Mat& image) {
+  return publish(stream, image, Clock::now());
+}
+
+uint64_t MjpegServer::publish(const std::string& stream, const cv::Mat& image, Clock::time_point captured) {
   if (image.empty() || (image.type() != CV_8UC3 && image.type() != CV_8UC1)) {
     throw std::invalid_argument("MJPEG stream '" + stream +
                                 "': publish needs a non-empty CV_8UC3 (BGR) or CV_8UC1 image");
   }
   std::vector<uint8_t> jpeg;
   cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
-  return publish(stream, std::move(jpeg));
+  return publish_at(stream, std::move(jpeg), captured);
 }
 
 int MjpegServer::subscribers(const std::string& stream) const {

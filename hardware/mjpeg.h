@@ -8,7 +8,8 @@
 //   /<stream>.mjpg multipart/x-mixed-replace; boundary=<boundary>: the latest frame at once,
 //                  then every new frame once (a slow client skips frames, it never queues
 //                  them); each part has Content-Type: image/jpeg, Content-Length, X-Sequence
-//                  (the frame's sequence number) and X-Frame-Age (s since it was published)
+//                  (the frame's sequence number) and X-Frame-Age (s since it was captured:
+//                  published, unless the publisher gave the capture time)
 //   /<stream>.jpg  the latest frame as one image/jpeg, with the same X- headers (503 while a
 //                  declared stream has none)
 //   anything else  404 with a text/plain message listing the streams
@@ -65,6 +66,10 @@ class MjpegServer {
   // Encodes a BGR (CV_8UC3) or grey (CV_8UC1) image at options.jpeg_quality, then publishes
   // it. Throws std::invalid_argument for an empty image or another type.
   uint64_t publish(const std::string& stream, const cv::Mat& image);
+  // The same, for an image of the scene as it was at `captured` (a render of a state copied
+  // then, an exposure): X-Frame-Age counts from then, so a client waiting for a frame newer than
+  // t does not take one rendered after t from a scene older than t.
+  uint64_t publish(const std::string& stream, const cv::Mat& image, std::chrono::steady_clock::time_point captured);
 
   // Clients currently on /<stream>.mjpg (single-frame requests do not count): a publisher may
   // skip rendering while nobody watches.
@@ -74,9 +79,11 @@ class MjpegServer {
   std::vector<std::string> streams() const;
 
  private:
+  uint64_t publish_at(const std::string& stream, std::vector<uint8_t> jpeg,
+                      std::chrono::steady_clock::time_point captured);
   struct Stream {
     std::shared_ptr<const std::vector<uint8_t>> jpeg;  // null until the first publish
-    std::chrono::steady_clock::time_point published;
+    std::chrono::steady_clock::time_point published;  // or captured, when the publisher said
     uint64_t sequence = 0;
     int subscribers = 0;
   };

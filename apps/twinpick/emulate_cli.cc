@@ -256,6 +256,9 @@ int cmd_emulate(const EmulateArgs& a) {
     next_frame += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
         std::chrono::duration<double>(1.0 / a.mjpeg_fps));
     const mjModel* m = world.model();
+    // the frames show the twin as it is now: their age counts from this copy, not from when
+    // their (slow) rendering ends
+    std::chrono::steady_clock::time_point copied;
     emulator.with_driver([&](control::ArmDriver&) {
       const mjData* from = world.data();
       mjData* to = view_world->data();
@@ -263,12 +266,14 @@ int cmd_emulate(const EmulateArgs& a) {
       std::copy(from->mocap_pos, from->mocap_pos + 3 * m->nmocap, to->mocap_pos);
       std::copy(from->mocap_quat, from->mocap_quat + 4 * m->nmocap, to->mocap_quat);
       to->time = from->time;
+      copied = std::chrono::steady_clock::now();
     });
     mj_forward(view_world->model(), view_world->data());
     ++frames;
     for (const sim::CameraSpec& c : view_world->spec().cameras) {
       if (!streams->has_subscribers(c.name)) continue;
-      streams->publish(c.name, renderer->render(*view_world, c, false, a.seed * 7919ull + 100003ull * frames).bgr);
+      streams->publish(c.name, renderer->render(*view_world, c, false, a.seed * 7919ull + 100003ull * frames).bgr,
+                       copied);
     }
   };
 

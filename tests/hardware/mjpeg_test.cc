@@ -184,6 +184,24 @@ TEST_CASE("mjpeg: the old frame a new connection gets is not fresh", "[mjpeg]") 
   CHECK(f.published > before);
 }
 
+TEST_CASE("mjpeg: a frame of a scene captured before t is not fresh, though published after it", "[mjpeg]") {
+  MjpegServer server;
+  server.add_stream("top");
+  MjpegClient client(server.url("top"), fast_client());
+  // the emulator copies the twin's state, renders (slowly), then publishes
+  const auto captured = Clock::now();
+  std::this_thread::sleep_for(milliseconds(60));
+  const auto asked = Clock::now();
+  server.publish("top", test_image(1), captured);
+  REQUIRE(eventually([&] { return client.frames_received() == 1; }));
+  CHECK_THROWS_WITH(client.latest_after(asked, std::chrono::duration<double>(0.05)),
+                    Contains("no new frame"));
+  server.publish("top", test_image(2), Clock::now());
+  const MjpegFrame f = client.latest_after(asked, kWait);
+  CHECK(looks_like(f.bgr, 2));
+  CHECK(f.published > asked);
+}
+
 TEST_CASE("mjpeg: GET /<stream>.jpg is the latest frame", "[mjpeg]") {
   MjpegServer server;
   server.publish("top", test_image(1));
