@@ -242,6 +242,12 @@ TEST_CASE("deploy drives the twin through its pty and its MJPEG streams, as run 
     const auto at = label.find("ID:");
     on_the_bus.insert({at == std::string::npos ? label : label.substr(at + 3), pick["bin"].get<int>()});
   }
+  auto listed = [](const std::set<std::pair<std::string, int>>& v) {
+    std::string out;
+    for (const auto& [id, bin] : v) out += (out.empty() ? "" : ", ") + id + " -> " + std::to_string(bin);
+    return out;
+  };
+  INFO("run: " << listed(in_sim) << "; deploy: " << listed(on_the_bus));
   CHECK(on_the_bus == in_sim);
   CHECK(on_the_bus.size() >= 4);
   CHECK(deployed["stop_reason"] == run["result"]["stop_reason"]);
