@@ -110,9 +110,7 @@ double structure_score(const cv::Mat& gray, const std::array<cv::Point2f, 4>& co
 // grey level above which a pixel may be label paper (white, under the cells' lighting)
 constexpr int kPaperGrey = 190;
 
-// candidates per frame (largest first) that get the decoder's scale ladder when they do not
-// read at their own scale
-constexpr int kLadderCandidates = 4;
+
 
 // Candidate label regions in full-resolution pixels, largest first.
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
@@ -301,7 +299,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     // WeChat's detector (without its CNN models) misses small symbols at one scale and reads
     // them at another, not monotonically: rendered labels of 3-4 px per module failed at 1x
     // and 2x and read at 1.5x or 3x. A ladder of scales for the largest candidates
-    if (texts.empty() && module_guess < 6.0 && ladders < kLadderCandidates) {
+    if (texts.empty() && module_guess < 6.0 && ladders < p.scale_ladder) {
       ++ladders;
       for (const double s : {1.5, 2.0, 3.0}) {
         if (std::abs(s - up) < 1e-9) continue;

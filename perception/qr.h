@@ -26,6 +26,9 @@ struct QrParams {
   double min_module_px = 1.5;  // px: decodes whose modules look smaller are rejected
   double edge_threshold = 50.0;  // grey levels: local contrast that marks a candidate region
   int max_candidates = 40;       // per frame, largest first
+  // candidates per frame (largest first, modules under 6 px) that do not read at their own
+  // scale and are tried again at 1.5x, 2x and 3x; 0 = none (faster where no small label is)
+  int scale_ladder = 4;
   double min_structure = 0.8;    // fraction of finder/timing samples that must agree
   double max_reprojection_px = 3.0;  // pose rejected (reading kept) above this
 };

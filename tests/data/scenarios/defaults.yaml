@@ -220,6 +220,7 @@ perception:
     min_module_px: 1.5
     edge_threshold: 50
     max_candidates: 40
+    scale_ladder: 4
     min_structure: 0.8
     max_reprojection_px: 3
   depth_clusters:
