@@ -130,7 +130,8 @@ struct Drop {
   Range height{0.02, 0.30};    // lowest point above the table top at release, m
   double tilt_max_deg = 20.0;  // max tilt of the parcel's z axis from vertical at release, deg
   // m between the parcels' outlines at release (0: anywhere, parcels released onto others
-  // stack); release points are drawn again until they keep it, if the region has room
+  // stack); release points are drawn again until they keep it, and a parcel that finds no such
+  // place is a scenario error
   double min_gap = 0.0;
   bool operator==(const Drop& o) const {
     return region == o.region && height == o.height && tilt_max_deg == o.tilt_max_deg && min_gap == o.min_gap;

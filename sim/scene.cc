@@ -388,8 +388,11 @@ class Builder {
            Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()))
               .toRotationMatrix();
       const double radius = 0.5 * ps.size.norm();
-      Eigen::Vector3d c(rng.uniform(p.drop.region.x.min, p.drop.region.x.max),
-                        rng.uniform(p.drop.region.y.min, p.drop.region.y.max), 0.0);
+      auto draw = [&] {
+        return Eigen::Vector3d(rng.uniform(p.drop.region.x.min, p.drop.region.x.max),
+                               rng.uniform(p.drop.region.y.min, p.drop.region.y.max), 0.0);
+      };
+      Eigen::Vector3d c = draw();
       // spread out: drawn again until the outlines (circles about the xy diagonal) keep min_gap
       const double r_xy = 0.5 * Eigen::Vector2d(ps.size.x(), ps.size.y()).norm();
       auto crowded = [&](const Eigen::Vector3d& at) {
@@ -397,10 +400,7 @@ class Builder {
           if ((at - q.c).head<2>().norm() < r_xy + q.r_xy + p.drop.min_gap) return true;
         return false;
       };
-      for (int tries = 0; p.drop.min_gap > 0 && tries < kDrawsForGap && crowded(c); ++tries) {
-        c = Eigen::Vector3d(rng.uniform(p.drop.region.x.min, p.drop.region.x.max),
-                            rng.uniform(p.drop.region.y.min, p.drop.region.y.max), 0.0);
-      }
+      for (int tries = 0; p.drop.min_gap > 0 && tries < kDrawsForGap && crowded(c); ++tries) c = draw();
       // a gap asked for and not kept would release this parcel onto the others
       if (p.drop.min_gap > 0 && crowded(c)) {
         char what[200];
