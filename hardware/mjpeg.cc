@@ -239,11 +239,7 @@ void MjpegServer::add_stream(const std::string& stream) {
   streams_[stream];
 }
 
-uint64_t MjpegServer::publish(const std::string& stream, std::vector<uint8_t> jpeg) {
-  return publish_at(stream, std::move(jpeg), Clock::now());
-}
-
-uint64_t MjpegServer::publish_at(const std::string& stream, std::vector<uint8_t> jpeg, Clock::time_point captured) {
+uint64_t MjpegServer::publish(const std::string& stream, std::vector<uint8_t> jpeg, Clock::time_point captured) {
   check_stream_name(stream);
   auto frame = std::make_shared<const std::vector<uint8_t>>(std::move(jpeg));
   uint64_t sequence = 0;
@@ -258,10 +254,6 @@ uint64_t MjpegServer::publish_at(const std::string& stream, std::vector<uint8_t>
   return sequence;
 }
 
-uint64_t MjpegServer::publish(const std::string& stream, const cv::Mat& image) {
-  return publish(stream, image, Clock::now());
-}
-
 uint64_t MjpegServer::publish(const std::string& stream, const cv::Mat& image, Clock::time_point captured) {
   if (image.empty() || (image.type() != CV_8UC3 && image.type() != CV_8UC1)) {
     throw std::invalid_argument("MJPEG stream '" + stream +
@@ -269,7 +261,7 @@ uint64_t MjpegServer::publish(const std::string& stream, const cv::Mat& image, C
   }
   std::vector<uint8_t> jpeg;
   cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
-  return publish_at(stream, std::move(jpeg), captured);
+  return publish(stream, std::move(jpeg), captured);
 }
 
 int MjpegServer::subscribers(const std::string& stream) const {

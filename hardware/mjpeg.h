@@ -62,14 +62,15 @@ class MjpegServer {
   void add_stream(const std::string& stream);
   // Sets the stream's latest frame (JPEG bytes, not checked) and wakes its .mjpg clients;
   // returns the frame's sequence number (1, 2, ... per stream). Adds the stream if new.
-  uint64_t publish(const std::string& stream, std::vector<uint8_t> jpeg);
+  // `captured`: when the scene it shows was captured (a render of a state copied then, an
+  // exposure; default now): X-Frame-Age counts from then, so a client waiting for a frame newer
+  // than t does not take one rendered after t from a scene older than t.
+  uint64_t publish(const std::string& stream, std::vector<uint8_t> jpeg,
+                   std::chrono::steady_clock::time_point captured = std::chrono::steady_clock::now());
   // Encodes a BGR (CV_8UC3) or grey (CV_8UC1) image at options.jpeg_quality, then publishes
   // it. Throws std::invalid_argument for an empty image or another type.
-  uint64_t publish(const std::string& stream, const cv::Mat& image);
-  // The same, for an image of the scene as it was at `captured` (a render of a state copied
-  // then, an exposure): X-Frame-Age counts from then, so a client waiting for a frame newer than
-  // t does not take one rendered after t from a scene older than t.
-  uint64_t publish(const std::string& stream, const cv::Mat& image, std::chrono::steady_clock::time_point captured);
+  uint64_t publish(const std::string& stream, const cv::Mat& image,
+                   std::chrono::steady_clock::time_point captured = std::chrono::steady_clock::now());
 
   // Clients currently on /<stream>.mjpg (single-frame requests do not count): a publisher may
   // skip rendering while nobody watches.
@@ -79,8 +80,6 @@ class MjpegServer {
   std::vector<std::string> streams() const;
 
  private:
-  uint64_t publish_at(const std::string& stream, std::vector<uint8_t> jpeg,
-                      std::chrono::steady_clock::time_point captured);
   struct Stream {
     std::shared_ptr<const std::vector<uint8_t>> jpeg;  // null until the first publish
     std::chrono::steady_clock::time_point published;  // or captured, when the publisher said
