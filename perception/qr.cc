@@ -110,8 +110,6 @@ double structure_score(const cv::Mat& gray, const std::array<cv::Point2f, 4>& co
 // grey level above which a pixel may be label paper (white, under the cells' lighting)
 constexpr int kPaperGrey = 190;
 
-
-
 // Candidate label regions in full-resolution pixels, largest first.
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
   std::vector<cv::RotatedRect> out;
@@ -264,12 +262,14 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     // small modules scaled up; large regions scaled down to ~4 px per module (the decoder's
     // time grows with the region, and fails slowly on clutter)
     const double up = module_guess < 2.5 ? 2.0 : (module_guess > 8.0 ? 4.0 / module_guess : 1.0);
-    cv::Mat crop;
-    if (up != 1.0) {
-      cv::resize(gray(roi), crop, cv::Size(), up, up, up > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
-    } else {
-      crop = gray(roi).clone();
-    }
+    // a region of the image at scale s
+    const auto scaled = [&gray](const cv::Rect& r, double s) {
+      if (s == 1.0) return gray(r).clone();
+      cv::Mat out;
+      cv::resize(gray(r), out, cv::Size(), s, s, s > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
+      return out;
+    };
+    const cv::Mat crop = scaled(roi, up);
     const auto decode = [&decoder](const cv::Mat& img) {
       try {
         return decoder.detectAndDecode(img);
@@ -290,11 +290,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
         if (tight.width < 16 || tight.height < 16) tight = cv::Rect();
       }
     }
-    const auto decode_at = [&](const cv::Rect& r, double s) {
-      cv::Mat region;
-      cv::resize(gray(r), region, cv::Size(), s, s, s > 1.0 ? cv::INTER_CUBIC : cv::INTER_AREA);
-      return decode(region);
-    };
+    const auto decode_at = [&](const cv::Rect& r, double s) { return decode(scaled(r, s)); };
     if (texts.empty() && tight.area() > 0) texts = decode_at(tight, up);
     // WeChat's detector (without its CNN models) misses small symbols at one scale and reads
     // them at another, not monotonically: rendered labels of 3-4 px per module failed at 1x
