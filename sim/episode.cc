@@ -307,7 +307,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cell::CellConfig cc;
   for (const Bin& b : scenario.cell.bins) {
     cc.bins.push_back({b.id, Eigen::Vector3d(b.position[0], b.position[1], b.position[2]),
-                       Eigen::Vector3d(b.size[0], b.size[1], b.size[2]), b.reject});
+                       Eigen::Vector3d(b.size[0], b.size[1], b.size[2]), b.reject, kBinWall});
   }
   const Table& table = scenario.cell.table;
   cc.table_z = table.top_z;

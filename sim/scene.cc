@@ -606,7 +606,7 @@ class Builder {
       const Bin& b = s_.cell.bins[bi];
       const std::string name = "bin_" + std::to_string(b.id);
       const std::string mat = b.reject ? "reject_bin_mat" : "bin_mat";
-      const double w = 0.008;  // wall thickness
+      const double w = kBinWall;
       const double hx = b.size[0] / 2, hy = b.size[1] / 2, hz = b.size[2] / 2;
       x << "    <body name=\"" << name << "\" pos=\"" << vec(b.position) << "\">\n";
       x << "      <geom name=\"" << name << "_floor\" type=\"box\" size=\"" << num(hx) << " "

@@ -13,6 +13,9 @@
 
 namespace twinpick::sim {
 
+// m, the walls (and floor) of the scene's open bins
+constexpr double kBinWall = 0.008;
+
 enum class ParcelShape { kBox, kCylinder };
 
 // A parcel as generated (before settling). Frame P: at the centre, axes along the box edges

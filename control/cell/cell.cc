@@ -20,12 +20,12 @@ namespace twinpick::cell {
 
 namespace {
 
-// m inside a bin's outer size taken by its walls (the twin's trays have 8 mm walls)
-constexpr double kBinWallAllowance = 0.01;
-
 using Eigen::Isometry3d;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
+
+// m a dropped parcel's outline (whatever its yaw) keeps from a bin's walls
+constexpr double kDropWallGap = 0.007;
 
 double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -71,6 +71,22 @@ bool in_face(const perception::ParcelDetection& d, const Vector3d& p_W, double m
   return true;
 }
 
+// two convex polygons in the plane (vertices in order) overlap: no separating axis among their
+// edge normals
+bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  for (const auto* poly : {&a, &b}) {
+    for (std::size_t i = 0; i < poly->size(); ++i) {
+      const Eigen::Vector2d e = (*poly)[(i + 1) % poly->size()] - (*poly)[i];
+      const Eigen::Vector2d n(-e.y(), e.x());
+      double a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300;
+      for (const auto& p : a) a0 = std::min(a0, n.dot(p)), a1 = std::max(a1, n.dot(p));
+      for (const auto& p : b) b0 = std::min(b0, n.dot(p)), b1 = std::max(b1, n.dot(p));
+      if (a1 < b0 || b1 < a0) return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config) {
@@ -90,26 +106,6 @@ std::vector<int> pick_order(const perception::PerceptionResult& result, const Ce
   });
   return order;
 }
-
-namespace {
-
-// two convex polygons in the plane (vertices in order) overlap: no separating axis among their
-// edge normals
-bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
-  for (const auto* poly : {&a, &b}) {
-    for (std::size_t i = 0; i < poly->size(); ++i) {
-      const Eigen::Vector2d e = (*poly)[(i + 1) % poly->size()] - (*poly)[i];
-      const Eigen::Vector2d n(-e.y(), e.x());
-      double a0 = 1e300, a1 = -1e300, b0 = 1e300, b1 = -1e300;
-      for (const auto& p : a) a0 = std::min(a0, n.dot(p)), a1 = std::max(a1, n.dot(p));
-      for (const auto& p : b) b0 = std::min(b0, n.dot(p)), b1 = std::max(b1, n.dot(p));
-      if (a1 < b0 || b1 < a0) return false;
-    }
-  }
-  return true;
-}
-
-}  // namespace
 
 std::string to_string(const CellEvent& e) {
   std::ostringstream s;
@@ -362,8 +358,9 @@ struct Cell::Impl {
     bool any = false;
     for (Place& p : places) {
       if (!p.skip || !p.retryable || p.failures >= 2 * config.max_attempts_per_parcel) continue;
-      if (p.blocked_rounds > 0 && !sorted && p.blocked_rounds >= 2) continue;
-      if (p.blocked_rounds > 0 && sorted) p.blocked_rounds = 1;
+      // hemmed in: a round after each sort, else two in all
+      if (!sorted && p.blocked_rounds >= 2) continue;
+      if (sorted && p.blocked_rounds > 0) p.blocked_rounds = 1;
       p.skip = false;
       any = true;
     }
@@ -995,7 +992,7 @@ struct Cell::Impl {
       // dropped half over a wall, or half onto the last one, tips out of a small bin)
       const double half_diag = 0.5 * std::hypot(target.size.x(), target.size.y());
       auto spread = [&](double side) {
-        return std::clamp(side / 2 - kBinWallAllowance - half_diag - 0.005, 0.0, side / 8);
+        return std::clamp(side / 2 - bin->wall - half_diag - kDropWallGap, 0.0, side / 8);
       };
       Vector3d p_drop = bin->p_W + Vector3d((k & 1 ? 1 : -1) * spread(bin->size.x()),
                                             (k & 2 ? 1 : -1) * spread(bin->size.y()), 0);

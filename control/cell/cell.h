@@ -45,8 +45,9 @@ namespace twinpick::cell {
 struct BinPlace {
   int id = 0;
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // outer
   bool reject = false;
+  double wall = 0.008;  // m, its walls' thickness (drops keep a parcel inside them)
 };
 
 struct CellConfig {

@@ -213,7 +213,7 @@ TEST_CASE("a planned pick motion tracks within 3 mm RMS and 1 mm at the end", "[
     const auto walls =
         control::open_bin("bin_" + std::to_string(b.id),
                           X_BW * Eigen::Translation3d(b.position[0], b.position[1], b.position[2]),
-                          Eigen::Vector3d(b.size[0], b.size[1], b.size[2]));
+                          Eigen::Vector3d(b.size[0], b.size[1], b.size[2]), kBinWall);
     cell.insert(cell.end(), walls.begin(), walls.end());
   }
   control::CollisionChecker checker(chain, control::arm_capsules(chain, "ur5e", 0.1, 0.022), cell);
