@@ -104,11 +104,27 @@ struct Run {
   std::vector<std::string> kinds;
 };
 
+// an IdealArm that reports every command it is given
+class TracingArm : public control::IdealArm {
+ public:
+  using control::IdealArm::IdealArm;
+  std::function<void(const control::ArmCommand&)> on_command;
+
+ protected:
+  void on_write(const control::ArmCommand& command) override {
+    if (on_command) on_command(command);
+    control::IdealArm::on_write(command);
+  }
+};
+
+// the cell on an IdealArm; on_event sees each event, on_command each command the arm is given
 Run run_cell(const CellConfig& cfg, ScriptedPipeline& pipeline, control::IdealArm::Options options = {},
-             const std::function<void(control::IdealArm&, const CellEvent&)>& on_event = {}) {
+             const std::function<void(control::IdealArm&, const CellEvent&)>& on_event = {},
+             const std::function<void(const control::ArmCommand&)>& on_command = {}) {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;
-  control::IdealArm arm(chain, cfg.q_home, clock, options);
+  TracingArm arm(chain, cfg.q_home, clock, options);
+  arm.on_command = on_command;
   const perception::QrPipeline qr;
   const perception::RigCalibration cal = top_camera();
   BlankRig rig;
@@ -353,19 +369,6 @@ TEST_CASE("cell: drops spread over a bin only as far as keeps the parcel clear o
   for (const auto& p : small) CHECK((p - bin).head<2>().norm() < 2e-3);
 }
 
-// an IdealArm that reports every command it is given
-class TracingArm : public control::IdealArm {
- public:
-  using control::IdealArm::IdealArm;
-  std::function<void(const control::ArmCommand&)> on_command;
-
- protected:
-  void on_write(const control::ArmCommand& command) override {
-    if (on_command) on_command(command);
-    control::IdealArm::on_write(command);
-  }
-};
-
 TEST_CASE("cell: episode transfer_radius turns the transfer inside the ring of bins", "[cell]") {
   // the closest the tool comes to the base between the lift and the bin (a parcel 61 cm out)
   auto closest_in_transfer = [](double transfer_radius) {
@@ -377,31 +380,21 @@ TEST_CASE("cell: episode transfer_radius turns the transfer inside the ring of b
     });
     const control::Chain chain(ur5e(), "tool0");
     control::ChainData kin(chain);
-    control::ManualClock clock;
-    TracingArm arm(chain, cfg.q_home, clock, {});
-    const perception::QrPipeline qr;
-    const perception::RigCalibration cal = top_camera();
-    BlankRig rig;
-    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
     bool in_transfer = false;
     double closest = 1e9;
-    arm.on_command = [&](const control::ArmCommand& c) {
-      if (!in_transfer) return;
-      const Vector3d p = (cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation();
-      closest = std::min(closest, p.head<2>().norm());
-    };
-    struct Hook : CellObserver {
-      std::function<void(const CellEvent&)> f;
-      void on_event(const CellEvent& e) override { f(e); }
-    } hook;
-    hook.f = [&](const CellEvent& e) {
-      if (e.kind == "lift") in_transfer = true;
-      if (e.kind == "transfer") in_transfer = false;
-    };
-    cell.set_observer(&hook);
-    const CellResult r = cell.run();
-    REQUIRE(r.picks.size() == 1);
-    CHECK(r.picks[0].outcome == "sorted");
+    const Run r = run_cell(
+        cfg, pipeline, {},
+        [&](control::IdealArm&, const CellEvent& e) {
+          if (e.kind == "lift") in_transfer = true;
+          if (e.kind == "transfer") in_transfer = false;
+        },
+        [&](const control::ArmCommand& c) {
+          if (!in_transfer) return;
+          const Vector3d p = (cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation();
+          closest = std::min(closest, p.head<2>().norm());
+        });
+    REQUIRE(r.result.picks.size() == 1);
+    CHECK(r.result.picks[0].outcome == "sorted");
     return closest;
   };
   // round at about the pick's radius (the joint-space spline cuts in a little), or in to 45 cm
