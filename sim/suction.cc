@@ -25,6 +25,8 @@ SuctionTool::SuctionTool(World& world) : world_(world) {
   if (actuator_ < 0 || pad_geom_ < 0 || cup_body_ < 0) {
     throw std::invalid_argument("the robot has no suction tool (robot.tool is not suction)");
   }
+  pad_contype_ = m->geom_contype[pad_geom_];
+  pad_conaffinity_ = m->geom_conaffinity[pad_geom_];
   for (const ParcelSpec& p : world.spec().parcels) {
     const int eq = mj_name2id(m, mjOBJ_EQUALITY, ("suction_" + std::to_string(p.index)).c_str());
     if (eq < 0) throw std::logic_error("scene lacks the suction weld of parcel " + p.id);
@@ -50,12 +52,17 @@ void SuctionTool::seal(int parcel) {
   data[8] = q.y();
   data[9] = q.z();
   m->eq_active[eq] = 1;
+  m->geom_contype[pad_geom_] = 0;
+  m->geom_conaffinity[pad_geom_] = 0;
   held_ = parcel;
   overload_steps_ = 0;
 }
 
 void SuctionTool::release() {
-  if (held_ >= 0) world_.model()->eq_active[welds_[held_]] = 0;
+  mjModel* m = world_.model();
+  if (held_ >= 0) m->eq_active[welds_[held_]] = 0;
+  m->geom_contype[pad_geom_] = pad_contype_;
+  m->geom_conaffinity[pad_geom_] = pad_conaffinity_;
   held_ = -1;
   overload_steps_ = 0;
 }

@@ -7,7 +7,10 @@
 //   - vacuum on: the adhesion actuator pulls what the pad touches onto the pad;
 //   - seal: when the pad lies flat on one parcel face (>= 3 contacts, normals within 15 deg of the
 //     cup axis, within 1 mm), a weld between cup and parcel holds it rigidly at the sealed pose;
-//   - hold: once sealed the adhesion pull is off and the weld alone holds the parcel;
+//   - hold: once sealed the adhesion pull is off and the weld alone holds the parcel: the pad's
+//     contacts are off too, so the weld carries the load and not the squeeze of a pad pressed into
+//     the face (with them on, the push of a guarded touch read as a pull-off of 20-30 N and broke
+//     the seal of a 60 g parcel as the lift began);
 //   - break: if the weld has to carry more than the cup can for 3 steps in a row: a pull-off
 //     (tension along the cup axis) or shear above vacuum x area, or a moment above what is left
 //     of that force (vacuum x area - tension) times the cup radius (peeling about the rim).
@@ -56,6 +59,8 @@ class SuctionTool {
   int broken_from_ = -1;  // parcel whose seal broke; no re-seal until the pad leaves it
   double max_force_ = 0.0;
   double max_moment_ = 0.0;
+  int pad_contype_ = 0;
+  int pad_conaffinity_ = 0;
 };
 
 }  // namespace twinpick::sim

@@ -144,6 +144,49 @@ TEST_CASE("without vacuum the parcel stays behind; too heavy a parcel breaks the
   }
 }
 
+TEST_CASE("a seal made while the cup presses on a light parcel holds through the lift", "[tool]") {
+  // the guarded touch ends pushing the pad into the face; the squeeze is the rim's, not a load:
+  // a 60 g parcel pressed with tens of newtons must come up with the cup
+  Scenario s = one_parcel(small_scenario(0), {0.11, 0.08, 0.045}, 0.06);
+  s.robot.home = {M_PI, -M_PI / 2, M_PI / 2, -M_PI / 2, -M_PI / 2, 0.0};
+  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
+  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
+  X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, 0.0225 + 0.0002);
+  World world(with_support(s, X_WP.translation().x(), X_WP.translation().y(),
+                           X_WP.translation().z() - 0.0225));
+  place_parcel(world, X_WP);
+  SuctionTool cup(world);
+  // press 6 mm past the face in 0.3 s, vacuum on while pressed, then lift 0.2 m
+  constexpr double kPress = -0.03;  // of the lift's joint offsets: about 6 mm down
+  auto offsets = [](double s_lift) {
+    return std::vector<double>{0.0, -0.35 * s_lift, -0.25 * s_lift, 0.6 * s_lift, 0.0, 0.0};
+  };
+  follow(world, "suction_cup", 0.3, [&](double t, std::vector<double>& q) { q = offsets(kPress * smoothstep(t / 0.3)); },
+         [&] { cup.update(); });
+  // the column's push on the parcel: the normal forces of their contacts
+  const int support = mj_name2id(world.model(), mjOBJ_GEOM, "support");
+  double push = 0.0;
+  for (int i = 0; i < world.data()->ncon; ++i) {
+    const mjContact& c = world.data()->contact[i];
+    if (c.geom1 != support && c.geom2 != support) continue;
+    mjtNum f[6];
+    mj_contactForce(world.model(), world.data(), i, f);
+    push += f[0];
+  }
+  INFO("the column carries " << push << " N");
+  REQUIRE(push > 10.0);  // pressed well beyond the parcel's weight (0.6 N)
+  cup.set_vacuum(true);
+  follow(world, "suction_cup", 0.2, [&](double, std::vector<double>& q) { q = offsets(kPress); },
+         [&] { cup.update(); });
+  REQUIRE(cup.sealed());
+  const Hold h = follow(world, "suction_cup", 1.5, [&](double t, std::vector<double>& q) { q = offsets(kPress + (1 - kPress) * smoothstep(t)); },
+                        [&] { cup.update(); });
+  INFO("lifted " << h.lifted << " m, drift " << h.drift * 1000 << " mm");
+  CHECK(cup.seal_breaks() == 0);
+  CHECK(cup.sealed());
+  CHECK(h.lifted > 0.15);
+}
+
 TEST_CASE("the jaw holds a 0.2 kg parcel within 2 mm through 5 s of motion", "[tool]") {
   // a hobby servo arm moves slower than a UR: the motion peaks at about 0.5 m/s at the tool
   Scenario s = small_scenario(0);
