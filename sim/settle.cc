@@ -33,8 +33,9 @@ std::uint64_t cache_key(const World& world, const Settle& s) {
     h = fnv1a(h, name.data(), name.size());
     h = fnv1a(h, bytes.data(), bytes.size());
   }
+  // (World::step's phantom-contact guard changes what settles)
   const double params[] = {s.max_time, s.linear_tol, s.angular_tol, s.hold_time,
-                           kDampingTimeConstant};
+                           kDampingTimeConstant, kPhantomDepth};
   h = fnv1a(h, params, sizeof(params));
   const char* version = mj_versionString();
   h = fnv1a(h, version, std::strlen(version));
@@ -138,7 +139,7 @@ SettleReport settle(World& world, const Settle& settings, const std::string& cac
   for (std::size_t i = 0; i < rq.size(); ++i) home[i] = d->qpos[rq[i]];
   double calm_since = -1.0;
   while (d->time < settings.max_time) {
-    mj_step(m, d);
+    world.step();
     ++report.steps;
     // the arm holds still at home (it is not part of what settles)
     for (std::size_t i = 0; i < rq.size(); ++i) {

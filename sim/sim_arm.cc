@@ -29,7 +29,7 @@ void SimClock::sleep_until(double t) {
   const double until = t - 0.5 * m->opt.timestep;
   while (d->time < until) {
     for (auto& [id, hook] : hooks_) hook();
-    mj_step(m, d);
+    world_.step();
   }
 }
 

@@ -2,9 +2,61 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
+
+#include <Eigen/Core>
 #include <stdexcept>
 
 namespace twinpick::sim {
+
+namespace {
+
+// geom pairs whose contacts World::step leaves out of the step it takes again (this thread's)
+thread_local std::vector<std::pair<int, int>> t_excluded;
+
+// the pairs left out, then MuJoCo 2.2.2's own filter (which a user filter replaces): geoms of
+// one weld body, or of a body and its parent (unless disabled), and contype/conaffinity
+int contact_filter(const mjModel* m, mjData*, int g1, int g2) {
+  for (const auto& [a, b] : t_excluded)
+    if ((a == g1 && b == g2) || (a == g2 && b == g1)) return 1;
+  const int w1 = m->body_weldid[m->geom_bodyid[g1]], w2 = m->body_weldid[m->geom_bodyid[g2]];
+  if (w1 == w2) return 1;
+  const int p1 = m->body_weldid[m->body_parentid[w1]], p2 = m->body_weldid[m->body_parentid[w2]];
+  const bool filter_parent = !(m->opt.disableflags & mjDSBL_FILTERPARENT) && w1 && w2;
+  if (filter_parent && (w1 == p2 || w2 == p1)) return 1;
+  const bool meet = (m->geom_contype[g1] & m->geom_conaffinity[g2]) ||
+                    (m->geom_contype[g2] & m->geom_conaffinity[g1]);
+  return meet ? 0 : 1;
+}
+
+// how deep two boxes (MuJoCo geoms) truly interpenetrate: the least overlap of their
+// projections over the 15 separating axes (negative: they are apart by at least that much)
+double box_box_depth(const mjModel* m, const mjData* d, int g1, int g2) {
+  Eigen::Matrix3d A, B;  // columns: the boxes' axes in W
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) {
+      A(r, c) = d->geom_xmat[9 * g1 + 3 * r + c];
+      B(r, c) = d->geom_xmat[9 * g2 + 3 * r + c];
+    }
+  const Eigen::Vector3d a(m->geom_size + 3 * g1), b(m->geom_size + 3 * g2);
+  const Eigen::Vector3d t = Eigen::Vector3d(d->geom_xpos + 3 * g2) - Eigen::Vector3d(d->geom_xpos + 3 * g1);
+  double depth = std::numeric_limits<double>::infinity();
+  auto axis = [&](Eigen::Vector3d l) {
+    const double n = l.norm();
+    if (n < 1e-9) return;  // parallel edges: a face axis covers it
+    l /= n;
+    const double ra = a.dot((A.transpose() * l).cwiseAbs()), rb = b.dot((B.transpose() * l).cwiseAbs());
+    depth = std::min(depth, ra + rb - std::abs(t.dot(l)));
+  };
+  for (int i = 0; i < 3; ++i) {
+    axis(A.col(i));
+    axis(B.col(i));
+    for (int j = 0; j < 3; ++j) axis(A.col(i).cross(B.col(j)));
+  }
+  return depth;
+}
+
+}  // namespace
 
 ModelPtr compile_mjcf(const std::string& mjcf, const std::map<std::string, std::string>& assets) {
   auto vfs = std::make_unique<mjVFS>();
@@ -132,6 +184,51 @@ void World::set_state(const std::vector<double>& qpos) {
     data_->ctrl[robot_actuators_[i]] = qpos[robot_qpos_[i]];
   }
   mj_forward(model_.get(), data_.get());
+}
+
+int step_without_phantoms(const mjModel* m, mjData* d, std::vector<double>& scratch) {
+  mjcb_contactfilter = contact_filter;
+  // the state mj_step starts from (the inputs, ctrl and applied forces, it does not change)
+  const int nq = m->nq, nv = m->nv, na = m->na;
+  scratch.resize(static_cast<std::size_t>(nq + 2 * nv + na + 1));
+  double* p = scratch.data();
+  std::copy(d->qpos, d->qpos + nq, p);
+  std::copy(d->qvel, d->qvel + nv, p + nq);
+  std::copy(d->qacc_warmstart, d->qacc_warmstart + nv, p + nq + nv);
+  std::copy(d->act, d->act + na, p + nq + 2 * nv);
+  p[nq + 2 * nv + na] = d->time;
+  t_excluded.clear();
+  int dropped = 0;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    mj_step(m, d);
+    // the contacts this step used (computed at its start)
+    bool phantom = false;
+    for (int i = 0; i < d->ncon; ++i) {
+      const mjContact& c = d->contact[i];
+      if (c.dist >= -kPhantomDepth || m->geom_type[c.geom1] != mjGEOM_BOX ||
+          m->geom_type[c.geom2] != mjGEOM_BOX)
+        continue;
+      // deeper than the boxes overlap (a jaw may squeeze a parcel deep for real)
+      if (-c.dist < box_box_depth(m, d, c.geom1, c.geom2) + 0.5 * kPhantomDepth) continue;
+      t_excluded.emplace_back(c.geom1, c.geom2);
+      phantom = true;
+    }
+    if (!phantom) break;
+    ++dropped;
+    std::copy(p, p + nq, d->qpos);
+    std::copy(p + nq, p + nq + nv, d->qvel);
+    std::copy(p + nq + nv, p + nq + 2 * nv, d->qacc_warmstart);
+    std::copy(p + nq + 2 * nv, p + nq + 2 * nv + na, d->act);
+    d->time = p[nq + 2 * nv + na];
+  }
+  t_excluded.clear();
+  return dropped;
+}
+
+int World::step() {
+  const int dropped = step_without_phantoms(model_.get(), data_.get(), saved_);
+  phantoms_ += dropped;
+  return dropped;
 }
 
 }  // namespace twinpick::sim

@@ -26,6 +26,18 @@ using DataPtr = std::unique_ptr<mjData, DataDeleter>;
 // Compiles MJCF text with in-memory assets. Throws std::runtime_error with MuJoCo's message.
 ModelPtr compile_mjcf(const std::string& mjcf, const std::map<std::string, std::string>& assets);
 
+// One mj_step, guarded against MuJoCo's phantom box-box contacts: its box-box collider can
+// report, besides the true contact of two boxes that touch, a second one as deep as a box is
+// wide (mujoco issue 3476, still open in 3.x; seen here as 17 cm between two parcels that
+// touched at a corner); the solver fires both boxes apart at 7-11 m/s and a pile of parcels
+// explodes off the table. A step that used a box-box contact deeper than kPhantomDepth, and
+// deeper than the two boxes overlap (separating axes), is taken again from the same state with that pair's contacts left out (its true contact is
+// lost while the phantom lasts, a few 2 ms steps). Returns 1 when the step was taken again,
+// else 0. Sets MuJoCo's global contact filter (which keeps its contype/conaffinity rule);
+// `scratch` holds the saved state. Thread-safe: the pairs left out are per thread.
+inline constexpr double kPhantomDepth = 0.02;  // m: real contacts here are < 2 mm deep
+int step_without_phantoms(const mjModel* m, mjData* d, std::vector<double>& scratch);
+
 class World {
  public:
   // Compiles the scene, puts the robot at home and the parcels at their release poses.
@@ -60,6 +72,10 @@ class World {
   Eigen::Isometry3d X_WB(int body) const;
   Eigen::Isometry3d X_WC(int camera) const;
 
+  // One step_without_phantoms (above). Returns 1 when the step was taken again.
+  int step();
+  int phantom_contacts() const { return phantoms_; }  // dropped since construction
+
   // State for caching: qpos (nq) of the whole world.
   std::vector<double> qpos() const;
   // qvel = 0, then mj_forward (which normalizes quaternions in qpos: set_state(qpos()) may move
@@ -73,6 +89,8 @@ class World {
   std::vector<int> parcel_bodies_, parcel_geoms_, parcel_qpos_;
   std::vector<int> body_to_parcel_;
   std::vector<int> robot_qpos_, robot_dofs_, robot_actuators_;
+  int phantoms_ = 0;
+  std::vector<double> saved_;  // step(): the state before it
 };
 
 }  // namespace twinpick::sim
