@@ -695,7 +695,7 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   const double fb = rig->f * full.baseline;
   // a disparity at the bottom of the search range is a textureless match, not a measurement
   const int invalid_below = (d_min + 1) * 16;
-  int valid = 0;
+  int valid = 0, outside = 0;  // points in the work area; matched points outside it
   for (int y = 0; y < disp.rows; ++y) {
     const short* drow = disp.ptr<short>(y);
     cv::Vec3f* prow = points.ptr<cv::Vec3f>(y);
@@ -707,6 +707,12 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
       const double d = drow[x] / 16.0;
       const double z = fb / d;
       const Eigen::Vector3d p = R * Eigen::Vector3d((x - rig->cx) * z / rig->f, (y - rig->cy) * z / rig->f, z) + o;
+      if (p.x() < params_.roi_x_min || p.x() > params_.roi_x_max || p.y() < params_.roi_y_min ||
+          p.y() > params_.roi_y_max) {
+        prow[x] = cv::Vec3f(kNaN, kNaN, kNaN);
+        ++outside;
+        continue;
+      }
       prow[x] = cv::Vec3f(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
       ++valid;
     }
@@ -715,7 +721,7 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   // matching failed where there was texture to match (a plain scene gives few points by itself)
   const double textured_px = textured.empty() ? static_cast<double>(points.total())
                                               : std::max(1, cv::countNonZero(textured));
-  const double valid_fraction = valid / textured_px;
+  const double valid_fraction = (valid + outside) / textured_px;
   if (textured_px > 0.01 * points.total() && valid_fraction < params_.min_valid_fraction) {
     result.flags.push_back("no_disparity: " + fmt(100 * valid_fraction, 0) +
                            "% of the textured pixels matched");
@@ -738,12 +744,17 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
     return finish();
   }
   if (!table.found) {
-    // a horizontal plane holding much of the cloud away from table_z is the table misplaced
+    // a horizontal plane holding much of the cloud below table_z is the table misplaced (one
+    // above it may be a layer of parcels of one height: on a sparse table their tops hold more
+    // of the cloud than the plain table does, so it is no evidence of a wrong calibration)
     DepthClustersParams wide = params_;
     wide.plane_max_offset = params_.max_height + 0.5;
     wide.plane_min_fraction = 0.4;
     const TablePlane elsewhere = fit_table_plane(points, input.table_z, wide);
-    if (elsewhere.found) {
+    const Eigen::Vector3d c = full.X_WC_left.translation();
+    if (elsewhere.found &&
+        -(elsewhere.d + elsewhere.n_W.head<2>().dot(c.head<2>())) / elsewhere.n_W.z() <
+            input.table_z - params_.plane_max_offset) {
       result.flags.push_back("calibration_mismatch: table plane measured at z=" +
                              fmt(-elsewhere.d / elsewhere.n_W.z()) + " m (expected z=" +
                              fmt(input.table_z) + ")");

@@ -23,6 +23,11 @@ namespace twinpick::perception {
 struct DepthClustersParams {
   std::string rig = "stereo";  // stereo pair in the calibration (frames "<left>", "<right>")
 
+  // work area on the table, W (m): points outside it are dropped from the cloud (the floor
+  // beyond the table's edge, and what mismatches there, is no parcel and no table)
+  double roi_x_min = 0.2, roi_x_max = 1.0;
+  double roi_y_min = -0.6, roi_y_max = 0.6;
+
   // disparity (SGBM on images shrunk by `downscale`; block, speckle sizes are at that scale)
   int downscale = 2;            // 1, 2 or 4
   double max_height = 0.40;     // m above the table the disparity range must reach

@@ -618,6 +618,10 @@ template <class V>
 void visit(V& v, DepthClustersParams& p) {
   using sim::closed;
   v.field("rig", p.rig, sim::kLowerName);
+  v.field("roi_x_min", p.roi_x_min, sim::kCoordinate);
+  v.field("roi_x_max", p.roi_x_max, sim::kCoordinate);
+  v.field("roi_y_min", p.roi_y_min, sim::kCoordinate);
+  v.field("roi_y_max", p.roi_y_max, sim::kCoordinate);
   v.field("downscale", p.downscale, sim::OneOf<3>{{1, 2, 4}});
   v.field("max_height", p.max_height, closed(0.0, 2.0));
   v.field("sgbm_block", p.sgbm_block, closed(1, 31));
@@ -652,6 +656,8 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("min_valid_fraction", p.min_valid_fraction, closed(0.0, 1.0));
   v.check([&](auto& c) {
     if (p.sgbm_block % 2 == 0) c.fail("sgbm_block", "must be odd, got " + std::to_string(p.sgbm_block));
+    if (p.roi_x_min >= p.roi_x_max) c.fail("roi_x_max", "must be greater than roi_x_min");
+    if (p.roi_y_min >= p.roi_y_max) c.fail("roi_y_max", "must be greater than roi_y_min");
   });
 }
 

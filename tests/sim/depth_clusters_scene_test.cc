@@ -259,11 +259,42 @@ TEST_CASE("depth_clusters degrades to flags on bad light, noise, calibration and
   }
 }
 
-// known gaps, reported without failing the suite: a rig calibrated 10 cm too high puts the
-// table 10 cm up, where the plane search (table_z +- plane_max_offset) does not look and the
-// wide search needs a quarter of the cloud on one plane (a plain table gives far fewer points);
-// an empty table comes back flagged, but as "calibration_mismatch: 19% of the stereo points lie
-// below the table" (mismatched floor and bin pixels), not as empty_scene
+TEST_CASE("depth_clusters on a sparse table: parcel tops of one height are not the table, the "
+          "floor past its edge is no evidence against the calibration", "[depth_clusters]") {
+  // late in an episode: a few flat parcels of one height hold more of the cloud than the plain
+  // table, and the floor beside the table (mismatched by SGBM) lies below it
+  Scenario s = default_scenario();
+  s.seed = 3;
+  s.parcels.count = 4;
+  s.parcels.size.z = {0.04, 0.04};
+  s.parcels.drop.tilt_max_deg = 0.0;
+  s.parcels.drop.height = {0.005, 0.01};
+  s.parcels.drop.min_gap = 0.05;
+  s.parcels.appearance.tape = false;  // a tape strip splits a face in two: another matter
+  const testing::RenderedScene rs = testing::render_scene(s);
+  const PerceptionResult r = DepthClustersPipeline().run(rs.input());
+  INFO((r.flags.empty() ? std::string("no flags") : r.flags.front()));
+  CHECK_FALSE(has_flag(r, "calibration_mismatch"));
+  const Score sc = score(rs, r, "/tmp/depth_clusters_sparse.png");
+  CHECK(sc.must_see == 4);
+  CHECK(sc.found == 4);
+  CHECK(sc.correct == sc.detections);
+
+  SECTION("an empty table is empty, not a calibration mismatch") {
+    Scenario e = s;
+    e.parcels.count = 0;
+    const testing::RenderedScene empty = testing::render_scene(e);
+    const PerceptionResult re = DepthClustersPipeline().run(empty.input());
+    INFO((re.flags.empty() ? std::string("no flags") : re.flags.front()));
+    CHECK(re.parcels.empty());
+    CHECK(has_flag(re, "empty_scene"));
+    CHECK_FALSE(has_flag(re, "calibration_mismatch"));
+  }
+}
+
+// a known gap, reported without failing the suite: a rig calibrated 10 cm too high puts the
+// table 10 cm up, where the plane search (table_z +- plane_max_offset) does not look, and a
+// plane found above that band may as well be a layer of parcels of one height
 
 
 }  // namespace

@@ -225,6 +225,10 @@ perception:
     max_reprojection_px: 3
   depth_clusters:
     rig: "stereo"
+    roi_x_min: 0.2
+    roi_x_max: 1
+    roi_y_min: -0.6
+    roi_y_max: 0.6
     downscale: 2
     max_height: 0.4
     sgbm_block: 5
