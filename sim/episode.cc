@@ -10,6 +10,7 @@
 #include <optional>
 #include <sstream>
 
+#include "control/collision.h"
 #include "control/cell/cell.h"
 #include "control/robot_description.h"
 #include "perception/pipelines.h"
@@ -326,6 +327,14 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
     cc.jaw_fixed_pad = rs.jaw_fixed_pad;
     cc.jaw_reach = rs.jaw_reach;
     cc.jaw_gap_table = rs.jaw_gap_table;
+  }
+  // the arm's own capsules, for the cell's self-collision checks (a model without a capsule
+  // table is not checked)
+  try {
+    cc.self_capsules = control::arm_capsules(chain, scenario.robot.model);
+    cc.self_adjacent = scenario.robot.model == "so101" ? 2 : 1;
+  } catch (const std::invalid_argument&) {
+    cc.self_capsules.clear();
   }
   // the cup must fit on the face, with 5 mm to spare
   cc.min_face = scenario.robot.tool == ToolKind::kSuction ? scenario.robot.suction.cup_diameter + 0.005 : 0.0;

@@ -168,6 +168,7 @@ struct Cell::Impl {
     bool label_view = false;  // to_pre ends where the label camera looks at the face
     double jaw_width = 0.0;   // m the jaw closes across (the face's short or long side)
     bool blocked = false;     // not planned because the jaw's fingers would land on a neighbour
+    double z_transfer = 0.0;  // m, W: the tool point's height from the lift to the release
   };
 
   Impl(CellConfig c, const control::RobotDescription& robot, const std::string& tip,
@@ -219,6 +220,22 @@ struct Cell::Impl {
       cart.ik.axis_T = config.X_TE.linear().col(2);
     }
     jaw = arm.tool_kind() == control::ToolKind::kJaw;
+    if (!config.self_capsules.empty()) {
+      self_check = std::make_unique<control::CollisionChecker>(chain, config.self_capsules, std::vector<control::Box>{});
+      self_options.adjacent = config.self_adjacent;
+    }
+  }
+
+  // "" or, for a motion that runs the arm into itself, which links meet
+  std::string self_collision(const control::JointTrajectory& motion) {
+    if (!self_check || motion.duration() <= 0) return "";
+    const control::Collision c = self_check->check_trajectory(motion, 0.02, self_options);
+    return c.colliding ? c.link + " meets " + c.obstacle : "";
+  }
+  std::string self_collision(const VectorXd& q) {
+    if (!self_check) return "";
+    const control::Collision c = self_check->check(q, self_options);
+    return c.colliding ? c.link + " meets " + c.obstacle : "";
   }
 
   double now() { return clock.now() - t0; }
@@ -428,6 +445,10 @@ struct Cell::Impl {
       X_WE_pre.translation() -= X_WE.linear().col(2) * config.approach_distance;
       VectorXd q_pre;
       if (!solve(X_WE_pre, config.q_home, q_pre, last_why)) continue;
+      if (const std::string hit = self_collision(q_pre); !hit.empty()) {
+        last_why = "the arm would meet itself (" + hit + ")";
+        continue;
+      }
       const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff();
       if (cost < best) {
         best = cost;
@@ -489,7 +510,8 @@ struct Cell::Impl {
     if (jaw) {
       plan.touch = control::JointTrajectory();
       plan.q_contact = down.trajectory.end();
-      return lift_from(plan.q_contact, why).ok();
+      plan.z_transfer = transfer_height(d, seen);
+      return lift_from(plan.q_contact, why, plan.z_transfer).ok();
     }
     Isometry3d X_WE_contact = plan.X_WE_grasp;
     X_WE_contact.translation() += plan.X_WE_grasp.linear().col(2) * config.press_depth;
@@ -505,7 +527,19 @@ struct Cell::Impl {
     plan.touch = touch.trajectory;
     plan.q_contact = touch.trajectory.end();
     // the lift is planned again from where the arm stops; this checks that one exists
-    if (!lift_from(plan.q_contact, why).ok()) return false;
+    plan.z_transfer = transfer_height(d, seen);
+    const control::CartesianResult up = lift_from(plan.q_contact, why, plan.z_transfer);
+    if (!up.ok()) return false;
+    using Motion = std::pair<const char*, const control::JointTrajectory*>;
+    for (const auto& [what, motion] : {Motion("the move to the pick", &plan.to_pre),
+                                       Motion("the approach", &plan.label_to_pre),
+                                       Motion("the approach", &plan.approach),
+                                       Motion("the touch", &plan.touch), Motion("the lift", &up.trajectory)}) {
+      if (const std::string hit = self_collision(*motion); !hit.empty()) {
+        why = std::string(what) + " would run the arm into itself (" + hit + ")";
+        return false;
+      }
+    }
     return true;
   }
 
@@ -585,15 +619,110 @@ struct Cell::Impl {
     return f_B.dot(z_B);
   }
 
-  // straight up from q to the transfer height
-  control::CartesianResult lift_from(const VectorXd& q, std::string& why) {
+  // how far a picked parcel may hang below the tool point: its face's height above the table
+  // (what lies under the face), and more for a face tilted by t (a box resting on the table
+  // below a face tilted by t reaches at most height / cos t along the face's normal, which
+  // points down once the tool turns the face level for the transfer)
+  static double hang_of(const perception::ParcelDetection& d, double table_z) {
+    const double h = d.size.z() > 0 ? d.size.z() : std::max(0.02, d.grasp.p_WO.z() - table_z);
+    const Vector3d n = d.grasp.normal_W.normalized();
+    return h / std::max(0.5, std::abs(n.z()));
+  }
+
+  // the height (W z of the tool point) a transfer of `target` keeps: the clearance, and above
+  // every bin rim and every face seen higher than the target's own by the parcel's hang
+  double transfer_height(const perception::ParcelDetection& target,
+                         const std::vector<perception::ParcelDetection>& seen) const {
+    const double hang = hang_of(target, config.table_z);
+    double z = config.table_z + config.clearance;
+    for (const BinPlace& b : config.bins) z = std::max(z, b.p_W.z() + b.size.z() + hang + config.drop_height);
+    for (const auto& o : seen) {
+      const double top = o.grasp.p_WO.z();
+      if (top > target.grasp.p_WO.z() + config.transfer_margin && top <= config.table_z + config.max_face_height)
+        z = std::max(z, top + hang + config.transfer_margin);
+    }
+    return z;
+  }
+
+  // straight up from q to the transfer height (at least z_min)
+  control::CartesianResult lift_from(const VectorXd& q, std::string& why, double z_min = -1e9) {
     const Isometry3d X_WE = config.X_WB * control::tip_pose(chain, q, kin) * config.X_TE;
     const double z = X_WE.translation().z();
-    const double z_clear = std::max(config.table_z + config.clearance, z + config.approach_distance);
+    const double z_clear = std::max({config.table_z + config.clearance, z + config.approach_distance, z_min});
     const Vector3d up_W(0, 0, z_clear - z);
     control::CartesianResult up = planner->move_by(q, X_BW.linear() * up_W, limits, cart);
     if (!up.ok()) why = "lift: " + up.message;
     return up;
+  }
+
+  static control::JointPath spline_through(const std::vector<VectorXd>& via) {
+    Eigen::MatrixXd knots(via.front().size(), static_cast<Eigen::Index>(via.size()));
+    Eigen::VectorXd arc(static_cast<Eigen::Index>(via.size()));
+    for (std::size_t i = 0; i < via.size(); ++i) {
+      const auto c = static_cast<Eigen::Index>(i);
+      knots.col(c) = via[i];
+      arc[c] = i == 0 ? 0.0 : arc[c - 1] + std::max(1e-3, (via[i] - via[i - 1]).norm());
+    }
+    return control::JointPath(knots, arc);
+  }
+
+  // a parcel hanging `hang` below the tool point (reaching `radius` about it) along the path
+  // comes down over a bin to less than half the drop height above its rim
+  bool clips_a_rim(const control::JointPath& path, double hang, double radius) {
+    constexpr int kSamples = 60;
+    const double gap = 0.5 * config.drop_height;
+    VectorXd q(chain.dof()), dq(chain.dof()), ddq(chain.dof());
+    for (int k = 0; k <= kSamples; ++k) {
+      path.evaluate(path.length() * k / kSamples, q, dq, ddq);
+      const Vector3d p = (config.X_WB * control::tip_pose(chain, q, kin) * config.X_TE).translation();
+      for (const BinPlace& b : config.bins) {
+        const Vector3d d = (p - b.p_W).cwiseAbs();
+        if (d.x() < b.size.x() / 2 + radius && d.y() < b.size.y() / 2 + radius &&
+            p.z() - hang < b.p_W.z() + b.size.z() + gap)
+          return true;
+      }
+    }
+    return false;
+  }
+
+  // knots between the postures of a transfer, so that the tool stays level between them (a
+  // spline through two postures at one height dips between them where the elbow unfolds: by
+  // 5-10 cm on the UR5e, enough to drag a hanging parcel through a bin wall): a posture solved
+  // every kLevelStep of the tool's way, at the higher of the two heights, on the arc about the
+  // base (radius and bearing in proportion: a straight line may pass over the base, where the
+  // parcel meets the arm's own shoulder)
+  std::vector<VectorXd> level_knots(const std::vector<VectorXd>& via) {
+    constexpr double kLevelStep = 0.08;  // m
+    const Vector3d base = config.X_WB.translation();
+    std::vector<VectorXd> out{via.front()};
+    for (std::size_t i = 0; i + 1 < via.size(); ++i) {
+      const Isometry3d A = config.X_WB * control::tip_pose(chain, via[i], kin) * config.X_TE;
+      const Isometry3d B = config.X_WB * control::tip_pose(chain, via[i + 1], kin) * config.X_TE;
+      const Eigen::Vector2d a = A.translation().head<2>() - base.head<2>();
+      const Eigen::Vector2d b = B.translation().head<2>() - base.head<2>();
+      const double ra = a.norm(), rb = b.norm();
+      const double ta = std::atan2(a.y(), a.x());
+      const double turn = std::remainder(std::atan2(b.y(), b.x()) - ta, 2 * M_PI);
+      const double way = std::abs(rb - ra) + std::abs(turn) * std::max(ra, rb);
+      const int n = static_cast<int>(std::ceil(way / kLevelStep));
+      const Eigen::Quaterniond qa(A.linear()), qb(B.linear());
+      for (int k = 1; k < n; ++k) {
+        const double s = static_cast<double>(k) / n;
+        const double r = ra + s * (rb - ra), t = ta + s * turn;
+        Isometry3d X = Isometry3d::Identity();
+        X.linear() = qa.slerp(s, qb).toRotationMatrix();
+        X.translation() = Vector3d(base.x() + r * std::cos(t), base.y() + r * std::sin(t),
+                                   std::max(A.translation().z(), B.translation().z()));
+        VectorXd q;
+        std::string ignored;
+        // (seeded by the straight joint-space blend, which keeps the arm's branch)
+        const VectorXd blend = via[i] + s * (via[i + 1] - via[i]);
+        if (!solve(X, blend, q, ignored) || (q - blend).cwiseAbs().maxCoeff() > 0.5) continue;
+        out.push_back(q);
+      }
+      out.push_back(via[i + 1]);
+    }
+    return out;
   }
 
   // plays a trajectory on the arm with a fixed tool command; `stop` ends it early (checked
@@ -956,7 +1085,7 @@ struct Cell::Impl {
         // from where the arm stopped (the guarded move ends anywhere along its line); should no
         // straight line exist from there, a joint move back to the pre-grasp does
         const VectorXd q_stop = arm.read().q;
-        const control::CartesianResult up = lift_from(q_stop, why);
+        const control::CartesianResult up = lift_from(q_stop, why, plan.z_transfer);
         timed("lift", [&] {
           play(up.ok() ? up.trajectory : control::plan_joint_move(q_stop, plan.q_pre, limits), held ? on : off, 0.0);
         }, held ? "holding" : "nothing held");
@@ -986,8 +1115,6 @@ struct Cell::Impl {
       }
       // transfer: above the bin, spread over four drop points
       const int k = drops_per_bin[bin->id]++;
-      const double h = target.size.z() > 0 ? target.size.z()
-                                           : std::max(0.02, target.grasp.p_WO.z() - config.table_z);
       // (no farther out than keeps the parcel, whatever its yaw, clear of the walls: a parcel
       // dropped half over a wall, or half onto the last one, tips out of a small bin)
       const double half_diag = 0.5 * std::hypot(target.size.x(), target.size.y());
@@ -996,10 +1123,9 @@ struct Cell::Impl {
       };
       Vector3d p_drop = bin->p_W + Vector3d((k & 1 ? 1 : -1) * spread(bin->size.x()),
                                             (k & 2 ? 1 : -1) * spread(bin->size.y()), 0);
-      // no lower than the transfer height: the joint-space transfer stays level, so the parcel
-      // never sweeps through a bin wall on the way in
-      p_drop.z() = std::max(bin->p_W.z() + bin->size.z() + h + config.drop_height,
-                            config.table_z + config.clearance);
+      // at the transfer height: the transfer stays level, so the parcel never sweeps through a
+      // bin wall on the way in
+      p_drop.z() = plan.z_transfer;
       Isometry3d X_WE_drop = Isometry3d::Identity();
       X_WE_drop.linear() = Eigen::AngleAxisd(M_PI, Vector3d::UnitX()).toRotationMatrix();
       // keep the tool's yaw as it is (the parcel hangs under it)
@@ -1063,14 +1189,10 @@ struct Cell::Impl {
           if (solve(X_in, q_lift, q_in, ignored) && solve(X_round, q_turn, q_round, ignored))
             via = {q_lift, q_in, q_round, q_drop};
         }
-        Eigen::MatrixXd knots(q_lift.size(), static_cast<Eigen::Index>(via.size()));
-        Eigen::VectorXd arc(static_cast<Eigen::Index>(via.size()));
-        for (std::size_t i = 0; i < via.size(); ++i) {
-          const auto c = static_cast<Eigen::Index>(i);
-          knots.col(c) = via[i];
-          arc[c] = i == 0 ? 0.0 : arc[c - 1] + std::max(1e-3, (via[i] - via[i - 1]).norm());
-        }
-        const control::JointPath path(knots, arc);
+        // (with knots that keep it level if the spline through the postures sags so low that
+        // the hanging parcel would clip a bin's rim)
+        control::JointPath path = spline_through(via);
+        if (clips_a_rim(path, hang_of(target, config.table_z), half_diag)) path = spline_through(level_knots(via));
         control::JointTrajectory transfer;
         transfer.append(path, control::fastest_scaling(path, limits));
         timed("transfer", [&] {
@@ -1135,6 +1257,8 @@ struct Cell::Impl {
   CameraRig& rig;
   std::unique_ptr<control::UrIk> ur;
   std::unique_ptr<control::CartesianPlanner> planner;
+  std::unique_ptr<control::CollisionChecker> self_check;  // the arm against itself
+  control::CollisionOptions self_options;
   std::map<std::string, std::unique_ptr<control::Chain>> camera_chains;
   control::MotionLimits limits;
   control::CartesianOptions cart;

@@ -32,6 +32,7 @@
 
 #include "control/arm_driver.h"
 #include "control/chain.h"
+#include "control/collision.h"
 #include "control/robot_description.h"
 #include "control/trajectory.h"
 #include "perception/calibration_types.h"
@@ -95,7 +96,10 @@ struct CellConfig {
   double press_depth = 0.01;        // m past the face the guarded move may go (perception error)
   double touch_speed = 0.08;        // m/s of the guarded move
   double touch_force = 20.0;        // N: the guarded move also ends when the arm pushes this hard
-  double clearance = 0.30;          // m above the table top for transfers
+  double clearance = 0.30;          // m above the table top for transfers (at least: a transfer
+                                    // also keeps the parcel's hang above every bin rim, and
+                                    // above every face seen higher than its own)
+  double transfer_margin = 0.03;    // m a hanging parcel keeps above higher faces
   // m from the base (xy): > 0, a transfer from farther out first comes in to this radius, turns
   // there and goes out to the bin (for a ring of bins around a small arm: the parcel does not
   // pass over the bins, or what is sorted in them, at a transfer height that clears only the
@@ -105,6 +109,11 @@ struct CellConfig {
   double seal_timeout = 0.4;        // s to wait for the tool's signal
   double release_time = 0.2;        // s with the tool off above the bin
   double settle_time = 0.05;        // s holding still once the tool holds, before lifting
+  // the arm's own capsules (control::arm_capsules): every pick's motions are checked against
+  // the arm itself before they run (a forearm folded onto the shoulder to reach a face tilted
+  // toward the base stalls the arm: its servos' effort reads as a push); empty: not checked
+  std::vector<control::LinkCapsule> self_capsules;
+  int self_adjacent = 1;  // capsule pairs this close along the chain are not checked
 
   // budgets
   int max_attempts_per_parcel = 2;  // failed grasps at one place before it is skipped

@@ -403,6 +403,66 @@ TEST_CASE("cell: episode transfer_radius turns the transfer inside the ring of b
   CHECK(closest_in_transfer(0.45) < 0.45 + 0.005);
 }
 
+TEST_CASE("cell: a transfer keeps the hanging parcel above the bins' rims", "[cell]") {
+  // a parcel 20 cm tall hangs 20 cm under the cup: at the 30 cm clearance alone it would pass
+  // 5 cm into the 15 cm walls of the bins on its way to the reject bin behind the robot
+  CellConfig cfg = config();
+  ScriptedPipeline pipeline([](int call) {
+    return call == 0 ? std::vector<perception::ParcelDetection>{face(0.5, 0.3, 0.2, 0.12, 0.1)}
+                     : std::vector<perception::ParcelDetection>{};
+  });
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  bool in_transfer = false;
+  double lowest_over_a_bin = 1e9;  // the parcel's bottom, over any bin's footprint
+  const Run r = run_cell(
+      cfg, pipeline, {},
+      [&](control::IdealArm&, const CellEvent& e) {
+        if (e.kind == "lift") in_transfer = true;
+        if (e.kind == "transfer") in_transfer = false;
+      },
+      [&](const control::ArmCommand& c) {
+        if (!in_transfer) return;
+        const Vector3d p = (cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation();
+        for (const BinPlace& b : cfg.bins) {
+          const Vector3d d = (p - b.p_W).cwiseAbs();
+          if (d.x() < b.size.x() / 2 + 0.08 && d.y() < b.size.y() / 2 + 0.08)
+            lowest_over_a_bin = std::min(lowest_over_a_bin, p.z() - 0.2);
+        }
+      });
+  REQUIRE(r.result.picks.size() == 1);
+  CHECK(r.result.picks[0].outcome == "sorted");
+  CHECK(r.result.picks[0].bin == 4);
+  INFO("the parcel's bottom came within " << lowest_over_a_bin - 0.15 << " m of the rims");
+  CHECK(lowest_over_a_bin < 1e9);  // it passed over a bin (its own, at least)
+  CHECK(lowest_over_a_bin > 0.15 + 0.01);
+}
+
+TEST_CASE("cell: a pick that would fold the arm onto itself is skipped, naming the links", "[cell]") {
+  // a face 35 cm from the base, tilted 34 deg toward it: the cup comes from the base's side and
+  // the forearm folds back onto the shoulder (in MuJoCo the arm stalls there, and its servos'
+  // effort reads as a push on the face)
+  perception::ParcelDetection tilted = face(0.35, -0.022, 0.15, 0.08, 0.12);
+  tilted.grasp.normal_W = Vector3d(-std::sin(0.6), 0, std::cos(0.6));
+  auto first_pick = [&](bool self_check) {
+    CellConfig cfg = config();
+    if (self_check) cfg.self_capsules = control::arm_capsules(control::Chain(ur5e(), "tool0"), "ur5e");
+    ScriptedPipeline pipeline([&](int call) {
+      return call == 0 ? std::vector<perception::ParcelDetection>{tilted} : std::vector<perception::ParcelDetection>{};
+    });
+    const Run r = run_cell(cfg, pipeline);
+    REQUIRE_FALSE(r.result.picks.empty());
+    return r.result.picks.front();
+  };
+  const PickRecord checked = first_pick(true);
+  INFO(checked.reason);
+  CHECK(checked.outcome == "unreachable");
+  CHECK(checked.reason.find("into itself") != std::string::npos);
+  CHECK(checked.reason.find("forearm_link") != std::string::npos);
+  // without the capsules the same pick is planned and run (the ideal arm passes through itself)
+  CHECK(first_pick(false).outcome == "sorted");
+}
+
 TEST_CASE("cell: a jaw that springs back off the parcel still counts as a grip once it holds", "[cell]") {
   // the jaw reads "gripping" at first contact, then not for 40 reads (it bounces back), then
   // for good: the grasp waits for a grip that lasts jaw_grip_confirm
