@@ -11,5 +11,5 @@ lighting:
     - {position: [0.1, -0.7, 1.8], target: [0.52, 0, 0], intensity: 0.08, cast_shadow: false}
   ambient: 0.08
 expect:
-  min_sorted: 7
+  min_sorted: 7  # 8 today
   max_mis_sorted: 0

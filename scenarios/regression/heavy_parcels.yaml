@@ -11,6 +11,6 @@ robot:
   suction: {cup_diameter: 0.05, vacuum_kpa: 80}
 episode: {acceleration_scale: 1.0, tool_acceleration: 3}
 expect:
-  min_sorted: 3
+  min_sorted: 5  # 6 today
   max_mis_sorted: 0
   max_dropped: 1

@@ -7,5 +7,5 @@ parcels:
   labels: {unreadable_fraction: 0.5}
   drop: {height: [0.01, 0.05], tilt_max_deg: 5}
 expect:
-  min_sorted: 2
+  min_sorted: 5  # 6 today
   max_mis_sorted: 0
