@@ -345,6 +345,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.approach_distance = ep.approach_distance;
   cc.clearance = ep.clearance;
   cc.transfer_radius = ep.transfer_radius;
+  cc.transfer_margin = ep.transfer_margin;
   cc.label_distance = ep.label_distance;
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;

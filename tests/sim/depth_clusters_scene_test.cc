@@ -197,7 +197,7 @@ TEST_CASE("depth_clusters over several seeds", "[depth_clusters][slow]") {
   }
   std::printf("all: precision %.3f recall %.3f median centre error %.2f mm, worst %.1f ms\n",
               all.precision(), all.recall(), 1e3 * all.median_error(), worst_ms);
-  // measured: precision 0.877, recall 0.941, 7.45 mm, 48 ms (targets 0.97, 0.97, 4 mm, 250 ms)
+  // measured: precision 0.899, recall 0.922, 7.45 mm, 35 ms (targets 0.97, 0.97, 4 mm, 250 ms)
   CHECK(all.precision() >= 0.84);
   CHECK(all.recall() >= 0.90);
   CHECK(all.median_error() <= 0.0085);

@@ -269,6 +269,7 @@ episode:
   approach_distance: 0.15
   clearance: 0.3
   transfer_radius: 0
+  transfer_margin: 0.03
   label_distance: 0.25
   drop_height: 0.03
   seal_timeout: 0.4
