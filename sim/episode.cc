@@ -93,15 +93,6 @@ class SimRig : public cell::CameraRig {
   std::uint64_t count_ = 0;
 };
 
-// the expected destination of a parcel: its label's bin if the label can be read (not damaged,
-// and on the top face, or read correctly by the stack wherever it faces), else the reject bin
-int true_bin(const ParcelTruth& p, const Scenario& s, bool read_correctly) {
-  int reject = -1;
-  for (const Bin& b : s.cell.bins)
-    if (b.reject && reject < 0) reject = b.id;
-  if (p.label_readable && (p.label_up || read_correctly)) return p.bin_id;
-  return reject >= 0 ? reject : p.bin_id;
-}
 
 // where a parcel is: "bin <id>", "table", "floor"
 std::string place_of(const ParcelTruth& p, const Scenario& s, int* bin_id) {
@@ -258,7 +249,14 @@ class Evaluator : public cell::CellObserver {
 
   void on_grasped(const cell::PickRecord& rec) override {
     const GroundTruth truth = compute_ground_truth(world_, scenario_);
-    held_[rec.pick] = parcel_under(truth, site_pose(world_, "tcp").translation());
+    const int p = parcel_under(truth, site_pose(world_, "tcp").translation());
+    held_[rec.pick] = p;
+    if (p >= 0) label_up_when_picked_[p] = truth.parcels[static_cast<std::size_t>(p)].label_up;
+  }
+  // whether the parcel's label faced up when it was last picked (none: never picked)
+  std::optional<bool> label_up_when_picked(int parcel) const {
+    auto it = label_up_when_picked_.find(parcel);
+    return it == label_up_when_picked_.end() ? std::nullopt : std::optional<bool>(it->second);
   }
 
   static std::string key(const Eigen::Vector3d& p) {
@@ -281,6 +279,7 @@ class Evaluator : public cell::CellObserver {
   const EpisodeOptions& options_;
   std::map<std::string, Chosen> chosen_;
   std::map<int, int> held_;
+  std::map<int, bool> label_up_when_picked_;
   std::vector<Keyframe> keyframes_;
   int calls_ = 0;
   int labels_ = 0;
@@ -291,6 +290,14 @@ class Evaluator : public cell::CellObserver {
 json num_or_null(double v) { return v < 0 ? json(nullptr) : json(v); }
 
 }  // namespace
+
+int expected_bin(const ParcelTruth& p, const Scenario& s, bool read_correctly) {
+  int reject = -1;
+  for (const Bin& b : s.cell.bins)
+    if (b.reject && reject < 0) reject = b.id;
+  if (p.label_readable && (p.label_up || read_correctly)) return p.bin_id;
+  return reject >= 0 ? reject : p.bin_id;
+}
 
 perception::QrParams label_reader(const Scenario& scenario, const std::string& camera) {
   perception::QrParams qp = scenario.perception.settings.qr;
@@ -538,7 +545,9 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
   for (int i = 0; i < n; ++i) {
     const ParcelTruth& t = truth1.parcels[i];
     ParcelOutcome& o = po[i];
-    o.true_bin = true_bin(t, scenario, !o.label.empty() && o.label == t.payload);
+    ParcelTruth as_picked = t;
+    if (const auto up = eval.label_up_when_picked(i)) as_picked.label_up = *up;
+    o.true_bin = expected_bin(as_picked, scenario, !o.label.empty() && o.label == t.payload);
     int bin = -1;
     o.place = place_of(t, scenario, &bin);
     if (bin >= 0) {

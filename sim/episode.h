@@ -13,6 +13,7 @@
 
 #include "control/cell/cell.h"
 #include "perception/qr.h"
+#include "sim/ground_truth.h"
 #include "sim/scenario.h"
 #include "sim/world.h"
 
@@ -64,6 +65,12 @@ struct EpisodeResult {
 // and budget settings; the label camera left to the caller): what `twinpick run` and `twinpick
 // deploy` both drive. `world` is the scenario's scene (its robot base and tool point are read).
 cell::CellConfig cell_config(const Scenario& scenario, const World& world);
+
+// The bin a parcel belongs in: its label's bin if the label can be read (not damaged, and on
+// the top face as the parcel lay when it was last picked: the episode passes that state in
+// `as_picked`; or read correctly by the stack wherever it faced), else the (first) reject bin.
+// A parcel rejected with its label on a side may land label up in the reject bin: no mis-sort.
+int expected_bin(const ParcelTruth& as_picked, const Scenario& scenario, bool read_correctly);
 
 // The label reader's settings for the cell: the scenario's qr settings on `camera`, at the
 // printed label size.

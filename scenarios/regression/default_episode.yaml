@@ -3,6 +3,6 @@ name: default_episode
 description: the default scenario (20 parcels), held to what the stack achieves today
 seed: 1
 expect:
-  min_sorted: 17  # 18 today (README "Measured"); the target is all 20 at a 4 s cycle
-  max_mis_sorted: 1  # a parcel whose label turned up during the episode, read by no view
+  min_sorted: 17  # 19 today (README "Measured"); the target is all 20 at a 4 s cycle
+  max_mis_sorted: 0
   max_dropped: 1

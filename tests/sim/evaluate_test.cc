@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include "perception/grasp.h"
+#include "sim/episode.h"
 
 namespace twinpick::sim {
 namespace {
@@ -86,6 +87,24 @@ TEST_CASE("summarize: median, nearest-rank p95, max", "[evaluate]") {
   CHECK(s.p95 == Approx(19.0));
   CHECK(s.max == Approx(20.0));
   CHECK(summarize({}).n == 0);
+}
+
+TEST_CASE("expected_bin: the label's bin when it faced up as picked or was read, else reject", "[evaluate]") {
+  const Scenario s = default_scenario();  // bins 1-3, reject bin 4
+  ParcelTruth p;
+  p.bin_id = 2;
+  p.label_readable = true;
+  p.label_up = true;
+  CHECK(expected_bin(p, s, false) == 2);
+  // label on a side when picked: the reject bin (whatever way up it lands there)
+  p.label_up = false;
+  CHECK(expected_bin(p, s, false) == 4);
+  // ... unless the stack read it all the same
+  CHECK(expected_bin(p, s, true) == 2);
+  // a damaged label: the reject bin, up or not
+  p.label_readable = false;
+  p.label_up = true;
+  CHECK(expected_bin(p, s, false) == 4);
 }
 
 }  // namespace twinpick::sim
