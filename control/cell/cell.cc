@@ -226,16 +226,16 @@ struct Cell::Impl {
     }
   }
 
-  // "" or, for a motion that runs the arm into itself, which links meet
-  std::string self_collision(const control::JointTrajectory& motion) {
-    if (!self_check || motion.duration() <= 0) return "";
-    const control::Collision c = self_check->check_trajectory(motion, 0.02, self_options);
+  // "" or, for a posture or a motion that runs the arm into itself, which links meet
+  static std::string meeting(const control::Collision& c) {
     return c.colliding ? c.link + " meets " + c.obstacle : "";
   }
+  std::string self_collision(const control::JointTrajectory& motion) {
+    if (!self_check || motion.duration() <= 0) return "";
+    return meeting(self_check->check_trajectory(motion, 0.02, self_options));
+  }
   std::string self_collision(const VectorXd& q) {
-    if (!self_check) return "";
-    const control::Collision c = self_check->check(q, self_options);
-    return c.colliding ? c.link + " meets " + c.obstacle : "";
+    return self_check ? meeting(self_check->check(q, self_options)) : "";
   }
 
   double now() { return clock.now() - t0; }
