@@ -146,6 +146,24 @@ Run run_cell(const CellConfig& cfg, ScriptedPipeline& pipeline, control::IdealAr
   return r;
 }
 
+// the cell on an IdealArm, with `at` given the tool point (W) of every command between the end
+// of the lift and the end of the transfer
+Run run_cell_tracking_transfer(const CellConfig& cfg, ScriptedPipeline& pipeline,
+                               const std::function<void(const Vector3d&)>& at) {
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  bool in_transfer = false;
+  return run_cell(
+      cfg, pipeline, {},
+      [&](control::IdealArm&, const CellEvent& e) {
+        if (e.kind == "lift") in_transfer = true;
+        if (e.kind == "transfer") in_transfer = false;
+      },
+      [&](const control::ArmCommand& c) {
+        if (in_transfer) at((cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation());
+      });
+}
+
 int count(const std::vector<std::string>& v, const std::string& s) {
   return static_cast<int>(std::count(v.begin(), v.end(), s));
 }
@@ -378,21 +396,10 @@ TEST_CASE("cell: episode transfer_radius turns the transfer inside the ring of b
       return call == 0 ? std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.1)}
                        : std::vector<perception::ParcelDetection>{};
     });
-    const control::Chain chain(ur5e(), "tool0");
-    control::ChainData kin(chain);
-    bool in_transfer = false;
     double closest = 1e9;
-    const Run r = run_cell(
-        cfg, pipeline, {},
-        [&](control::IdealArm&, const CellEvent& e) {
-          if (e.kind == "lift") in_transfer = true;
-          if (e.kind == "transfer") in_transfer = false;
-        },
-        [&](const control::ArmCommand& c) {
-          if (!in_transfer) return;
-          const Vector3d p = (cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation();
-          closest = std::min(closest, p.head<2>().norm());
-        });
+    const Run r = run_cell_tracking_transfer(cfg, pipeline, [&](const Vector3d& p) {
+      closest = std::min(closest, p.head<2>().norm());
+    });
     REQUIRE(r.result.picks.size() == 1);
     CHECK(r.result.picks[0].outcome == "sorted");
     return closest;
@@ -411,25 +418,14 @@ TEST_CASE("cell: a transfer keeps the hanging parcel above the bins' rims", "[ce
     return call == 0 ? std::vector<perception::ParcelDetection>{face(0.5, 0.3, 0.2, 0.12, 0.1)}
                      : std::vector<perception::ParcelDetection>{};
   });
-  const control::Chain chain(ur5e(), "tool0");
-  control::ChainData kin(chain);
-  bool in_transfer = false;
   double lowest_over_a_bin = 1e9;  // the parcel's bottom, over any bin's footprint
-  const Run r = run_cell(
-      cfg, pipeline, {},
-      [&](control::IdealArm&, const CellEvent& e) {
-        if (e.kind == "lift") in_transfer = true;
-        if (e.kind == "transfer") in_transfer = false;
-      },
-      [&](const control::ArmCommand& c) {
-        if (!in_transfer) return;
-        const Vector3d p = (cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation();
-        for (const BinPlace& b : cfg.bins) {
-          const Vector3d d = (p - b.p_W).cwiseAbs();
-          if (d.x() < b.size.x() / 2 + 0.08 && d.y() < b.size.y() / 2 + 0.08)
-            lowest_over_a_bin = std::min(lowest_over_a_bin, p.z() - 0.2);
-        }
-      });
+  const Run r = run_cell_tracking_transfer(cfg, pipeline, [&](const Vector3d& p) {
+    for (const BinPlace& b : cfg.bins) {
+      const Vector3d d = (p - b.p_W).cwiseAbs();
+      if (d.x() < b.size.x() / 2 + 0.08 && d.y() < b.size.y() / 2 + 0.08)
+        lowest_over_a_bin = std::min(lowest_over_a_bin, p.z() - 0.2);
+    }
+  });
   REQUIRE(r.result.picks.size() == 1);
   CHECK(r.result.picks[0].outcome == "sorted");
   CHECK(r.result.picks[0].bin == 4);

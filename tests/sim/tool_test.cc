@@ -32,6 +32,25 @@ Eigen::Isometry3d site_pose(const World& w, const std::string& site) {
   return testing::site_pose(w, site);
 }
 
+// the UR5e with its cup pointing down
+const std::vector<double> kCupDown = {M_PI, -M_PI / 2, M_PI / 2, -M_PI / 2, -M_PI / 2, 0.0};
+
+// the arm's joint offsets from kCupDown that raise the cup by about 0.2 m x s
+std::vector<double> lift_offsets(double s) { return {0.0, -0.35 * s, -0.25 * s, 0.6 * s, 0.0, 0.0}; }
+
+// the world of `s` (its robot at kCupDown, one parcel `height` tall) with the parcel's top face
+// against the cup's pad (0.2 mm under it), standing on a column
+World parcel_under_cup(const Scenario& s, double height) {
+  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
+  REQUIRE(X_WT.linear().col(2).z() < -0.999);
+  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
+  X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, height / 2 + 0.0002);
+  World world(with_support(s, X_WP.translation().x(), X_WP.translation().y(),
+                           X_WP.translation().z() - height / 2));
+  place_parcel(world, X_WP);
+  return world;
+}
+
 struct Hold {
   double drift = 0.0;       // m, largest displacement of the parcel relative to the tool frame
   double lifted = 0.0;      // m, highest rise of the parcel
@@ -74,15 +93,8 @@ Hold follow(World& world, const std::string& tool_body, double duration,
 
 TEST_CASE("suction holds a 2 kg parcel within 2 mm through 5 s of motion", "[tool]") {
   Scenario s = one_parcel(small_scenario(0), {0.20, 0.15, 0.10}, 2.0);
-  s.robot.home = {M_PI, -M_PI / 2, M_PI / 2, -M_PI / 2, -M_PI / 2, 0.0};  // cup pointing down
-  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
-  REQUIRE(X_WT.linear().col(2).z() < -0.999);
-  // the parcel's top face against the pad, on a column
-  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
-  X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, 0.05 + 0.0002);
-  World world(with_support(s, X_WP.translation().x(), X_WP.translation().y(),
-                           X_WP.translation().z() - 0.05));
-  place_parcel(world, X_WP);
+  s.robot.home = kCupDown;
+  World world = parcel_under_cup(s, 0.10);
   SuctionTool cup(world);
   // lift 0.2 m in the first second, then swing all joints (tool up to ~1 m/s)
   auto motion = [](double t, std::vector<double>& q) {
@@ -114,20 +126,12 @@ TEST_CASE("suction holds a 2 kg parcel within 2 mm through 5 s of motion", "[too
 
 TEST_CASE("without vacuum the parcel stays behind; too heavy a parcel breaks the seal", "[tool]") {
   Scenario s = small_scenario(0);
-  s.robot.home = {M_PI, -M_PI / 2, M_PI / 2, -M_PI / 2, -M_PI / 2, 0.0};
-  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
-  auto lift = [](double t, std::vector<double>& q) {
-    q = {0.0, -0.35 * smoothstep(t), -0.25 * smoothstep(t), 0.6 * smoothstep(t), 0.0, 0.0};
-  };
+  s.robot.home = kCupDown;
+  auto lift = [](double t, std::vector<double>& q) { q = lift_offsets(smoothstep(t)); };
   for (double mass : {2.0, 12.0}) {
     for (bool vacuum : {false, true}) {
       if (mass > 2.0 && !vacuum) continue;
-      const Scenario sp = one_parcel(s, {0.20, 0.15, 0.10}, mass);
-      Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
-      X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, 0.05 + 0.0002);
-      World world(with_support(sp, X_WP.translation().x(), X_WP.translation().y(),
-                               X_WP.translation().z() - 0.05));
-      place_parcel(world, X_WP);
+      World world = parcel_under_cup(one_parcel(s, {0.20, 0.15, 0.10}, mass), 0.10);
       SuctionTool cup(world);
       cup.set_vacuum(vacuum);
       const Hold h = follow(world, "suction_cup", 1.5, lift, [&] { cup.update(); });
@@ -148,19 +152,12 @@ TEST_CASE("a seal made while the cup presses on a light parcel holds through the
   // the guarded touch ends pushing the pad into the face; the squeeze is the rim's, not a load:
   // a 60 g parcel pressed with tens of newtons must come up with the cup
   Scenario s = one_parcel(small_scenario(0), {0.11, 0.08, 0.045}, 0.06);
-  s.robot.home = {M_PI, -M_PI / 2, M_PI / 2, -M_PI / 2, -M_PI / 2, 0.0};
-  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
-  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
-  X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, 0.0225 + 0.0002);
-  World world(with_support(s, X_WP.translation().x(), X_WP.translation().y(),
-                           X_WP.translation().z() - 0.0225));
-  place_parcel(world, X_WP);
+  s.robot.home = kCupDown;
+  World world = parcel_under_cup(s, 0.045);
   SuctionTool cup(world);
   // press 6 mm past the face in 0.3 s, vacuum on while pressed, then lift 0.2 m
   constexpr double kPress = -0.03;  // of the lift's joint offsets: about 6 mm down
-  auto offsets = [](double s_lift) {
-    return std::vector<double>{0.0, -0.35 * s_lift, -0.25 * s_lift, 0.6 * s_lift, 0.0, 0.0};
-  };
+  const auto offsets = lift_offsets;
   follow(world, "suction_cup", 0.3, [&](double t, std::vector<double>& q) { q = offsets(kPress * smoothstep(t / 0.3)); },
          [&] { cup.update(); });
   // the column's push on the parcel: the normal forces of their contacts
