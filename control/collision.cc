@@ -36,6 +36,13 @@ std::vector<LinkCapsule> link_capsules(const Chain& chain, const std::vector<dou
   return capsules;
 }
 
+bool has_arm_capsules(const std::string& model) { return model == "ur5e" || model == "so101"; }
+
+int arm_self_adjacent(const std::string& model) {
+  if (!has_arm_capsules(model)) throw std::invalid_argument("arm_self_adjacent: no capsule table for '" + model + "'");
+  return model == "so101" ? 2 : 1;
+}
+
 std::vector<LinkCapsule> arm_capsules(const Chain& chain, const std::string& model,
                                       double tool_length, double tool_radius) {
   if (model == "so101") return link_capsules(chain, {0.03}, tool_length, tool_radius);

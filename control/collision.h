@@ -46,6 +46,13 @@ std::vector<LinkCapsule> link_capsules(const Chain& chain, const std::vector<dou
 // std::invalid_argument for an unknown name.
 std::vector<LinkCapsule> arm_capsules(const Chain& chain, const std::string& model,
                                       double tool_length = 0.0, double tool_radius = 0.0);
+// Whether arm_capsules knows `model`.
+bool has_arm_capsules(const std::string& model);
+// For a known arm's self-collision checks (CollisionOptions::adjacent): capsule pairs this close
+// along the chain overlap at their joints by design and are not checked (1 for the UR5e, 2 for
+// the SO-101, whose links are short for their capsules' radius). Throws std::invalid_argument
+// for an unknown name.
+int arm_self_adjacent(const std::string& model);
 
 // An open bin as five boxes (floor and four walls): X_BF the centre of its inner floor (top face
 // of the floor plate), outer size x, y and wall height z, wall and floor thickness.

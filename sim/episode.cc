@@ -93,7 +93,6 @@ class SimRig : public cell::CameraRig {
   std::uint64_t count_ = 0;
 };
 
-
 // where a parcel is: "bin <id>", "table", "floor"
 std::string place_of(const ParcelTruth& p, const Scenario& s, int* bin_id) {
   const Eigen::Vector3d c = p.X_WP.translation();
@@ -337,11 +336,9 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   }
   // the arm's own capsules, for the cell's self-collision checks (a model without a capsule
   // table is not checked)
-  try {
+  if (control::has_arm_capsules(scenario.robot.model)) {
     cc.self_capsules = control::arm_capsules(chain, scenario.robot.model);
-    cc.self_adjacent = scenario.robot.model == "so101" ? 2 : 1;
-  } catch (const std::invalid_argument&) {
-    cc.self_capsules.clear();
+    cc.self_adjacent = control::arm_self_adjacent(scenario.robot.model);
   }
   // the cup must fit on the face, with 5 mm to spare
   cc.min_face = scenario.robot.tool == ToolKind::kSuction ? scenario.robot.suction.cup_diameter + 0.005 : 0.0;

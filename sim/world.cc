@@ -1,10 +1,9 @@
 #include "sim/world.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cstring>
 #include <limits>
-
-#include <Eigen/Core>
 #include <stdexcept>
 
 namespace twinpick::sim {

@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 
 #include "control/cartesian_path.h"
 #include "control/chain.h"
@@ -176,6 +177,12 @@ TEST_CASE("self collision: the folded UR5e wrist against its upper arm", "[colli
       (c.link == "upper_arm_link" || c.obstacle == "upper_arm_link" || c.link == "shoulder_link"));
   co.self_collision = false;
   CHECK_FALSE(checker.check(q, co).colliding);
+  // the arms with a capsule table, and their adjacency
+  CHECK(has_arm_capsules("ur5e"));
+  CHECK(has_arm_capsules("so101"));
+  CHECK_FALSE(has_arm_capsules("kuka_kr6"));
+  CHECK(arm_self_adjacent("ur5e") == 1);
+  CHECK_THROWS_AS(arm_self_adjacent("kuka_kr6"), std::invalid_argument);
 }
 
 TEST_CASE("SO-101: a joint move that sweeps the gripper through the table is caught",
@@ -185,7 +192,8 @@ TEST_CASE("SO-101: a joint move that sweeps the gripper through the table is cau
   const Box top = make_box("table", {0.35, 0.0, -0.02}, {0.3, 0.3, 0.02});
   CollisionChecker checker(chain, arm_capsules(chain, "so101"), {top});
   CollisionOptions co;
-  co.adjacent = 2;
+  co.adjacent = arm_self_adjacent("so101");
+  CHECK(co.adjacent == 2);
   const Eigen::VectorXd q0 = (Eigen::VectorXd(5) << 0.0, -1.2, 1.0, 1.2, 0.0).finished();
   Eigen::VectorXd q1 = q0;
   q1[1] = 1.6;  // the shoulder pitched forward and down
