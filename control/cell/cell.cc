@@ -686,8 +686,8 @@ struct Cell::Impl {
   }
 
   // knots between the postures of a transfer, so that the tool stays level between them (a
-  // spline through two postures at one height dips between them where the elbow unfolds: by
-  // 5-10 cm on the UR5e, enough to drag a hanging parcel through a bin wall): a posture solved
+  // spline through two postures at one height dips between them where the elbow unfolds, on
+  // the UR5e enough to drag a hanging parcel through a bin wall): a posture solved
   // every kLevelStep of the tool's way, at the higher of the two heights, on the arc about the
   // base (radius and bearing in proportion: a straight line may pass over the base, where the
   // parcel meets the arm's own shoulder)
