@@ -9,7 +9,7 @@
 //     cup axis, within 1 mm), a weld between cup and parcel holds it rigidly at the sealed pose;
 //   - hold: once sealed the adhesion pull is off and the weld alone holds the parcel: the pad's
 //     contacts are off too, so the weld carries the load and not the squeeze of a pad pressed into
-//     the face (with them on, the push of a guarded touch read as a pull-off of 20-30 N and broke
+//     the face (with them on, the push of a guarded touch read as a pull-off of 16-30 N and broke
 //     the seal of a 60 g parcel as the lift began);
 //   - break: if the weld has to carry more than the cup can for 3 steps in a row: a pull-off
 //     (tension along the cup axis) or shear above vacuum x area, or a moment above what is left

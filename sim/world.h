@@ -29,7 +29,7 @@ ModelPtr compile_mjcf(const std::string& mjcf, const std::map<std::string, std::
 // One mj_step, guarded against MuJoCo's phantom box-box contacts: its box-box collider can
 // report, besides the true contact of two boxes that touch, a second one as deep as a box is
 // wide (mujoco issue 3476, still open in 3.x; seen here as 17 cm between two parcels that
-// touched at a corner); the solver fires both boxes apart at 7-11 m/s and a pile of parcels
+// touched at a corner); the solver fires both boxes apart (7-11 m/s from the two alone, 14 m/s in the pile) and a pile of parcels
 // explodes off the table. A step that used a box-box contact deeper than kPhantomDepth, and
 // deeper than the two boxes overlap (separating axes), is taken again from the same state with that pair's contacts left out (its true contact is
 // lost while the phantom lasts, a few 2 ms steps). Returns 1 when the step was taken again,
