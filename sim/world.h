@@ -29,12 +29,14 @@ ModelPtr compile_mjcf(const std::string& mjcf, const std::map<std::string, std::
 // One mj_step, guarded against MuJoCo's phantom box-box contacts: its box-box collider can
 // report, besides the true contact of two boxes that touch, a second one as deep as a box is
 // wide (mujoco issue 3476, still open in 3.x; seen here as 17 cm between two parcels that
-// touched at a corner); the solver fires both boxes apart (7-11 m/s from the two alone, 14 m/s in the pile) and a pile of parcels
-// explodes off the table. A step that used a box-box contact deeper than kPhantomDepth, and
-// deeper than the two boxes overlap (separating axes), is taken again from the same state with that pair's contacts left out (its true contact is
+// touched at a corner); the solver fires both boxes apart (7-11 m/s for the two alone, up to
+// 14 m/s in a pile) and a pile of parcels explodes off the table. A step that used a box-box
+// contact deeper than kPhantomDepth, and deeper than the two boxes overlap (separating axes),
+// is taken again from the same state with that pair's contacts left out (its true contact is
 // lost while the phantom lasts, a few 2 ms steps). Returns 1 when the step was taken again,
-// else 0. Sets MuJoCo's global contact filter (which keeps its contype/conaffinity rule);
-// `scratch` holds the saved state. Thread-safe: the pairs left out are per thread.
+// else 0. Sets MuJoCo's global contact filter (which keeps MuJoCo's own weld, parent and
+// contype/conaffinity rules); `scratch` holds the saved state. Thread-safe: the pairs left out
+// are per thread.
 inline constexpr double kPhantomDepth = 0.02;  // m: real contacts here are < 2 mm deep
 int step_without_phantoms(const mjModel* m, mjData* d, std::vector<double>& scratch);
 
