@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace twinpick::control {
@@ -10,6 +11,20 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kHuge = 1e300;
 }  // namespace
+
+std::string to_string(TimeProfile profile) {
+  switch (profile) {
+    case TimeProfile::kCycloidal: return "cycloidal";
+    case TimeProfile::kTimeOptimal: return "time_optimal";
+  }
+  return "?";
+}
+
+TimeProfile time_profile_from_string(const std::string& name) {
+  if (name == "cycloidal") return TimeProfile::kCycloidal;
+  if (name == "time_optimal") return TimeProfile::kTimeOptimal;
+  throw std::invalid_argument("unknown time profile '" + name + "' (known: cycloidal, time_optimal)");
+}
 
 MotionLimits limits_from_chain(const Chain& chain, double velocity_scale, double acceleration_scale,
                                double ramp_time) {
@@ -47,6 +62,37 @@ TimeScaling::TimeScaling(double length, double max_velocity, double max_accelera
   cruise_ = std::max(0.0, (length - 2 * v_ * v_ / a_) / v_);
 }
 
+TimeScaling TimeScaling::tabulated(const std::vector<double>& s, const std::vector<double>& sd) {
+  if (s.size() != sd.size() || s.size() < 2) {
+    throw std::invalid_argument("TimeScaling::tabulated: needs >= 2 grid points and one s' per point");
+  }
+  if (s.front() != 0.0) throw std::invalid_argument("TimeScaling::tabulated: s must start at 0");
+  if (sd.front() != 0.0 || sd.back() != 0.0) {
+    throw std::invalid_argument("TimeScaling::tabulated: s' must be 0 at both ends (rest to rest)");
+  }
+  TimeScaling ts;
+  ts.length_ = s.back();
+  ts.table_s_ = s;
+  ts.table_sd_ = sd;
+  ts.table_t_.assign(s.size(), 0.0);
+  ts.table_sdd_.assign(s.size(), 0.0);
+  for (std::size_t k = 0; k + 1 < s.size(); ++k) {
+    const std::string at = " (grid point " + std::to_string(k + 1) + ")";
+    if (!(s[k + 1] > s[k])) throw std::invalid_argument("TimeScaling::tabulated: s must increase" + at);
+    if (!std::isfinite(sd[k + 1]) || !(sd[k + 1] >= 0)) {
+      throw std::invalid_argument("TimeScaling::tabulated: s' must be finite and >= 0" + at);
+    }
+    const double h = s[k + 1] - s[k];
+    const double v = sd[k] + sd[k + 1];
+    if (!(v > 0)) throw std::invalid_argument("TimeScaling::tabulated: s' stays 0 up to" + at);
+    ts.table_t_[k + 1] = ts.table_t_[k] + 2 * h / v;
+    ts.table_sdd_[k] = (sd[k + 1] * sd[k + 1] - sd[k] * sd[k]) / (2 * h);
+    ts.v_ = std::max(ts.v_, sd[k + 1]);
+    ts.a_ = std::max(ts.a_, std::abs(ts.table_sdd_[k]));
+  }
+  return ts;
+}
+
 void TimeScaling::sample(double t, double& s, double& sd, double& sdd) const {
   if (length_ == 0 || t <= 0) {
     s = 0;
@@ -57,6 +103,17 @@ void TimeScaling::sample(double t, double& s, double& sd, double& sdd) const {
   if (t >= total) {
     s = length_;
     sd = sdd = 0;
+    return;
+  }
+  if (!table_t_.empty()) {
+    // the interval t is in: s'' constant there
+    const auto it = std::upper_bound(table_t_.begin(), table_t_.end(), t);
+    const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(it - table_t_.begin()) - 1,
+                                                table_t_.size() - 2);
+    const double tau = t - table_t_[k];
+    sdd = table_sdd_[k];
+    sd = std::max(0.0, table_sd_[k] + sdd * tau);
+    s = std::clamp(table_s_[k] + table_sd_[k] * tau + 0.5 * sdd * tau * tau, table_s_[k], table_s_[k + 1]);
     return;
   }
   const double w = 2 * kPi / ramp_;
@@ -225,6 +282,9 @@ TimeScaling fastest_scaling(const JointPath& path, const MotionLimits& limits, d
                                 std::to_string(limits.velocity.size()) + " joints, the path " +
                                 std::to_string(n));
   }
+  if (limits.profile == TimeProfile::kTimeOptimal) {
+    return time_optimal_scaling(path, limits, path_velocity, path_acceleration);
+  }
   const Eigen::VectorXd& d1 = path.max_first_derivative();
   const Eigen::VectorXd& d2 = path.max_second_derivative();
   // the largest sd any joint allows (velocity; curvature alone must leave some acceleration)
@@ -259,6 +319,132 @@ TimeScaling fastest_scaling(const JointPath& path, const MotionLimits& limits, d
     if (d2.maxCoeff() == 0) break;  // a straight line: the fastest sd is the largest
   }
   return best;
+}
+
+TimeScaling time_optimal_scaling(const JointPath& path, const MotionLimits& limits, double path_velocity,
+                                 double path_acceleration) {
+  const int n = path.dof();
+  if (limits.velocity.size() != n || limits.acceleration.size() != n) {
+    throw std::invalid_argument("time_optimal_scaling: limits have " +
+                                std::to_string(limits.velocity.size()) + " joints, the path " +
+                                std::to_string(n));
+  }
+  const double length = path.length();
+  // (a path that does not move the joints takes no time)
+  if (!(length > 0) || path.max_first_derivative().maxCoeff() == 0) return TimeScaling(0.0, 1.0, 1.0);
+  // the grid, and the limits shrunk for the spline between its points
+  constexpr double kShrink = 0.995;
+  constexpr double kXMax = 1e12;  // (path units / s)^2: where no joint moves, s' is free up to this
+  constexpr int kMaxGrid = 4096;
+  constexpr double kBetween = 0.999;  // the most of a limit used where the grid is checked between
+  const int intervals = static_cast<int>(path.s().size()) - 1;
+  const Eigen::VectorXd v = limits.velocity * kShrink, a = limits.acceleration * kShrink;
+  const double u_cap = path_acceleration < 1e150 ? path_acceleration * kShrink : kXMax;
+  const double x_path = path_velocity < 1e6 ? std::pow(path_velocity * kShrink, 2) : kXMax;
+  Eigen::VectorXd q(n), dq(n), ddq(n);
+  // the worst use of a limit inside the grid's intervals (at eighths of each interval's time),
+  // where the collocation does not look
+  auto worst_between = [&](const TimeScaling& ts) {
+    double worst = 0.0;
+    const double cap_v = path_velocity, cap_a = path_acceleration;
+    for (std::size_t k = 0; k + 1 < ts.table_t().size(); ++k) {
+      for (int f8 = 1; f8 < 8; ++f8) {
+        const double f = f8 / 8.0;
+        double s_at, sd, sdd;
+        ts.sample(ts.table_t()[k] + f * (ts.table_t()[k + 1] - ts.table_t()[k]), s_at, sd, sdd);
+        path.evaluate(s_at, q, dq, ddq);
+        worst = std::max({worst, sd / cap_v, std::abs(sdd) / cap_a,
+                          (dq * sd).cwiseAbs().cwiseQuotient(limits.velocity).maxCoeff(),
+                          (dq * sdd + ddq * (sd * sd)).cwiseAbs().cwiseQuotient(limits.acceleration).maxCoeff()});
+      }
+    }
+    return worst;
+  };
+  auto scaling_on_grid = [&](int N) {
+    const double h = length / N;
+    Eigen::MatrixXd d1(n, N + 1), d2(n, N + 1);
+    std::vector<double> x_cap(N + 1), grid(N + 1);
+    for (int k = 0; k <= N; ++k) {
+      grid[k] = k == N ? length : k * h;
+      path.evaluate(grid[k], q, dq, ddq);
+      d1.col(k) = dq;
+      d2.col(k) = ddq;
+      double cap = x_path;
+      for (int i = 0; i < n; ++i) {
+        if (dq[i] != 0) cap = std::min(cap, std::pow(v[i] / std::abs(dq[i]), 2));
+      }
+      x_cap[k] = cap;
+    }
+    // the u that keep the step from grid point k (at x) to k + 1 within the limits at both ends
+    // and x(k + 1) in [0, x_next]: [lo, hi], empty if lo > hi
+    auto u_range = [&](int k, double x, double x_next, double& lo, double& hi) {
+      const double step = grid[k + 1] - grid[k];
+      lo = std::max(-u_cap, -x / (2 * step));
+      hi = std::min(u_cap, (x_next - x) / (2 * step));
+      auto bound = [&](double c, double r, double A) {  // |c u + r| <= A
+        if (c > 0) {
+          lo = std::max(lo, (-A - r) / c);
+          hi = std::min(hi, (A - r) / c);
+        } else if (c < 0) {
+          lo = std::max(lo, (A - r) / c);
+          hi = std::min(hi, (-A - r) / c);
+        } else if (std::abs(r) > A) {
+          lo = std::numeric_limits<double>::infinity();
+        }
+      };
+      for (int i = 0; i < n; ++i) {
+        bound(d1(i, k), d2(i, k) * x, a[i]);
+        bound(d1(i, k + 1) + 2 * step * d2(i, k + 1), d2(i, k + 1) * x, a[i]);
+      }
+    };
+    // backward: the largest x at each grid point from which the path still stops at its end
+    // (x = 0 always can: u = 0 keeps it there, so the set is [0, x_max])
+    std::vector<double> x_max(N + 1, 0.0);
+    for (int k = N - 1; k >= 0; --k) {
+      double lo, hi;
+      auto feasible = [&](double x) {
+        u_range(k, x, x_max[k + 1], lo, hi);
+        return lo <= hi;
+      };
+      if (feasible(x_cap[k])) {
+        x_max[k] = x_cap[k];
+        continue;
+      }
+      double ok = 0.0, bad = x_cap[k];
+      for (int it = 0; it < 100 && bad - ok > 1e-12 * std::max(1.0, bad); ++it) {
+        const double mid = 0.5 * (ok + bad);
+        (feasible(mid) ? ok : bad) = mid;
+      }
+      x_max[k] = ok;
+    }
+    // forward: from rest, the largest u that stays inside the backward sets
+    std::vector<double> sd(N + 1, 0.0);
+    double x = 0.0;
+    for (int k = 0; k < N; ++k) {
+      double lo, hi;
+      u_range(k, x, x_max[k + 1], lo, hi);
+      const double step = grid[k + 1] - grid[k];
+      // (lo > hi only by rounding: then as much as keeps x inside its set)
+      const double u = std::max(hi, -x / (2 * step));
+      x = std::clamp(x + 2 * step * u, 0.0, x_max[k + 1]);
+      sd[k + 1] = std::sqrt(x);
+    }
+    sd[N] = 0.0;
+    return TimeScaling::tabulated(grid, sd);
+  };
+  TimeScaling best;
+  // a grid fine enough that the limits hold between its points too (doubled until they do)
+  for (int N = std::clamp(8 * intervals, 256, kMaxGrid);; N *= 2) {
+    best = scaling_on_grid(N);
+    const double worst = worst_between(best);
+    if (worst <= kBetween) return best;
+    if (2 * N > kMaxGrid) {
+      // the finest grid still overshoots somewhere: slow the whole move by just enough
+      std::vector<double> sd = best.table_sd();
+      for (double& value : sd) value *= std::sqrt(kBetween / worst);
+      return TimeScaling::tabulated(best.table_s(), sd);
+    }
+  }
 }
 
 JointTrajectory plan_joint_move(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,

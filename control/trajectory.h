@@ -1,8 +1,12 @@
 // Joint-space trajectories: a path q(s) in joint space (a natural cubic spline through knots,
 // a straight line for a point-to-point move) timed by one rest-to-rest scaling s(t) shared by
-// all joints, so they start and finish together. The scaling is a trapezoid in velocity whose
-// ramps are cycloidal (acceleration sin^2-shaped: continuous, bounded jerk), sized from bounds
-// on |q'(s)| and |q''(s)| so that no joint exceeds its velocity or acceleration limit anywhere.
+// all joints, so they start and finish together. Two profiles keep every joint within its
+// velocity and acceleration limits everywhere:
+// - cycloidal: a trapezoid in velocity whose ramps are cycloidal (acceleration sin^2-shaped:
+//   continuous, bounded jerk), sized from the path's global bounds on |q'(s)| and |q''(s)|;
+// - time-optimal: the fastest s(t) under the limits at every point of the path (time-optimal
+//   path parameterization by reachability analysis, Pham & Pham 2018), s'' piecewise constant
+//   on a grid of s: bang-bang, so the joints' acceleration jumps (unbounded jerk).
 //
 // Units: rad (or m for prismatic joints), s; q, qd, qdd are n x 1 in the chain's joint order.
 #pragma once
@@ -15,10 +19,18 @@
 
 namespace twinpick::control {
 
-// Per-joint motion limits (n x 1 each, all > 0).
+// How fastest_scaling times a path (see the top of this file).
+enum class TimeProfile { kCycloidal, kTimeOptimal };
+// "cycloidal" / "time_optimal"; from_string throws std::invalid_argument naming the known ones.
+std::string to_string(TimeProfile profile);
+TimeProfile time_profile_from_string(const std::string& name);
+
+// Per-joint motion limits (n x 1 each, all > 0), and the profile every planner that takes
+// them times its paths with.
 struct MotionLimits {
   Eigen::VectorXd velocity;      // rad/s or m/s
   Eigen::VectorXd acceleration;  // rad/s^2 or m/s^2
+  TimeProfile profile = TimeProfile::kCycloidal;
 };
 
 // The chain's URDF velocity limits times velocity_scale. A URDF has no acceleration limit:
@@ -28,22 +40,34 @@ struct MotionLimits {
 MotionLimits limits_from_chain(const Chain& chain, double velocity_scale = 1.0,
                                double acceleration_scale = 1.0, double ramp_time = 0.5);
 
-// A rest-to-rest time scaling of s over [0, length]: peak velocity <= max_velocity, peak
-// acceleration <= max_acceleration (both reached only where they bind), cycloidal ramps.
+// A rest-to-rest time scaling of s over [0, length]. Either a trapezoid (peak velocity <=
+// max_velocity, peak acceleration <= max_acceleration, both reached only where they bind,
+// cycloidal ramps) or a table (see tabulated).
 class TimeScaling {
  public:
   TimeScaling() = default;
   // Throws std::invalid_argument for length < 0 or limits <= 0.
   TimeScaling(double length, double max_velocity, double max_acceleration);
-  double duration() const { return 2 * ramp_ + cruise_; }
+  // s' given at grid points s[0] = 0 < s[1] < ... (the last is the length), s'' constant
+  // between them; rest to rest: sd.front() = sd.back() = 0. Throws std::invalid_argument on
+  // sizes that differ or are < 2, s not increasing from 0, sd not finite or < 0, or an interval
+  // that s' never leaves 0 in.
+  static TimeScaling tabulated(const std::vector<double>& s, const std::vector<double>& sd);
+  double duration() const { return table_t_.empty() ? 2 * ramp_ + cruise_ : table_t_.back(); }
   double length() const { return length_; }
   double peak_velocity() const { return v_; }
   double peak_acceleration() const { return a_; }
   // s, s', s'' at t (clamped to [0, duration()]).
   void sample(double t, double& s, double& sd, double& sdd) const;
+  // A table's grid: s, s' there and the time it is reached (all empty for a trapezoid).
+  const std::vector<double>& table_s() const { return table_s_; }
+  const std::vector<double>& table_sd() const { return table_sd_; }
+  const std::vector<double>& table_t() const { return table_t_; }
 
  private:
   double length_ = 0.0, v_ = 0.0, a_ = 0.0, ramp_ = 0.0, cruise_ = 0.0;
+  // the table: grid s, s' there, the time it is reached, s'' after it
+  std::vector<double> table_s_, table_sd_, table_t_, table_sdd_;
 };
 
 // A path in joint space: q(s) for s in [0, length], a natural cubic spline through knots
@@ -104,12 +128,24 @@ class JointTrajectory {
   std::vector<Segment> segments_;
 };
 
-// The fastest scaling of `path` (over a scan of peak path speeds) such that every joint stays
-// within `limits` everywhere, by the exact spline bounds |qd_i| <= max|q_i'| sd and
-// |qdd_i| <= max|q_i''| sd^2 + max|q_i'| |sdd|. path_velocity / path_acceleration cap sd and
-// |sdd| further (path units per second). Throws std::invalid_argument on a size mismatch.
+// The fastest scaling of `path` in limits.profile such that every joint stays within
+// `limits` everywhere; path_velocity / path_acceleration cap sd and |sdd| further (path units
+// per second). Throws std::invalid_argument on a size mismatch.
+// - cycloidal: over a scan of peak path speeds, by the exact spline bounds
+//   |qd_i| <= max|q_i'| sd and |qdd_i| <= max|q_i''| sd^2 + max|q_i'| |sdd|;
+// - time-optimal: time_optimal_scaling.
 TimeScaling fastest_scaling(const JointPath& path, const MotionLimits& limits,
                             double path_velocity = 1e300, double path_acceleration = 1e300);
+
+// The time-optimal scaling of `path` (TOPP-RA: Pham & Pham, "A new approach to time-optimal
+// path parameterization based on reachability analysis", IEEE T-RO 2018). On a grid of s
+// (at least 8 intervals per spline interval, 256 in all, at most 4096), x = sd^2 and u = sdd
+// with x' = 2u; the limits |q_i' sd| <= v_i and |q_i' u + q_i'' x| <= a_i hold at both ends of
+// every interval (collocation), on the limits shrunk by 0.5 % for the spline between grid
+// points. A backward pass finds the largest x from which the path can still stop at its end,
+// a forward pass takes the largest u that stays inside it.
+TimeScaling time_optimal_scaling(const JointPath& path, const MotionLimits& limits,
+                                 double path_velocity = 1e300, double path_acceleration = 1e300);
 
 // Point-to-point: a straight line in joint space, all joints finishing together.
 JointTrajectory plan_joint_move(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,

@@ -1,5 +1,7 @@
 // Joint trajectories: limits never exceeded (dense sampling), joints synchronized, ends exact
-// and at rest, derivatives consistent, acceleration continuous (bounded jerk).
+// and at rest, derivatives consistent, acceleration continuous (bounded jerk) for the cycloidal
+// profile; the time-optimal profile against the closed-form optimum of a straight line and
+// against the cycloidal one on curved splines.
 #include "control/trajectory.h"
 
 #include <catch2/catch.hpp>
@@ -185,6 +187,129 @@ TEST_CASE("a curved spline path keeps every limit, its curvature included", "[tr
   // appending a segment that does not start at the end is refused
   CHECK_THROWS_AS(tr.append(JointPath::line(knots.col(0), knots.col(1)), TimeScaling(1, 1, 1)),
                   std::invalid_argument);
+}
+
+// a curved spline through m random knots: s their joint-space distance (as the cell's paths
+// have it) or spaced unevenly, far from it (curvature up to 100 rad per unit of s^2)
+JointPath random_spline(const Chain& chain, std::mt19937& rng, int m, bool arc_length = false) {
+  Eigen::MatrixXd knots(chain.dof(), m);
+  Eigen::VectorXd s(m);
+  knots.col(0) = random_q(chain, rng) * 0.3;
+  s[0] = 0;
+  std::uniform_real_distribution<double> step(-0.3, 0.3);
+  for (int k = 1; k < m; ++k) {
+    for (int i = 0; i < chain.dof(); ++i) knots(i, k) = knots(i, k - 1) + step(rng);
+    s[k] = s[k - 1] + (arc_length ? (knots.col(k) - knots.col(k - 1)).norm() : 0.05 + 0.1 * (k % 3));
+  }
+  return JointPath(knots, s);
+}
+
+TEST_CASE("time-optimal: a straight move takes the closed-form optimum of its line", "[trajectory]") {
+  std::mt19937 rng(17);
+  for (const Chain* chain : {&ur5e_chain(), &so101_chain()}) {
+    MotionLimits limits = limits_from_chain(*chain, 0.8, 1.0);
+    limits.profile = TimeProfile::kTimeOptimal;
+    for (int trial = 0; trial < 20; ++trial) {
+      // long moves cruise, short ones (a tenth of the way) do not
+      const Eigen::VectorXd q0 = random_q(*chain, rng);
+      const Eigen::VectorXd q1 = q0 + (random_q(*chain, rng) - q0) * (trial % 2 ? 1.0 : 0.1);
+      const JointTrajectory tr = plan_joint_move(q0, q1, limits);
+      // along s in [0, 1]: sd <= V, |sdd| <= A, so the optimum is the constant-acceleration
+      // trapezoid (on the limits less the 0.5 % margin)
+      double V = 1e300, A = 1e300;
+      for (int i = 0; i < chain->dof(); ++i) {
+        const double d = std::abs(q1[i] - q0[i]);
+        if (d == 0) continue;
+        V = std::min(V, 0.995 * limits.velocity[i] / d);
+        A = std::min(A, 0.995 * limits.acceleration[i] / d);
+      }
+      const double optimum = V * V / A < 1 ? 1 / V + V / A : 2 / std::sqrt(A);
+      INFO(chain->source() << " trial " << trial);
+      CHECK(tr.duration() == Approx(optimum).epsilon(2e-3));
+      CHECK(tr.duration() < plan_joint_move(q0, q1, limits_from_chain(*chain, 0.8, 1.0)).duration());
+      const Peaks p = sample_densely(tr, limits);
+      CHECK(p.velocity_ratio <= 1 + 1e-9);
+      CHECK(p.acceleration_ratio <= 1 + 1e-9);
+      CHECK(p.derivative_error < 1e-4);
+      Eigen::VectorXd q, qd, qdd;
+      tr.sample(tr.duration(), q, qd, qdd);
+      CHECK((q - q1).norm() < 1e-12);
+      CHECK(qd.norm() == 0.0);
+      // synchronized: one path, whatever the profile
+      tr.sample(0.37 * tr.duration(), q, qd, qdd);
+      const Eigen::VectorXd progress = (q - q0).cwiseQuotient(q1 - q0);
+      CHECK(progress.maxCoeff() - progress.minCoeff() < 1e-9);
+    }
+  }
+}
+
+TEST_CASE("time-optimal: curved splines keep every limit and some limit binds throughout",
+          "[trajectory]") {
+  std::mt19937 rng(23);
+  for (const Chain* chain : {&ur5e_chain(), &so101_chain()}) {
+    MotionLimits smooth = limits_from_chain(*chain), optimal = smooth;
+    optimal.profile = TimeProfile::kTimeOptimal;
+    for (int trial = 0; trial < 10; ++trial) {
+      const bool arc_length = trial % 2 == 0;
+      const JointPath path = random_spline(*chain, rng, 4 + 3 * trial, arc_length);
+      JointTrajectory tr;
+      tr.append(path, fastest_scaling(path, optimal));
+      JointTrajectory cycloidal;
+      cycloidal.append(path, fastest_scaling(path, smooth));
+      INFO(chain->source() << " trial " << trial << ": " << tr.duration() << " s, cycloidal "
+                           << cycloidal.duration() << " s");
+      CHECK(tr.duration() < cycloidal.duration());
+      const Peaks p = sample_densely(tr, optimal);
+      CHECK(p.velocity_ratio <= 1 + 1e-9);
+      CHECK(p.acceleration_ratio <= 1 + 1e-9);
+      CHECK(p.derivative_error < 1e-4);
+      // time-optimal: at almost every instant a joint is at (the margin below) one of its limits
+      // (on the cell's kind of path: the far-off ones chatter where the limiting joint changes)
+      int slack = 0;
+      const int samples = 2000;
+      Eigen::VectorXd q, qd, qdd;
+      for (int k = 1; k < samples; ++k) {
+        tr.sample(tr.duration() * k / samples, q, qd, qdd);
+        const double used = std::max(qd.cwiseAbs().cwiseQuotient(optimal.velocity).maxCoeff(),
+                                     qdd.cwiseAbs().cwiseQuotient(optimal.acceleration).maxCoeff());
+        if (used < 0.97) ++slack;  // (the cycloidal profile: every sample)
+      }
+      if (arc_length) CHECK(slack < samples / 20);
+      tr.sample(tr.duration(), q, qd, qdd);
+      CHECK((q - path.knots().rightCols(1)).norm() < 1e-9);
+      CHECK(qd.norm() == 0.0);
+    }
+  }
+}
+
+TEST_CASE("time-optimal: the path caps, a path that does not move, and bad tables",
+          "[trajectory]") {
+  const Chain& chain = ur5e_chain();
+  MotionLimits limits = limits_from_chain(chain);
+  limits.profile = TimeProfile::kTimeOptimal;
+  std::mt19937 rng(29);
+  const JointPath path = random_spline(chain, rng, 6);
+  // caps on s' and s'' hold (to the margin) and slow the move
+  const TimeScaling free = time_optimal_scaling(path, limits);
+  const TimeScaling capped = time_optimal_scaling(path, limits, 0.5, 2.0);
+  CHECK(capped.peak_velocity() <= 0.5);
+  CHECK(capped.peak_acceleration() <= 2.0);
+  CHECK(capped.duration() > free.duration());
+  CHECK(capped.length() == path.length());
+  // a path with one posture takes no time
+  const Eigen::VectorXd q0 = random_q(chain, rng);
+  CHECK(plan_joint_move(q0, q0, limits).duration() == 0.0);
+  // tables
+  CHECK(TimeScaling::tabulated({0, 1, 2}, {0, 1, 0}).duration() == Approx(4.0));
+  CHECK_THROWS_AS(TimeScaling::tabulated({0, 1}, {0, 1, 0}), std::invalid_argument);
+  CHECK_THROWS_AS(TimeScaling::tabulated({0, 1, 1}, {0, 1, 0}), std::invalid_argument);
+  CHECK_THROWS_AS(TimeScaling::tabulated({0, 1, 2}, {0, 1, 1}), std::invalid_argument);
+  CHECK_THROWS_AS(TimeScaling::tabulated({0, 1, 2, 3}, {0, 0, 1, 0}), std::invalid_argument);
+  CHECK_THROWS_AS(TimeScaling::tabulated({0, 1, 2}, {0, -1, 0}), std::invalid_argument);
+  // the profile's names
+  CHECK(time_profile_from_string(to_string(TimeProfile::kTimeOptimal)) == TimeProfile::kTimeOptimal);
+  CHECK(time_profile_from_string("cycloidal") == TimeProfile::kCycloidal);
+  CHECK_THROWS_WITH(time_profile_from_string("fast"), Catch::Contains("cycloidal, time_optimal"));
 }
 
 }  // namespace
