@@ -75,6 +75,10 @@ lighting:
     - {position: [0.5, 0.4, 1.4], target: [0.22, 0, 0], intensity: 0.55}
     - {position: [0.0, -0.5, 1.2], target: [0.22, 0, 0], intensity: 0.3, cast_shadow: false}
 episode:
+  # smooth ramps: this is also the hardware path's twin (twinpick deploy), and its seed-1
+  # episode sorts all 4 with them (3 with time_optimal; over seeds 1-16 both sort 37 of 56, in
+  # 5.5-6.1 s cycles against 3.8-4.4 s: README "Measured")
+  time_profile: cycloidal
   approach_distance: 0.04
   clearance: 0.075
   transfer_radius: 0.11

@@ -717,6 +717,7 @@ template <class V>
 void visit(V& v, Episode& e) {
   v.field("velocity_scale", e.velocity_scale, open_closed(0.0, 1.0));
   v.field("acceleration_scale", e.acceleration_scale, open_closed(0.0, 4.0));
+  v.field("time_profile", e.time_profile, Words<2>{{"time_optimal", "cycloidal"}});
   v.field("tool_speed", e.tool_speed, open_closed(0.0, 3.0));
   v.field("tool_acceleration", e.tool_acceleration, open_closed(0.0, 20.0));
   v.field("approach_distance", e.approach_distance, closed(0.02, 0.5));

@@ -304,6 +304,10 @@ struct Perception {
 struct Episode {
   double velocity_scale = 1.0;      // of the URDF joint velocity limits, (0, 1]
   double acceleration_scale = 2.0;  // of URDF velocity / 0.5 s, (0, 4]
+  // how joint moves and straight lines are timed within those limits: "time_optimal" (the
+  // fastest under the limits at every point; bang-bang) or "cycloidal" (smooth ramps, sized
+  // from the path's global bounds; slower)
+  std::string time_profile = "time_optimal";
   double tool_speed = 1.5;          // m/s, straight-line approach and lift
   double tool_acceleration = 8.0;   // m/s^2
   double approach_distance = 0.15;  // m: pre-grasp distance out along the face normal
@@ -325,7 +329,7 @@ struct Episode {
   double video_fps = 10.0;           // frames per simulated second
   bool operator==(const Episode& o) const {
     return velocity_scale == o.velocity_scale && acceleration_scale == o.acceleration_scale &&
-           tool_speed == o.tool_speed && tool_acceleration == o.tool_acceleration &&
+           time_profile == o.time_profile && tool_speed == o.tool_speed && tool_acceleration == o.tool_acceleration &&
            approach_distance == o.approach_distance && clearance == o.clearance &&
            transfer_radius == o.transfer_radius && transfer_margin == o.transfer_margin &&
            label_distance == o.label_distance &&

@@ -211,6 +211,7 @@ struct Cell::Impl {
     }
     planner = std::make_unique<control::CartesianPlanner>(chain, ur.get());
     limits = control::limits_from_chain(chain, config.velocity_scale, config.acceleration_scale);
+    limits.profile = config.time_profile;
     X_BW = config.X_WB.inverse();
     cart.X_TE = config.X_TE;
     cart.max_speed = config.tool_speed;
@@ -501,7 +502,12 @@ struct Cell::Impl {
       plan.label_to_pre = control::plan_joint_move(q_start, plan.q_pre, limits);
       q_start = plan.q_pre;
     }
-    const control::CartesianResult down = planner->line(q_start, X_BW * X_WE_standoff, limits, cart);
+    // (the approach and the touch smooth, whatever the profile of the other motions: the
+    // guarded touch takes the servos' effort at its start as its baseline, and a step in
+    // acceleration reads as a 20 N push, or leaves them ringing after the approach's stop)
+    control::MotionLimits smooth = limits;
+    smooth.profile = control::TimeProfile::kCycloidal;
+    const control::CartesianResult down = planner->line(q_start, X_BW * X_WE_standoff, smooth, cart);
     if (!down.ok()) {
       why = "approach: " + down.message;
       return false;
@@ -519,7 +525,7 @@ struct Cell::Impl {
     slow.max_speed = config.touch_speed;
     // a gentle ramp: the arm's own inertia must not look like a push to the effort monitor
     slow.max_acceleration = config.touch_speed / 0.15;
-    const control::CartesianResult touch = planner->line(down.trajectory.end(), X_BW * X_WE_contact, limits, slow);
+    const control::CartesianResult touch = planner->line(down.trajectory.end(), X_BW * X_WE_contact, smooth, slow);
     if (!touch.ok()) {
       why = "touch: " + touch.message;
       return false;

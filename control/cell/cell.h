@@ -89,6 +89,7 @@ struct CellConfig {
   // motion
   double velocity_scale = 0.8;      // of the URDF joint velocity limits
   double acceleration_scale = 0.8;  // of URDF velocity / 0.5 s
+  control::TimeProfile time_profile = control::TimeProfile::kCycloidal;  // of every motion
   double tool_speed = 1.0;          // m/s, straight lines
   double tool_acceleration = 4.0;   // m/s^2
   double approach_distance = 0.15;  // m: the pre-grasp is this far out along the face normal

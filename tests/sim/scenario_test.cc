@@ -279,6 +279,8 @@ const std::vector<BadCase>& bad_cases() {
       {"out_of_range.yaml", {"3: cameras[0].width: must be in [16, 4096], got 5000"}},
       {"open_bound.yaml", {"3: cameras[0].fovy: must be in (0, 160), got 160"}},
       {"bad_enum.yaml", {"3: cameras[0].kind: must be one of fixed, stereo, wrist; got 'mono'"}},
+      {"time_profile.yaml",
+       {"3: episode.time_profile: must be one of time_optimal, cycloidal; got 'fastest'"}},
       {"invalid_yaml.yaml", {"5: invalid YAML: end of sequence flow not found"}},
       {"top_level_list.yaml", {"1: expected a mapping, got a list of 2 items"}},
       {"range_min_max.yaml", {"3: parcels.size.x: min 0.3 > max 0.2"}},

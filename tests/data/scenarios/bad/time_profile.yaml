@@ -1,0 +1,3 @@
+episode:
+  velocity_scale: 0.5
+  time_profile: fastest
