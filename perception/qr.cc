@@ -107,8 +107,52 @@ double structure_score(const cv::Mat& gray, const std::array<cv::Point2f, 4>& co
   return static_cast<double>(agree) / static_cast<double>(probes.size());
 }
 
+// refine_symbol_corners from a known score
+double refine_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, int n, double score) {
+  double perimeter = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2f d = corners[(i + 1) % 4] - corners[i];
+    perimeter += std::hypot(d.x, d.y);
+  }
+  const double module = perimeter / 4.0 / n;
+  // BR (index 2) as TR + BL - TL plus the quad's own departure from a parallelogram (its
+  // perspective): no finder pattern pins BR
+  const cv::Point2f departure = corners[2] - (corners[1] + corners[3] - corners[0]);
+  const auto with_br = [&departure](std::array<cv::Point2f, 4> c) {
+    c[2] = c[1] + c[3] - c[0] + departure;
+    return c;
+  };
+  const cv::Point2f moves[4] = {{1.f, 0.f}, {-1.f, 0.f}, {0.f, 1.f}, {0.f, -1.f}};
+  for (const double fraction : {0.5, 0.25, 0.125}) {
+    const float step = static_cast<float>(fraction * module);
+    for (int round = 0; round < 16; ++round) {
+      bool improved = false;
+      for (const int which : {-1, 0, 1, 3}) {  // -1: the whole quad; then TL, TR, BL
+        for (const cv::Point2f& m : moves) {
+          std::array<cv::Point2f, 4> trial = corners;
+          for (int i = 0; i < 4; ++i) {
+            if (which < 0 || which == i) trial[i] += step * m;
+          }
+          trial = with_br(trial);
+          const double sc = structure_score(gray, trial, n);
+          if (sc > score) {
+            score = sc;
+            corners = trial;
+            improved = true;
+          }
+        }
+      }
+      if (!improved) break;
+    }
+  }
+  return score;
+}
+
 // grey level above which a pixel may be label paper (white, under the cells' lighting)
 constexpr int kPaperGrey = 190;
+// structure score from which the corners are refined (a grid placed at random agrees with
+// about half of the probes)
+constexpr double kRefineFrom = 0.6;
 
 // Candidate label regions in full-resolution pixels, largest first.
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
@@ -219,6 +263,11 @@ bool inside(const std::array<cv::Point2f, 4>& quad, const cv::Point2f& q) {
 }
 
 }  // namespace
+
+double refine_symbol_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, int modules) {
+  if (gray.empty() || gray.type() != CV_8UC1 || modules < 21) return 0.0;
+  return refine_corners(gray, corners, modules, structure_score(gray, corners, modules));
+}
 
 std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
                                       std::map<std::string, double>* timings_ms) {
@@ -364,6 +413,10 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
           }
         }
       }
+    }
+    // (a symbol that the structure almost confirms: its corners are a little off)
+    if (modules > 0 && best < p.min_structure && best >= kRefineFrom) {
+      best = refine_corners(gray, reading.corners_px, modules, best);
     }
     if (modules == 0 || best < p.min_structure) continue;
     // plausible geometry: convex, sides within 1:3 of each other, modules large enough

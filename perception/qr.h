@@ -8,6 +8,7 @@
 // printed size are placed in W with cv::solvePnP (SOLVEPNP_IPPE_SQUARE).
 #pragma once
 
+#include <array>
 #include <map>
 #include <optional>
 #include <string>
@@ -56,6 +57,16 @@ class QrPipeline : public Pipeline {
 // "candidate_count" and "decode_tries".
 std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& params,
                                       std::map<std::string, double>* timings_ms = nullptr);
+
+// The corners (TL, TR, BR, BL, px) of a `modules`-module symbol in `gray` (CV_8UC1), nudged
+// to where the symbol's fixed structure (finder and timing patterns) shows best: the whole
+// quad, then TL, TR and BL, moved by half a module, a quarter and an eighth while that raises
+// the fraction of the structure that agrees. No finder pins BR: it follows the other three,
+// keeping the given quad's departure from a parallelogram (its perspective). read_labels uses
+// it when the corners it found (from the label's paper, which a shadow or a neighbouring box
+// can cut into) almost validate. Returns that fraction (0 for an empty or non-8-bit image or
+// fewer than 21 modules).
+double refine_symbol_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, int modules);
 
 // Destination bin named by a payload "BIN:<id>;..." (fields separated by ';', the BIN field
 // anywhere, id a non-negative integer). nullopt when there is no valid BIN field.

@@ -168,6 +168,47 @@ TEST_CASE("qr: a label that nearly fills a small, textured face is read", "[qr]"
   CHECK(labels[0].payload == "BIN:2;ID:P0011");
 }
 
+TEST_CASE("qr: symbol corners a module off are refined onto the symbol", "[qr]") {
+  // a 21-module symbol of ~6 px per module; corners found from a label's paper that a shadow
+  // cuts into are off by about a module (the default cell's label view, seed 1, pick 13)
+  const View v = draw("BIN:1;ID:P0003", 0.08, label_pose(0.3, 0.1));
+  cv::Mat gray;
+  cv::cvtColor(v.frame.bgr, gray, cv::COLOR_BGR2GRAY);
+  std::array<cv::Point2f, 4> truth;
+  for (int i = 0; i < 4; ++i) truth[i] = cv::Point2f(static_cast<float>(v.symbol_px[i].x), static_cast<float>(v.symbol_px[i].y));
+  const double module = std::hypot(truth[1].x - truth[0].x, truth[1].y - truth[0].y) / 21.0;
+  auto worst_error = [&](const std::array<cv::Point2f, 4>& c) {
+    double e = 0.0;
+    for (int i = 0; i < 4; ++i) e = std::max(e, static_cast<double>(std::hypot(c[i].x - truth[i].x, c[i].y - truth[i].y)));
+    return e / module;
+  };
+  // the drawn corners stay where they are
+  std::array<cv::Point2f, 4> c = truth;
+  CHECK(refine_symbol_corners(gray, c, 21) > 0.95);
+  CHECK(worst_error(c) < 0.2);
+  // corners a module off (the quad shifted, turned and grown: no finder pins BR, so the
+  // perturbation keeps the quad's perspective) come back onto the symbol, to within the
+  // plateau where every probe agrees (module centres: about half a module either way)
+  cv::Point2f centre(0.f, 0.f);
+  for (const auto& p : truth) centre += 0.25f * p;
+  const double turn = 1.0 * kPi / 180.0, grow = 1.02;
+  const cv::Point2f shift(static_cast<float>(0.6 * module), static_cast<float>(-0.5 * module));
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2f d = truth[i] - centre;
+    c[i] = centre + shift + static_cast<float>(grow) * cv::Point2f(static_cast<float>(std::cos(turn) * d.x - std::sin(turn) * d.y),
+                                                                 static_cast<float>(std::sin(turn) * d.x + std::cos(turn) * d.y));
+  }
+  INFO("start " << worst_error(c) << " modules off");
+  const double score = refine_symbol_corners(gray, c, 21);
+  INFO("refined: score " << score << ", " << worst_error(c) << " modules off");
+  CHECK(score > 0.95);
+  CHECK(worst_error(c) < 0.6);
+  // nothing to find on a blank image, or in no image
+  std::array<cv::Point2f, 4> blank_c = truth;
+  CHECK(refine_symbol_corners(cv::Mat(gray.size(), CV_8UC1, cv::Scalar(128)), blank_c, 21) == 0.0);
+  CHECK(refine_symbol_corners(cv::Mat(), blank_c, 21) == 0.0);
+}
+
 TEST_CASE("qr: payloads outside the regex and damaged symbols are not reported", "[qr]") {
   QrParams params;
   params.payload_regex = "BIN:[0-9]+;ID:P[0-9]{4}";
