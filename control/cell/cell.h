@@ -89,7 +89,9 @@ struct CellConfig {
   // motion
   double velocity_scale = 0.8;      // of the URDF joint velocity limits
   double acceleration_scale = 0.8;  // of URDF velocity / 0.5 s
-  control::TimeProfile time_profile = control::TimeProfile::kCycloidal;  // of every motion
+  // how every motion but the approach's last line and the guarded touch (always cycloidal) is
+  // timed; a scenario's episode.time_profile sets it (time_optimal by default there)
+  control::TimeProfile time_profile = control::TimeProfile::kCycloidal;
   double tool_speed = 1.0;          // m/s, straight lines
   double tool_acceleration = 4.0;   // m/s^2
   double approach_distance = 0.15;  // m: the pre-grasp is this far out along the face normal
