@@ -68,6 +68,20 @@ double top_face_visible(const ParcelTruth& parcel, const RenderedView& view) {
   return static_cast<double>(cv::countNonZero(mine)) / area;
 }
 
+namespace {
+// the detection's face has the truth's top-face size (long and short sides within `tolerance`
+// of the face's, at least 10 mm); true when either is unknown or tolerance is 0
+bool same_size(const perception::ParcelDetection& det, const ParcelTruth& t, double tolerance) {
+  if (!(tolerance > 0) || !(det.size.x() > 0) || !(det.size.y() > 0)) return true;
+  const double e1 = (t.top_corners_W[1] - t.top_corners_W[0]).norm();
+  const double e2 = (t.top_corners_W[2] - t.top_corners_W[1]).norm();
+  const double lng = std::max(e1, e2), shrt = std::min(e1, e2);
+  if (!(lng > 0)) return true;
+  return std::abs(det.size.x() - lng) <= std::max(0.01, tolerance * lng) &&
+         std::abs(det.size.y() - shrt) <= std::max(0.01, tolerance * shrt);
+}
+}  // namespace
+
 PerceptionScore score_perception(const perception::PerceptionResult& result,
                                  const GroundTruth& truth, const std::vector<RenderedView>& views,
                                  const EvalOptions& options) {
@@ -94,10 +108,16 @@ PerceptionScore score_perception(const perception::PerceptionResult& result,
     int det, truth;
   };
   std::vector<Pair> pairs;
+  std::vector<bool> near_but_wrong_size(result.parcels.size(), false);
   for (std::size_t i = 0; i < result.parcels.size(); ++i) {
     for (std::size_t j = 0; j < truth.parcels.size(); ++j) {
       const double d = (result.parcels[i].X_WP.translation() - truth.parcels[j].top_center_W).norm();
-      if (d <= options.match_radius) pairs.push_back({d, static_cast<int>(i), static_cast<int>(j)});
+      if (d > options.match_radius) continue;
+      if (!same_size(result.parcels[i], truth.parcels[j], options.size_tolerance)) {
+        near_but_wrong_size[i] = true;
+        continue;
+      }
+      pairs.push_back({d, static_cast<int>(i), static_cast<int>(j)});
     }
   }
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
@@ -139,8 +159,11 @@ PerceptionScore score_perception(const perception::PerceptionResult& result,
     normal.push_back(ps.normal_error * kRadToDeg);
     depth.push_back(ps.depth_error * 100.0);
   }
-  for (std::size_t i = 0; i < det_used.size(); ++i)
-    if (!det_used[i]) score.false_positive_detections.push_back(static_cast<int>(i));
+  for (std::size_t i = 0; i < det_used.size(); ++i) {
+    if (det_used[i]) continue;
+    score.false_positive_detections.push_back(static_cast<int>(i));
+    if (near_but_wrong_size[i]) ++score.wrong_size;
+  }
   score.false_positives = static_cast<int>(score.false_positive_detections.size());
   score.precision = score.detections ? static_cast<double>(score.true_positives) / score.detections : 1.0;
   const int found_expected = score.expected - score.missed;

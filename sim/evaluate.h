@@ -2,7 +2,11 @@
 // the truth; the stack never does.
 //
 // Matching: a detection matches the nearest unmatched truth parcel whose top-face centre lies
-// within `match_radius` of the detection's face centre (greedy, nearest pairs first). Expected
+// within `match_radius` of the detection's face centre (greedy, nearest pairs first) and whose
+// top face has its size: the detection's long and short sides each within `size_tolerance` of
+// the face's (a fraction, at least 10 mm), when the detection reports a size. A face found at
+// the right place with the wrong size (two parcels merged, a label or tape strip taken for the
+// face) is no match: a false positive, counted in `wrong_size`, and its parcel missed. Expected
 // parcels (the recall denominator) are those whose top face is at least `top_visible_min`
 // visible in every camera the pipeline reads (from the truth segmentation) and, when
 // `exposed_only`, on which nothing rests. Precision counts every detection: one that matches no
@@ -22,6 +26,7 @@ namespace twinpick::sim {
 
 struct EvalOptions {
   double match_radius = 0.04;             // m
+  double size_tolerance = 0.3;            // of each side of the top face; 0 = centre only
   double top_visible_min = 0.9;           // fraction of the top face visible
   bool exposed_only = false;              // expected parcels must be fully exposed
   std::vector<std::string> cameras;       // the pipeline's cameras (visibility is checked in each)
@@ -52,6 +57,7 @@ struct Stats {  // over matched parcels
 struct PerceptionScore {
   std::string pipeline;
   int detections = 0, expected = 0, true_positives = 0, false_positives = 0, missed = 0;
+  int wrong_size = 0;  // false positives within match_radius of a parcel, but not its size
   double precision = 0.0, recall = 0.0;  // 1 when the denominator is 0
   Stats center_mm, corner_mm, yaw_deg, normal_deg, depth_pct;
   // labels: readable labels facing a camera vs readings

@@ -117,8 +117,8 @@ int cmd_perceive(const std::string& scenario_path, const twinpick::sim::Perceive
   std::printf("  calibration: %s%s\n", r.calibration_source.c_str(),
               r.calibration_error_injected ? " + injected error" : "");
   for (const auto& f : r.result.flags) std::printf("  flag: %s\n", f.c_str());
-  std::printf("  detections %d, expected %d: precision %.3f, recall %.3f (%d false, %d missed)\n",
-              s.detections, s.expected, s.precision, s.recall, s.false_positives, s.missed);
+  std::printf("  detections %d, expected %d: precision %.3f, recall %.3f (%d false, %d of them the wrong size; %d missed)\n",
+              s.detections, s.expected, s.precision, s.recall, s.false_positives, s.wrong_size, s.missed);
   std::printf("  centre error mm: median %.2f, p95 %.2f, max %.2f\n", s.center_mm.median,
               s.center_mm.p95, s.center_mm.max);
   std::printf("  corner error mm: median %.2f; yaw deg: median %.2f, p95 %.2f; normal deg: median %.2f, p95 %.2f\n",

@@ -61,6 +61,39 @@ TEST_CASE("score_perception: matches, misses, false positives and errors", "[eva
   CHECK(s.center_mm.max == Approx(2.0));
 }
 
+TEST_CASE("score_perception: a face found at the right place with the wrong size is no match",
+          "[evaluate]") {
+  GroundTruth truth;
+  truth.parcels = {parcel(0, {0.4, 0.0, 0.05}), parcel(1, {0.6, 0.2, 0.05})};  // 200 x 100 mm tops
+  // parcel 0: a detection centred on it but twice as long (two parcels merged); parcel 1: one
+  // 25 mm short on each side (within 30 %)
+  auto scaled = [](const ParcelTruth& t, double sx, double sy) {
+    std::array<Eigen::Vector3d, 4> c = t.top_corners_W;
+    for (auto& p : c) {
+      const Eigen::Vector3d d = p - t.top_center_W;
+      p = t.top_center_W + Eigen::Vector3d(d.x() * sx, d.y() * sy, d.z());
+    }
+    return perception::detection_from_corners(c, Eigen::Vector3d(0.5, 0, 1.2));
+  };
+  perception::PerceptionResult result;
+  result.parcels = {scaled(truth.parcels[0], 2.0, 1.0), scaled(truth.parcels[1], 0.875, 0.75)};
+  EvalOptions opt;
+  opt.top_visible_min = 0.0;
+  PerceptionScore s = score_perception(result, truth, {}, opt);
+  CHECK(s.true_positives == 1);
+  CHECK(s.false_positives == 1);
+  CHECK(s.wrong_size == 1);
+  CHECK(s.false_positive_detections == std::vector<int>{0});
+  CHECK(s.parcels[0].detection == -1);
+  CHECK(s.parcels[1].detection == 1);
+  CHECK(s.missed == 1);
+  // the centre alone (size_tolerance 0) takes both
+  opt.size_tolerance = 0.0;
+  s = score_perception(result, truth, {}, opt);
+  CHECK(s.true_positives == 2);
+  CHECK(s.wrong_size == 0);
+}
+
 TEST_CASE("score_perception: a wrong payload is counted, bin labels are not", "[evaluate]") {
   GroundTruth truth;
   truth.parcels = {parcel(0, {0.4, 0.0, 0.05}), parcel(1, {0.6, 0.2, 0.08})};

@@ -64,8 +64,9 @@ TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[ster
     CHECK(score.precision >= 0.75);
     CHECK(score.recall >= 0.25);
     CHECK(score.center_mm.median <= 2.0);
-    // at most one face far off (seed 3 since the bins grew to 0.40 x 0.35 m: a tape strip
-    // taken for its parcel's face, 35 mm from the face's centre)
+    // at most one face far off (seed 3 since the bins grew to 0.40 x 0.35 m had a tape strip
+    // taken for its parcel's face, 35 mm from the face's centre, which the evaluator now
+    // counts as a false positive of the wrong size)
     int far_off = 0;
     for (const auto& p : score.parcels) far_off += p.detection >= 0 && p.center_error > 0.005;
     CHECK(far_off <= 1);
