@@ -76,8 +76,8 @@ lighting:
     - {position: [0.0, -0.5, 1.2], target: [0.22, 0, 0], intensity: 0.3, cast_shadow: false}
 episode:
   # smooth ramps: this is also the hardware path's twin (twinpick deploy), and its seed-1
-  # episode sorts all 4 with them (3 with time_optimal; over seeds 1-16 both sort 37 of 56, in
-  # 5.5-6.1 s cycles against 3.8-4.4 s: README "Measured")
+  # episode sorts all 4 with them (3 with time_optimal; over seeds 1-16 both sorted 37 of 56
+  # before the QR corner refinement, in 5.5-6.1 s cycles against 3.8-4.4 s: README "Measured")
   time_profile: cycloidal
   approach_distance: 0.04
   clearance: 0.075
