@@ -279,7 +279,8 @@ struct Cell::Impl {
 
   // the arm still; capture the pipeline's cameras and run it, charging its latency on the clock.
   // When it finds nothing the cell can pick and a fallback is set, the fallback runs on the
-  // same frames (plus any camera only it reads).
+  // same frames (plus any camera only it reads); its result replaces the pipeline's if it has
+  // something to pick, or if the pipeline saw nothing at all (what the cameras saw is kept).
   perception::PerceptionResult perceive(int pick, perception::PerceptionInput& input) {
     const double t_start = now();
     const auto w0 = std::chrono::steady_clock::now();
@@ -299,7 +300,11 @@ struct Cell::Impl {
       drop_arm_detections(second, q);
       detail += "; fallback " + fallback->name() + ": " + std::to_string(second.parcels.size()) + " parcels";
       for (const auto& f : second.flags) detail += "; " + f;
-      r = std::move(second);
+      if (!pick_order(second, config).empty() || r.parcels.empty()) {
+        r = std::move(second);
+      } else {
+        detail += "; kept " + pipeline.name() + "'s";
+      }
     }
     charge_perception(t_start, w0);
     event("perceive", t_start, pick, detail);

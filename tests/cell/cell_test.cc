@@ -120,7 +120,8 @@ class TracingArm : public control::IdealArm {
 // the cell on an IdealArm; on_event sees each event, on_command each command the arm is given
 Run run_cell(const CellConfig& cfg, ScriptedPipeline& pipeline, control::IdealArm::Options options = {},
              const std::function<void(control::IdealArm&, const CellEvent&)>& on_event = {},
-             const std::function<void(const control::ArmCommand&)>& on_command = {}) {
+             const std::function<void(const control::ArmCommand&)>& on_command = {},
+             const perception::Pipeline* fallback = nullptr) {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;
   TracingArm arm(chain, cfg.q_home, clock, options);
@@ -129,6 +130,7 @@ Run run_cell(const CellConfig& cfg, ScriptedPipeline& pipeline, control::IdealAr
   const perception::RigCalibration cal = top_camera();
   BlankRig rig;
   Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+  cell.set_fallback(fallback);
   struct Hook : CellObserver {
     std::function<void(const CellEvent&)> f;
     void on_event(const CellEvent& e) override {
@@ -290,6 +292,30 @@ TEST_CASE("cell: the attempt budget ends an episode that cannot finish", "[cell]
   const Run r = run_cell(cfg, pipeline);
   CHECK(r.result.stop_reason == "attempt_budget");
   CHECK(r.result.picks.size() == 3);
+}
+
+TEST_CASE("cell: the fallback pipeline picks what the pipeline cannot, and keeps what it saw", "[cell]") {
+  CellConfig cfg = config();
+  // the pipeline sees one parcel off the table (nothing to pick); the fallback, on its first
+  // call, a pickable one; then neither finds anything to pick
+  ScriptedPipeline primary([](int) { return std::vector<perception::ParcelDetection>{face(1.5, 0.0, 0.05)}; });
+  ScriptedPipeline fallback([](int call) {
+    return call == 0 ? std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.06)}
+                     : std::vector<perception::ParcelDetection>{};
+  });
+  const Run r = run_cell(cfg, primary, {}, {}, {}, &fallback);
+  INFO(r.result.message);
+  REQUIRE(r.result.picks.size() == 1);
+  CHECK(r.result.picks[0].p_W_target.x() == Approx(0.6));
+  CHECK(r.result.picks[0].outcome == "sorted");
+  CHECK(fallback.calls() == 2);
+  // the last look: the fallback found nothing, so the pipeline's parcel stands as what the
+  // cameras saw (not "no parcel")
+  CHECK(r.result.stop_reason == "table_clear");
+  CHECK_THAT(r.result.message, Contains("no pickable parcel"));
+  bool kept = false;
+  for (const auto& e : r.result.events) kept = kept || (e.kind == "perceive" && e.detail.find("kept scripted's") != std::string::npos);
+  CHECK(kept);
 }
 
 TEST_CASE("cell: pick order and the detections it refuses", "[cell]") {
