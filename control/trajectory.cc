@@ -10,6 +10,15 @@ namespace twinpick::control {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kHuge = 1e300;
+
+// throws std::invalid_argument, naming `who`, unless `limits` has one entry per joint of `path`
+void check_sizes(const JointPath& path, const MotionLimits& limits, const char* who) {
+  const int n = path.dof();
+  if (limits.velocity.size() != n || limits.acceleration.size() != n) {
+    throw std::invalid_argument(std::string(who) + ": limits have " + std::to_string(limits.velocity.size()) +
+                                " joints, the path " + std::to_string(n));
+  }
+}
 }  // namespace
 
 std::string to_string(TimeProfile profile) {
@@ -276,12 +285,8 @@ Eigen::VectorXd JointTrajectory::end() const {
 
 TimeScaling fastest_scaling(const JointPath& path, const MotionLimits& limits, double path_velocity,
                             double path_acceleration) {
+  check_sizes(path, limits, "fastest_scaling");
   const int n = path.dof();
-  if (limits.velocity.size() != n || limits.acceleration.size() != n) {
-    throw std::invalid_argument("fastest_scaling: limits have " +
-                                std::to_string(limits.velocity.size()) + " joints, the path " +
-                                std::to_string(n));
-  }
   if (limits.profile == TimeProfile::kTimeOptimal) {
     return time_optimal_scaling(path, limits, path_velocity, path_acceleration);
   }
@@ -323,37 +328,33 @@ TimeScaling fastest_scaling(const JointPath& path, const MotionLimits& limits, d
 
 TimeScaling time_optimal_scaling(const JointPath& path, const MotionLimits& limits, double path_velocity,
                                  double path_acceleration) {
+  check_sizes(path, limits, "time_optimal_scaling");
   const int n = path.dof();
-  if (limits.velocity.size() != n || limits.acceleration.size() != n) {
-    throw std::invalid_argument("time_optimal_scaling: limits have " +
-                                std::to_string(limits.velocity.size()) + " joints, the path " +
-                                std::to_string(n));
-  }
   const double length = path.length();
   // (a path that does not move the joints takes no time)
   if (!(length > 0) || path.max_first_derivative().maxCoeff() == 0) return TimeScaling(0.0, 1.0, 1.0);
   // the grid, and the limits shrunk for the spline between its points
   constexpr double kShrink = 0.995;
-  constexpr double kXMax = 1e12;  // (path units / s)^2: where no joint moves, s' is free up to this
+  // no cap: x = s'^2 (where no joint moves) and |s''| (no path_acceleration) are free up to this
+  constexpr double kFree = 1e12;
   constexpr int kMaxGrid = 4096;
   constexpr double kBetween = 0.999;  // the most of a limit used where the grid is checked between
   const int intervals = static_cast<int>(path.s().size()) - 1;
   const Eigen::VectorXd v = limits.velocity * kShrink, a = limits.acceleration * kShrink;
-  const double u_cap = path_acceleration < 1e150 ? path_acceleration * kShrink : kXMax;
-  const double x_path = path_velocity < 1e6 ? std::pow(path_velocity * kShrink, 2) : kXMax;
+  const double u_cap = path_acceleration < 1e150 ? path_acceleration * kShrink : kFree;
+  const double x_path = path_velocity < 1e6 ? std::pow(path_velocity * kShrink, 2) : kFree;
   Eigen::VectorXd q(n), dq(n), ddq(n);
   // the worst use of a limit inside the grid's intervals (at eighths of each interval's time),
   // where the collocation does not look
   auto worst_between = [&](const TimeScaling& ts) {
     double worst = 0.0;
-    const double cap_v = path_velocity, cap_a = path_acceleration;
     for (std::size_t k = 0; k + 1 < ts.table_t().size(); ++k) {
       for (int f8 = 1; f8 < 8; ++f8) {
         const double f = f8 / 8.0;
         double s_at, sd, sdd;
         ts.sample(ts.table_t()[k] + f * (ts.table_t()[k + 1] - ts.table_t()[k]), s_at, sd, sdd);
         path.evaluate(s_at, q, dq, ddq);
-        worst = std::max({worst, sd / cap_v, std::abs(sdd) / cap_a,
+        worst = std::max({worst, sd / path_velocity, std::abs(sdd) / path_acceleration,
                           (dq * sd).cwiseAbs().cwiseQuotient(limits.velocity).maxCoeff(),
                           (dq * sdd + ddq * (sd * sd)).cwiseAbs().cwiseQuotient(limits.acceleration).maxCoeff()});
       }
@@ -432,17 +433,16 @@ TimeScaling time_optimal_scaling(const JointPath& path, const MotionLimits& limi
     sd[N] = 0.0;
     return TimeScaling::tabulated(grid, sd);
   };
-  TimeScaling best;
   // a grid fine enough that the limits hold between its points too (doubled until they do)
   for (int N = std::clamp(8 * intervals, 256, kMaxGrid);; N *= 2) {
-    best = scaling_on_grid(N);
-    const double worst = worst_between(best);
-    if (worst <= kBetween) return best;
+    const TimeScaling scaling = scaling_on_grid(N);
+    const double worst = worst_between(scaling);
+    if (worst <= kBetween) return scaling;
     if (2 * N > kMaxGrid) {
       // the finest grid still overshoots somewhere: slow the whole move by just enough
-      std::vector<double> sd = best.table_sd();
+      std::vector<double> sd = scaling.table_sd();
       for (double& value : sd) value *= std::sqrt(kBetween / worst);
-      return TimeScaling::tabulated(best.table_s(), sd);
+      return TimeScaling::tabulated(scaling.table_s(), sd);
     }
   }
 }
