@@ -344,7 +344,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.min_face = scenario.robot.tool == ToolKind::kSuction ? scenario.robot.suction.cup_diameter + 0.005 : 0.0;
   cc.velocity_scale = ep.velocity_scale;
   cc.acceleration_scale = ep.acceleration_scale;
-  cc.time_profile = control::time_profile_from_string(ep.time_profile);
+  cc.time_profile = ep.time_profile;
   cc.tool_speed = ep.tool_speed;
   cc.tool_acceleration = ep.tool_acceleration;
   cc.approach_distance = ep.approach_distance;

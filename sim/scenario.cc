@@ -119,6 +119,11 @@ struct EnumNames<perception::DisparityMatcher> {
       {perception::DisparityMatcher::kSemiGlobal, "sgbm"}};
 };
 template <>
+struct EnumNames<control::TimeProfile> {
+  static constexpr EnumName<control::TimeProfile> kNames[] = {
+      {control::TimeProfile::kTimeOptimal, "time_optimal"}, {control::TimeProfile::kCycloidal, "cycloidal"}};
+};
+template <>
 struct EnumNames<perception::ParallaxEstimator> {
   static constexpr EnumName<perception::ParallaxEstimator> kNames[] = {
       {perception::ParallaxEstimator::kDenseMedian, "dense_median"},
@@ -717,7 +722,7 @@ template <class V>
 void visit(V& v, Episode& e) {
   v.field("velocity_scale", e.velocity_scale, open_closed(0.0, 1.0));
   v.field("acceleration_scale", e.acceleration_scale, open_closed(0.0, 4.0));
-  v.field("time_profile", e.time_profile, Words<2>{{"time_optimal", "cycloidal"}});
+  v.field("time_profile", e.time_profile);
   v.field("tool_speed", e.tool_speed, open_closed(0.0, 3.0));
   v.field("tool_acceleration", e.tool_acceleration, open_closed(0.0, 20.0));
   v.field("approach_distance", e.approach_distance, closed(0.02, 0.5));

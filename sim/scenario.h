@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "control/trajectory.h"
 #include "perception/calibration.h"
 #include "perception/pipelines.h"
 
@@ -304,10 +305,10 @@ struct Perception {
 struct Episode {
   double velocity_scale = 1.0;      // of the URDF joint velocity limits, (0, 1]
   double acceleration_scale = 2.0;  // of URDF velocity / 0.5 s, (0, 4]
-  // how joint moves and straight lines are timed within those limits: "time_optimal" (the
-  // fastest under the limits at every point; bang-bang) or "cycloidal" (smooth ramps, sized
-  // from the path's global bounds; slower)
-  std::string time_profile = "time_optimal";
+  // how joint moves and straight lines are timed within those limits: time_optimal (the
+  // fastest under the limits at every point; bang-bang) or cycloidal (smooth ramps, sized from
+  // the path's global bounds; slower)
+  control::TimeProfile time_profile = control::TimeProfile::kTimeOptimal;
   double tool_speed = 1.5;          // m/s, straight-line approach and lift
   double tool_acceleration = 8.0;   // m/s^2
   double approach_distance = 0.15;  // m: pre-grasp distance out along the face normal

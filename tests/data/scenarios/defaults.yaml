@@ -264,7 +264,7 @@ perception:
 episode:
   velocity_scale: 1
   acceleration_scale: 2
-  time_profile: "time_optimal"
+  time_profile: time_optimal
   tool_speed: 1.5
   tool_acceleration: 8
   approach_distance: 0.15
