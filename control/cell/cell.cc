@@ -212,6 +212,11 @@ struct Cell::Impl {
     planner = std::make_unique<control::CartesianPlanner>(chain, ur.get());
     limits = control::limits_from_chain(chain, config.velocity_scale, config.acceleration_scale);
     limits.profile = config.time_profile;
+    // (the approach and the touch smooth, whatever the profile of the other motions: the
+    // guarded touch takes the servos' effort at its start as its baseline, and a step in
+    // acceleration reads as a 20 N push, or leaves them ringing after the approach's stop)
+    smooth_limits = limits;
+    smooth_limits.profile = control::TimeProfile::kCycloidal;
     X_BW = config.X_WB.inverse();
     cart.X_TE = config.X_TE;
     cart.max_speed = config.tool_speed;
@@ -507,21 +512,16 @@ struct Cell::Impl {
       plan.label_to_pre = control::plan_joint_move(q_start, plan.q_pre, limits);
       q_start = plan.q_pre;
     }
-    // (the approach and the touch smooth, whatever the profile of the other motions: the
-    // guarded touch takes the servos' effort at its start as its baseline, and a step in
-    // acceleration reads as a 20 N push, or leaves them ringing after the approach's stop)
-    control::MotionLimits smooth = limits;
-    smooth.profile = control::TimeProfile::kCycloidal;
-    const control::CartesianResult down = planner->line(q_start, X_BW * X_WE_standoff, smooth, cart);
+    const control::CartesianResult down = planner->line(q_start, X_BW * X_WE_standoff, smooth_limits, cart);
     if (!down.ok()) {
       why = "approach: " + down.message;
       return false;
     }
     plan.approach = down.trajectory;
+    plan.z_transfer = transfer_height(d, seen);
     if (jaw) {
       plan.touch = control::JointTrajectory();
       plan.q_contact = down.trajectory.end();
-      plan.z_transfer = transfer_height(d, seen);
       return lift_from(plan.q_contact, why, plan.z_transfer).ok();
     }
     Isometry3d X_WE_contact = plan.X_WE_grasp;
@@ -530,7 +530,7 @@ struct Cell::Impl {
     slow.max_speed = config.touch_speed;
     // a gentle ramp: the arm's own inertia must not look like a push to the effort monitor
     slow.max_acceleration = config.touch_speed / 0.15;
-    const control::CartesianResult touch = planner->line(down.trajectory.end(), X_BW * X_WE_contact, smooth, slow);
+    const control::CartesianResult touch = planner->line(down.trajectory.end(), X_BW * X_WE_contact, smooth_limits, slow);
     if (!touch.ok()) {
       why = "touch: " + touch.message;
       return false;
@@ -538,7 +538,6 @@ struct Cell::Impl {
     plan.touch = touch.trajectory;
     plan.q_contact = touch.trajectory.end();
     // the lift is planned again from where the arm stops; this checks that one exists
-    plan.z_transfer = transfer_height(d, seen);
     const control::CartesianResult up = lift_from(plan.q_contact, why, plan.z_transfer);
     if (!up.ok()) return false;
     using Motion = std::pair<const char*, const control::JointTrajectory*>;
@@ -1272,6 +1271,7 @@ struct Cell::Impl {
   control::CollisionOptions self_options;
   std::map<std::string, std::unique_ptr<control::Chain>> camera_chains;
   control::MotionLimits limits;
+  control::MotionLimits smooth_limits;  // limits, always cycloidal: the approach and the touch
   control::CartesianOptions cart;
   Isometry3d X_BW = Isometry3d::Identity();
   bool jaw = false;
