@@ -10,6 +10,9 @@ namespace twinpick::sim {
 
 namespace {
 
+// times a step is taken again at most
+constexpr int kMaxRetakes = 3;
+
 // geom pairs whose contacts World::step leaves out of the step it takes again (this thread's)
 thread_local std::vector<std::pair<int, int>> t_excluded;
 
@@ -198,8 +201,10 @@ int step_without_phantoms(const mjModel* m, mjData* d, std::vector<double>& scra
   p[nq + 2 * nv + na] = d->time;
   t_excluded.clear();
   int dropped = 0;
-  for (int attempt = 0; attempt < 4; ++attempt) {
+  for (int attempt = 0;; ++attempt) {
     mj_step(m, d);
+    // (the last try is kept whatever it used: the step must advance)
+    if (attempt == kMaxRetakes) break;
     // the contacts this step used (computed at its start)
     bool phantom = false;
     for (int i = 0; i < d->ncon; ++i) {

@@ -33,8 +33,8 @@ ModelPtr compile_mjcf(const std::string& mjcf, const std::map<std::string, std::
 // 14 m/s in a pile) and a pile of parcels explodes off the table. A step that used a box-box
 // contact deeper than kPhantomDepth, and deeper than the two boxes overlap (separating axes),
 // is taken again from the same state with that pair's contacts left out (its true contact is
-// lost while the phantom lasts, a few 2 ms steps). Returns 1 when the step was taken again,
-// else 0. Sets MuJoCo's global contact filter (which keeps MuJoCo's own weld, parent and
+// lost while the phantom lasts, a few 2 ms steps). Returns how many times the step was taken
+// again (0 for none; at most 3, after which the step is kept as it is). Sets MuJoCo's global contact filter (which keeps MuJoCo's own weld, parent and
 // contype/conaffinity rules); `scratch` holds the saved state. Thread-safe: the pairs left out
 // are per thread.
 inline constexpr double kPhantomDepth = 0.02;  // m: real contacts here are < 2 mm deep
@@ -74,7 +74,7 @@ class World {
   Eigen::Isometry3d X_WB(int body) const;
   Eigen::Isometry3d X_WC(int camera) const;
 
-  // One step_without_phantoms (above). Returns 1 when the step was taken again.
+  // One step_without_phantoms (above); returns how many times it was taken again.
   int step();
   int phantom_contacts() const { return phantoms_; }  // dropped since construction
 
