@@ -751,13 +751,12 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
     wide.plane_max_offset = params_.max_height + 0.5;
     wide.plane_min_fraction = 0.4;
     const TablePlane elsewhere = fit_table_plane(points, input.table_z, wide);
+    // (its height under the left camera)
     const Eigen::Vector3d c = full.X_WC_left.translation();
-    if (elsewhere.found &&
-        -(elsewhere.d + elsewhere.n_W.head<2>().dot(c.head<2>())) / elsewhere.n_W.z() <
-            input.table_z - params_.plane_max_offset) {
-      result.flags.push_back("calibration_mismatch: table plane measured at z=" +
-                             fmt(-elsewhere.d / elsewhere.n_W.z()) + " m (expected z=" +
-                             fmt(input.table_z) + ")");
+    const double z_found = elsewhere.z_at(c.x(), c.y());
+    if (elsewhere.found && z_found < input.table_z - params_.plane_max_offset) {
+      result.flags.push_back("calibration_mismatch: table plane measured at z=" + fmt(z_found) +
+                             " m (expected z=" + fmt(input.table_z) + ")");
       return finish();
     }
     // a plain table gives few points (no texture): then the cell's nominal table is the plane
@@ -766,7 +765,7 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
     table.found = true;
   }
   const Eigen::Vector3d nadir = full.X_WC_left.translation();
-  const double plane_z = -(table.d + table.n_W.x() * nadir.x() + table.n_W.y() * nadir.y()) / table.n_W.z();
+  const double plane_z = table.z_at(nadir.x(), nadir.y());
   const double tilt = std::acos(std::clamp(table.n_W.z(), -1.0, 1.0)) * 180.0 / CV_PI;
   if (std::abs(plane_z - input.table_z) > params_.plane_max_offset) {
     result.flags.push_back("calibration_mismatch: table plane measured at z=" + fmt(plane_z) +

@@ -79,6 +79,8 @@ struct TablePlane {
   int inliers = 0;
   bool found = false;
   double height(const Eigen::Vector3d& p_W) const { return n_W.dot(p_W) + d; }
+  // W z of the plane at W (x, y)
+  double z_at(double x, double y) const { return -(d + n_W.x() * x + n_W.y() * y) / n_W.z(); }
 };
 
 // Fits the table plane in an organized cloud (CV_32FC3, metres in W, NaN = no point): RANSAC
