@@ -27,6 +27,18 @@ double corner_error(const std::array<Eigen::Vector3d, 4>& a, const std::array<Ei
   return best;
 }
 
+// the detection's face has the truth's top-face size (long and short sides within `tolerance`
+// of the face's, at least 10 mm); true when either is unknown or tolerance is 0
+bool same_size(const perception::ParcelDetection& det, const ParcelTruth& t, double tolerance) {
+  if (!(tolerance > 0) || !(det.size.x() > 0) || !(det.size.y() > 0)) return true;
+  const double e1 = (t.top_corners_W[1] - t.top_corners_W[0]).norm();
+  const double e2 = (t.top_corners_W[2] - t.top_corners_W[1]).norm();
+  const double lng = std::max(e1, e2), shrt = std::min(e1, e2);
+  if (!(lng > 0)) return true;
+  return std::abs(det.size.x() - lng) <= std::max(0.01, tolerance * lng) &&
+         std::abs(det.size.y() - shrt) <= std::max(0.01, tolerance * shrt);
+}
+
 }  // namespace
 
 const RenderedView* find_view(const std::vector<RenderedView>& views, const std::string& camera) {
@@ -67,20 +79,6 @@ double top_face_visible(const ParcelTruth& parcel, const RenderedView& view) {
   const cv::Mat mine = (view.seg == parcel.index + 1) & mask;
   return static_cast<double>(cv::countNonZero(mine)) / area;
 }
-
-namespace {
-// the detection's face has the truth's top-face size (long and short sides within `tolerance`
-// of the face's, at least 10 mm); true when either is unknown or tolerance is 0
-bool same_size(const perception::ParcelDetection& det, const ParcelTruth& t, double tolerance) {
-  if (!(tolerance > 0) || !(det.size.x() > 0) || !(det.size.y() > 0)) return true;
-  const double e1 = (t.top_corners_W[1] - t.top_corners_W[0]).norm();
-  const double e2 = (t.top_corners_W[2] - t.top_corners_W[1]).norm();
-  const double lng = std::max(e1, e2), shrt = std::min(e1, e2);
-  if (!(lng > 0)) return true;
-  return std::abs(det.size.x() - lng) <= std::max(0.01, tolerance * lng) &&
-         std::abs(det.size.y() - shrt) <= std::max(0.01, tolerance * shrt);
-}
-}  // namespace
 
 PerceptionScore score_perception(const perception::PerceptionResult& result,
                                  const GroundTruth& truth, const std::vector<RenderedView>& views,
