@@ -332,8 +332,8 @@ PerceptionResult MonoPlanePipeline::run(const PerceptionInput& input) const {
   }
   const cv::Mat& bgr = frame->bgr;
   const double z_top = input.table_z + p.top_height;
-  PlaneView table{&frame->model, frame->X_WC, input.table_z};
   PlaneView top{&frame->model, frame->X_WC, z_top};
+  const PlaneView area{&frame->model, frame->X_WC, input.table_z + p.roi_height};
   const Eigen::Vector3d c_W = frame->X_WC.translation();
   if (c_W.z() <= z_top + 1e-3) {
     result.flags.push_back("camera_below_plane: " + p.camera);
@@ -354,7 +354,7 @@ PerceptionResult MonoPlanePipeline::run(const PerceptionInput& input) const {
       for (int k = 0; k < 8; ++k) {
         const Eigen::Vector2d q = xy[i] + (xy[(i + 1) % 4] - xy[i]) * (k / 8.0);
         cv::Point2d uv;
-        if (table.to_image(q, &uv)) poly.emplace_back(cvRound(uv.x), cvRound(uv.y));
+        if (area.to_image(q, &uv)) poly.emplace_back(cvRound(uv.x), cvRound(uv.y));
       }
     }
     if (poly.size() < 3) {

@@ -27,6 +27,11 @@ struct MonoPlaneParams {
   // work area on the table plane, W (m): pixels seeing the table outside it are ignored
   double roi_x_min = 0.2, roi_x_max = 1.0;
   double roi_y_min = -0.6, roi_y_max = 0.6;
+  // m above the table at which the work area's outline is drawn into the image (0: on the
+  // table). A camera close to tall parcels sees their top faces well outside the table-level
+  // outline of where they stand: at the tallest parcel's height, every top face of a parcel
+  // standing in the area lies inside it
+  double roi_height = 0.0;
 
   // image processing (paper)
   double gaussian_sigma = 1.0;  // px; kernel 2*ceil(3 sigma)+1, 0 = no filter

@@ -1,6 +1,7 @@
 #include "perception/motion_stereo.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -321,32 +322,34 @@ std::pair<double, double> dense_median_parallax(const MotionStereoParams& p, con
   return {*mid, static_cast<double>(values.size()) / inside};
 }
 
-// Improved: the object's top face (a square inside its outline) as one template, searched along
-// the epipolar line of the right image; sub-pixel peak by a parabola through the neighbours.
-// Returns {disparity, correlation}, disparity 0 when the peak is too weak or out of range.
-std::pair<double, double> patch_parallax(const MotionStereoParams& p, const cv::Mat& left,
-                                         const cv::Mat& right, const Blob& blob, double d_lo,
-                                         double d_hi) {
-  const int half = static_cast<int>(std::floor(0.6 * blob.inner_radius));
+// The square patch of `from` (half-side `half` px around `centre`) searched along the same rows
+// of `in`: at x - d when `in` is the pair's right image (sign +1), at x + d when it is the left
+// one (sign -1), d in [d_lo, d_hi]; sub-pixel peak by a parabola through the neighbours.
+// Returns {d, correlation}, d 0 when the peak is too weak, at the search's edge or out of range.
+std::pair<double, double> match_patch(const cv::Mat& from, const cv::Mat& in, const cv::Point2d& centre,
+                                      int half, int sign, double d_lo, double d_hi,
+                                      double min_score) {
   if (half < 4) return {0.0, 0.0};
-  const int tx = static_cast<int>(std::lround(blob.centre.x)) - half;
-  const int ty = static_cast<int>(std::lround(blob.centre.y)) - half;
+  const int tx = static_cast<int>(std::lround(centre.x)) - half;
+  const int ty = static_cast<int>(std::lround(centre.y)) - half;
   const cv::Rect trect(tx, ty, 2 * half + 1, 2 * half + 1);
-  if ((trect & cv::Rect(0, 0, left.cols, left.rows)) != trect) return {0.0, 0.0};
+  if ((trect & cv::Rect(0, 0, from.cols, from.rows)) != trect) return {0.0, 0.0};
   const int row_slack = 2;  // rectification leaves rows aligned; a little slack for pose error
-  const int sx0 = std::max(0, tx - static_cast<int>(std::ceil(d_hi)) - 1);
-  const int sx1 = std::min(right.cols, tx + trect.width - static_cast<int>(std::floor(d_lo)) + 1);
+  const int sx0 = std::max(0, sign > 0 ? tx - static_cast<int>(std::ceil(d_hi)) - 1
+                                       : tx + static_cast<int>(std::floor(d_lo)) - 1);
+  const int sx1 = std::min(in.cols, sign > 0 ? tx + trect.width - static_cast<int>(std::floor(d_lo)) + 1
+                                             : tx + trect.width + static_cast<int>(std::ceil(d_hi)) + 1);
   const int sy0 = std::max(0, ty - row_slack);
-  const int sy1 = std::min(right.rows, ty + trect.height + row_slack);
+  const int sy1 = std::min(in.rows, ty + trect.height + row_slack);
   if (sx1 - sx0 < trect.width + 2 || sy1 - sy0 < trect.height) return {0.0, 0.0};
   cv::Mat gl, gr, score;
-  grey_of(left(trect)).convertTo(gl, CV_32F);
-  grey_of(right(cv::Rect(sx0, sy0, sx1 - sx0, sy1 - sy0))).convertTo(gr, CV_32F);
+  grey_of(from(trect)).convertTo(gl, CV_32F);
+  grey_of(in(cv::Rect(sx0, sy0, sx1 - sx0, sy1 - sy0))).convertTo(gr, CV_32F);
   cv::matchTemplate(gr, gl, score, cv::TM_CCOEFF_NORMED);
   double best = 0.0;
   cv::Point at;
   cv::minMaxLoc(score, nullptr, &best, nullptr, &at);
-  if (best < p.min_match_score) return {0.0, best};
+  if (best < min_score) return {0.0, best};
   double dx = 0.0;
   if (at.x > 0 && at.x + 1 < score.cols) {
     const double a = score.at<float>(at.y, at.x - 1), b = score.at<float>(at.y, at.x),
@@ -356,9 +359,61 @@ std::pair<double, double> patch_parallax(const MotionStereoParams& p, const cv::
   } else {
     return {0.0, best};  // peak at the edge of the search: the true one may lie outside
   }
-  const double d = tx - (sx0 + at.x + dx);
+  const double d = sign * (tx - (sx0 + at.x + dx));
   if (d < d_lo - 1.0 || d > d_hi + 1.0) return {0.0, best};
   return {d, best};
+}
+
+// Improved: the object's top face (a square inside its outline) as one template, searched along
+// the epipolar line of the right image.
+std::pair<double, double> patch_parallax(const MotionStereoParams& p, const cv::Mat& left,
+                                         const cv::Mat& right, const Blob& blob, double d_lo,
+                                         double d_hi) {
+  const int half = static_cast<int>(std::floor(0.6 * blob.inner_radius));
+  return match_patch(left, right, blob.centre, half, +1, d_lo, d_hi, p.min_match_score);
+}
+
+// Two frames of the sequence as a rectified stereo pair (`left` must lie at -x of `right` in
+// its own frame); baseline 0 when they cannot be one.
+RectifiedStereo pair_rig(const Frame& l, const Frame& r, int li, int ri) {
+  CalibratedCamera left, right;
+  left.name = "frame_" + std::to_string(li);
+  right.name = "frame_" + std::to_string(ri);
+  left.model = l.model;
+  right.model = r.model;
+  left.X_WC = l.X_WC;
+  right.X_WC = r.X_WC;
+  StereoPair sp;
+  sp.name = "motion";
+  sp.left = left.name;
+  sp.right = right.name;
+  sp.X_LR = left.X_WC.inverse() * right.X_WC;
+  return make_rectified_stereo(left, right, sp);
+}
+
+// The frames of the sequence, checked: empty with the flag when they cannot be used.
+std::vector<const Frame*> sequence(const MotionStereoParams& p, const PerceptionInput& input,
+                                   std::vector<std::string>& flags) {
+  std::vector<const Frame*> frames = input.frames_of(p.camera);
+  const int n = static_cast<int>(frames.size());
+  if (n == 0) {
+    flags.push_back("no_frame: " + p.camera);
+    return {};
+  }
+  const bool motion = p.mode == MotionStereoMode::kMotionStereo;
+  const int needed = motion ? std::max(3, p.min_frames) : 1;
+  if (n < needed) {
+    flags.push_back("too_few_frames: " + std::to_string(n) + " < " + std::to_string(needed));
+    return {};
+  }
+  for (const Frame* f : frames) {
+    if (f->bgr.empty() || f->bgr.size() != f->model.size ||
+        f->model.size != frames[0]->model.size) {
+      flags.push_back("image_size_mismatch");
+      return {};
+    }
+  }
+  return frames;
 }
 
 }  // namespace
@@ -385,25 +440,10 @@ namespace {
 
 MotionStereoMeasurement measure_frames(const MotionStereoParams& p, const PerceptionInput& input) {
   MotionStereoMeasurement out;
-  const std::vector<const Frame*> frames = input.frames_of(p.camera);
+  const std::vector<const Frame*> frames = sequence(p, input, out.flags);
+  if (frames.empty()) return out;
   const int n = static_cast<int>(frames.size());
-  if (n == 0) {
-    out.flags.push_back("no_frame: " + p.camera);
-    return out;
-  }
   const bool motion = p.mode == MotionStereoMode::kMotionStereo;
-  const int needed = motion ? std::max(3, p.min_frames) : 1;
-  if (n < needed) {
-    out.flags.push_back("too_few_frames: " + std::to_string(n) + " < " + std::to_string(needed));
-    return out;
-  }
-  for (const Frame* f : frames) {
-    if (f->bgr.empty() || f->bgr.size() != f->model.size ||
-        f->model.size != frames[0]->model.size) {
-      out.flags.push_back("image_size_mismatch");
-      return out;
-    }
-  }
 
   // the object in every raw frame
   std::vector<std::optional<Blob>> blobs(n);
@@ -494,19 +534,7 @@ MotionStereoMeasurement measure_frames(const MotionStereoParams& p, const Percep
     // the right camera must sit at +x of the left one
     int li = i, ri = j;
     if (t.x() < 0.0) std::swap(li, ri);
-    CalibratedCamera left, right;
-    left.name = "frame_" + std::to_string(li);
-    right.name = "frame_" + std::to_string(ri);
-    left.model = frames[li]->model;
-    right.model = frames[ri]->model;
-    left.X_WC = frames[li]->X_WC;
-    right.X_WC = frames[ri]->X_WC;
-    StereoPair sp;
-    sp.name = "motion";
-    sp.left = left.name;
-    sp.right = right.name;
-    sp.X_LR = left.X_WC.inverse() * right.X_WC;
-    const RectifiedStereo rig = make_rectified_stereo(left, right, sp);
+    const RectifiedStereo rig = pair_rig(*frames[li], *frames[ri], li, ri);
     if (rig.baseline <= 0.0) continue;
     cv::Mat l_rect, r_rect;
     rectify_images(rig, frames[li]->bgr, frames[ri]->bgr, &l_rect, &r_rect);
@@ -585,6 +613,161 @@ MotionStereoMeasurement measure_frames(const MotionStereoParams& p, const Percep
   return out;
 }
 
+// The centre (px) of a face's outline and the distance from it to the outline's nearest side.
+std::pair<cv::Point2d, double> outline_centre(const std::vector<cv::Point2f>& outline) {
+  cv::Point2d c(0, 0);
+  for (const auto& q : outline) c += cv::Point2d(q);
+  c *= 1.0 / std::max<std::size_t>(1, outline.size());
+  const double inner = outline.size() >= 3 ? cv::pointPolygonTest(outline, cv::Point2f(c), true) : 0.0;
+  return {c, std::max(0.0, inner)};
+}
+
+// kParcels: every face of the work area found in the reference frame, ranged against every
+// other frame, fitted again at its height.
+PerceptionResult range_parcels(const MotionStereoParams& p, const PerceptionInput& input) {
+  PerceptionResult result;
+  const std::vector<const Frame*> frames = sequence(p, input, result.flags);
+  if (frames.empty()) return result;
+  const int n = static_cast<int>(frames.size());
+  const int ref = n / 2;
+  const Frame& fr = *frames[ref];
+  PerceptionInput one;
+  static const RigCalibration kNone;  // (mono_plane reads only the frame's model and pose)
+  one.calibration = input.calibration ? input.calibration : &kNone;
+  one.table_z = input.table_z;
+  one.frames = {fr};
+
+  // the faces, as silhouette rectangles at the nominal height
+  MonoPlaneParams seg = p.faces;
+  seg.camera = p.camera;
+  seg.refine_top_face = false;
+  const PerceptionResult found = MonoPlanePipeline(seg).run(one);
+  for (const auto& f : found.flags) result.flags.push_back(f);
+  if (found.parcels.empty()) return result;
+
+  // the reference frame paired with every other one that moved sideways
+  struct View {
+    RectifiedStereo rig;
+    cv::Mat left, right;  // rectified
+    bool ref_left = true;
+  };
+  std::vector<View> views;
+  int moved = 0;
+  for (int j = 0; j < n; ++j) {
+    if (j == ref) continue;
+    const Eigen::Vector3d t = (fr.X_WC.inverse() * frames[j]->X_WC).translation();
+    if (t.norm() < p.min_baseline) continue;
+    ++moved;
+    if (std::abs(t.x()) < kMinSideways * t.norm()) continue;
+    View v;
+    v.ref_left = t.x() > 0.0;
+    const int li = v.ref_left ? ref : j, ri = v.ref_left ? j : ref;
+    v.rig = pair_rig(*frames[li], *frames[ri], li, ri);
+    if (v.rig.baseline <= 0.0) continue;
+    rectify_images(v.rig, frames[li]->bgr, frames[ri]->bgr, &v.left, &v.right);
+    views.push_back(std::move(v));
+  }
+  if (moved == 0) {
+    result.flags.push_back("no_motion");
+    return result;
+  }
+  if (views.empty()) {
+    result.flags.push_back("no_sideways_motion");
+    return result;
+  }
+
+  const Eigen::Vector3d p_WCam = fr.X_WC.translation();
+  int unranged = 0;
+  for (const ParcelDetection& face : found.parcels) {
+    const auto [c_raw, inner] = outline_centre(face.outline_px);
+    // the table under the face's centre bounds the search (its depth in each rectified frame)
+    const auto ray = undistort_normalized(fr.model, {c_raw});
+    const Eigen::Vector3d dir_W = fr.X_WC.linear() * Eigen::Vector3d(ray[0].x, ray[0].y, 1.0);
+    if (dir_W.z() >= -1e-6) continue;
+    const Eigen::Vector3d p_table = p_WCam + dir_W * ((input.table_z - p_WCam.z()) / dir_W.z());
+    const int half = static_cast<int>(std::floor(0.7 * inner));
+    double s_dfb = 0.0, s_fb2 = 0.0, s_score = 0.0;
+    int matched = 0;
+    Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+    for (const View& v : views) {
+      const cv::Point2d c = rectify_point(v.rig, v.ref_left, c_raw);
+      const double z_table = (v.rig.X_WR.inverse() * p_table).z();
+      const double z_far = std::min(p.max_range, z_table + 0.005);
+      if (z_far <= 0.0) continue;
+      const double z_near = std::min(p.min_range, 0.9 * z_far);
+      const double fb = v.rig.f * v.rig.baseline;
+      const auto [d_lo, d_hi] = disparity_bounds(fb, z_near, z_far);
+      const auto [d, score] = v.ref_left
+                                  ? match_patch(v.left, v.right, c, half, +1, d_lo, d_hi, p.min_match_score)
+                                  : match_patch(v.right, v.left, c, half, -1, d_lo, d_hi, p.min_match_score);
+      if (d <= 0.0) continue;
+      const cv::Point2d uv_left = v.ref_left ? c : cv::Point2d(c.x + d, c.y);
+      s_dfb += d * fb;
+      s_fb2 += fb * fb;
+      p_W += fb * fb * triangulate_W(v.rig, uv_left, d);
+      s_score += std::min(1.0, score);
+      ++matched;
+    }
+    if (matched == 0) {
+      ++unranged;
+      continue;
+    }
+    p_W /= s_fb2;
+    const double height = p_W.z() - input.table_z;
+    if (!(height > 0.0)) {
+      ++unranged;
+      continue;
+    }
+    // the face again, its top edges fitted at that height; else the silhouette at that height
+    MonoPlaneParams fit = p.faces;
+    fit.camera = p.camera;
+    fit.top_height = height;
+    const PerceptionResult refit = MonoPlanePipeline(fit).run(one);
+    const ParcelDetection* best = nullptr;
+    double best_px = std::max(4.0, inner);
+    for (const ParcelDetection& d : refit.parcels) {
+      const double off = cv::norm(outline_centre(d.outline_px).first - c_raw);
+      if (off < best_px) {
+        best_px = off;
+        best = &d;
+      }
+    }
+    ParcelDetection det;
+    if (best) {
+      det = *best;
+    } else {
+      std::vector<cv::Point2d> px(face.outline_px.begin(), face.outline_px.end());
+      const auto rays = undistort_normalized(fr.model, px);
+      if (rays.size() != 4) {
+        ++unranged;
+        continue;
+      }
+      std::array<Eigen::Vector3d, 4> corners;
+      for (int i = 0; i < 4; ++i) {
+        const Eigen::Vector3d r_W = fr.X_WC.linear() * Eigen::Vector3d(rays[i].x, rays[i].y, 1.0);
+        corners[i] = p_WCam + r_W * ((input.table_z + height - p_WCam.z()) / r_W.z());
+      }
+      try {
+        det = detection_from_corners(corners, p_WCam);
+      } catch (const std::invalid_argument&) {
+        ++unranged;
+        continue;
+      }
+      det.outline_px = face.outline_px;
+    }
+    det.size.z() = height;
+    det.camera = fr.camera;
+    det.range = (fr.X_WC.inverse() * det.X_WP.translation()).z();
+    det.score = s_score / matched;
+    result.parcels.push_back(std::move(det));
+  }
+  if (unranged > 0)
+    result.flags.push_back("not_ranged: " + std::to_string(unranged) +
+                           " face(s) of the reference frame matched in no other frame (out of their "
+                           "view, or no texture to match): scan where every frame sees the work area");
+  return result;
+}
+
 }  // namespace
 
 MotionStereoMeasurement MotionStereoPipeline::measure(const PerceptionInput& input) const {
@@ -601,6 +784,22 @@ MotionStereoMeasurement MotionStereoPipeline::measure(const PerceptionInput& inp
 PerceptionResult MotionStereoPipeline::run(const PerceptionInput& input) const {
   const auto t0 = std::chrono::steady_clock::now();
   PerceptionResult result;
+  if (params_.target == MotionStereoTarget::kParcels) {
+    try {
+      if (params_.mode == MotionStereoMode::kMotionStereo) {
+        result = range_parcels(params_, input);
+      } else {
+        result.flags.push_back("parcels_need_motion_stereo: target parcels ranges each face by motion stereo "
+                               "(set mode: motion_stereo)");
+      }
+    } catch (const cv::Exception& e) {
+      result = {};
+      result.flags.push_back(std::string("opencv_error: ") + e.what());
+    }
+    result.pipeline = name();
+    result.timings_ms["total"] = ms_since(t0);
+    return result;
+  }
   result.pipeline = name();
   const MotionStereoMeasurement m = measure(input);
   result.flags = m.flags;

@@ -9,6 +9,9 @@
 // frame); MotionStereoParams::improved() matches the object's top face as one template with a
 // sub-pixel peak, fits all pairs by least squares (long baselines dominate) and measures the
 // size from sub-pixel edges in the frame that looks most nearly straight at the object.
+//
+// Two targets: the paper's one round workpiece (the largest blob), or every parcel of a sorting
+// cell's work area, for the cell's wrist-camera scan (MotionStereoTarget::kParcels, below).
 #pragma once
 
 #include <Eigen/Geometry>
@@ -16,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "perception/mono_plane.h"
 #include "perception/pipeline.h"
 
 namespace twinpick::perception {
@@ -42,9 +46,27 @@ enum class SizeEstimator {
   kSubpixelEdges,    // circle fit to sub-pixel edges, in the frame closest to straight above
 };
 
+// What is ranged.
+// kRoundObject: the paper's workpiece, one round object (the largest blob of every frame).
+// kParcels: every parcel top face in a work area (a sorting cell's scan: the parcels' heights
+// unknown). The faces are found in the reference frame (the middle one of the sequence) by
+// mono_plane's segmentation (`faces`, its rectangles at the nominal faces.top_height); each
+// face's centre patch is matched along the epipolar line of every other frame (object patch,
+// sub-pixel peak), the pairs are fitted together by least squares (d_n = f b_n / z), and the
+// face is fitted again, with mono_plane's top-face refinement, at the height that gives. Its
+// size follows from that depth (the paper's object size from depth). Motion stereo only (mode
+// monocular is flagged); `pairs`, `parallax`, `matcher`, `block_size` and `size` are the round
+// object's and not used.
+enum class MotionStereoTarget { kRoundObject, kParcels };
+
 struct MotionStereoParams {
   std::string camera = "wrist";  // the frames of this camera are the motion sequence
   MotionStereoMode mode = MotionStereoMode::kMotionStereo;
+  MotionStereoTarget target = MotionStereoTarget::kRoundObject;
+  // kParcels: the face segmentation and top-face fit (its camera is `camera`; top_height is the
+  // nominal height the faces are first found at, then each face's measured height is used).
+  // make_pipeline() fills it from the scenario's mono_plane settings.
+  MonoPlaneParams faces;
   int min_frames = 3;           // motion stereo: fewer frames -> "too_few_frames"
   double min_baseline = 0.005;  // m, pairs closer than this are skipped; none left -> "no_motion"
   PairSelection pairs = PairSelection::kConsecutive;
@@ -94,14 +116,20 @@ struct MotionStereoMeasurement {
   std::vector<int> frames_without_object;         // frame indices
 };
 
-// The motion-stereo (or monocular) range pipeline for one round object on a table, e.g. the
-// paper's cylindrical workpiece. Output: one ParcelDetection with size = (diameter, diameter,
+// The motion-stereo (or monocular) range pipeline. kRoundObject: one round object on a table,
+// e.g. the paper's cylindrical workpiece. Output: one ParcelDetection with size = (diameter, diameter,
 // height above the table), X_WP at the top face's centre, range = depth along the reference
 // frame's optical axis. Flags (then no detection): "no_frame: <camera>", "too_few_frames: <n> <
 // <k>", "image_size_mismatch", "object_not_found" (in fewer than 2 frames, 1 for monocular),
 // "no_motion" (no pair apart by min_baseline), "no_sideways_motion" (every move mostly along the
 // optical axis or the image's y axis), "no_disparity" (no pair matched), "unknown_size"
 // (monocular without known_size), "opencv_error: ..." (OpenCV rejected the input).
+// kParcels: one ParcelDetection per face ranged (size z = its height above the table, score =
+// the mean correlation of its matches); flags as above ("no_frame", "too_few_frames",
+// "image_size_mismatch", "no_motion", "no_sideways_motion", "opencv_error"), mono_plane's flags
+// on the reference frame ("empty_scene", "clipped_by_work_area: ...", "underexposed", ...), and
+// "not_ranged: <n> face(s) ..." for faces that no pair matched (those are not reported), and
+// "parcels_need_motion_stereo" with mode monocular.
 class MotionStereoPipeline : public Pipeline {
  public:
   explicit MotionStereoPipeline(MotionStereoParams params = MotionStereoParams::improved());

@@ -20,7 +20,11 @@ const std::vector<Entry>& registry() {
        [](const PipelineSettings& s) { return std::make_unique<MonoPlanePipeline>(s.mono_plane); }},
       {{"motion_stereo", "second paper: wrist camera moved along a line, parallax ranging"},
        [](const PipelineSettings& s) {
-         return std::make_unique<MotionStereoPipeline>(s.motion_stereo);
+         // the parcels target finds its faces with mono_plane's settings
+         MotionStereoParams p = s.motion_stereo;
+         p.faces = s.mono_plane;
+         p.faces.camera = p.camera;
+         return std::make_unique<MotionStereoPipeline>(p);
        }},
       {{"qr", "QR labels (WeChat decoder): payload and label pose"},
        [](const PipelineSettings& s) { return std::make_unique<QrPipeline>(s.qr); }},

@@ -15,7 +15,8 @@
 
 namespace twinpick::perception {
 
-// The parameters of every pipeline (a scenario carries all of them; the chosen one is used).
+// The parameters of every pipeline (a scenario carries all of them; the chosen one is used;
+// motion_stereo's parcels target also segments its faces with mono_plane's).
 struct PipelineSettings {
   StereoQuadParams stereo_quad;
   MonoPlaneParams mono_plane;

@@ -2,6 +2,7 @@
 // through an ideal pinhole (2x2 supersampled) from known camera poses along a straight line.
 #include "perception/motion_stereo.h"
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
@@ -89,6 +90,83 @@ PerceptionInput sweep(double distance, int frames, double travel, bool reverse =
   return in;
 }
 
+// boxes lying flat (top faces at different heights), their tops speckled, the table plain; the
+// sides are not drawn (the silhouette is the top face)
+struct Box {
+  Eigen::Vector2d c;  // m, centre in W
+  double l, w, yaw, top;  // m, m, rad, m
+};
+
+Frame render_boxes(const Eigen::Isometry3d& X_WC, const std::vector<Box>& boxes) {
+  Frame f;
+  f.camera = "wrist";
+  f.model = model();
+  f.X_WC = X_WC;
+  const double cx = f.model.K(0, 2), cy = f.model.K(1, 2);
+  f.bgr = cv::Mat(kSize, CV_8UC3);
+  const cv::Vec3d table(150, 148, 145), card(70, 125, 180);
+  std::vector<const Box*> by_height;
+  for (const auto& b : boxes) by_height.push_back(&b);
+  std::sort(by_height.begin(), by_height.end(), [](const Box* a, const Box* b) { return a->top > b->top; });
+  for (int v = 0; v < kSize.height; ++v) {
+    for (int u = 0; u < kSize.width; ++u) {
+      cv::Vec3d sum(0, 0, 0);
+      for (int s = 0; s < 4; ++s) {
+        const double du = (s % 2) * 0.5 - 0.25, dv = (s / 2) * 0.5 - 0.25;
+        const Eigen::Vector3d ray_W = X_WC.linear() * Eigen::Vector3d((u + du - cx) / kF, (v + dv - cy) / kF, 1.0);
+        const Eigen::Vector3d o = X_WC.translation();
+        cv::Vec3d c = table;
+        for (const Box* b : by_height) {
+          const Eigen::Vector3d hit = o + ray_W * ((b->top - o.z()) / ray_W.z());
+          const Eigen::Vector2d d = hit.head<2>() - b->c;
+          const double a = std::cos(b->yaw) * d.x() + std::sin(b->yaw) * d.y();
+          const double e = -std::sin(b->yaw) * d.x() + std::cos(b->yaw) * d.y();
+          if (std::abs(a) < b->l / 2 && std::abs(e) < b->w / 2) {
+            c = card * (0.75 + 0.5 * speckle(hit.x(), hit.y()));
+            break;
+          }
+        }
+        sum += c;
+      }
+      const cv::Vec3d c = sum / 4.0;
+      f.bgr.at<cv::Vec3b>(v, u) =
+          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]),
+                    cv::saturate_cast<uchar>(c[2]));
+    }
+  }
+  return f;
+}
+
+// three parcels of different heights, seen from 0.25 m above the table in `frames` frames along
+// y over 0.06 m (the camera's image x is -y here: the pairs still run along the image rows)
+const std::vector<Box> kBoxes = {{{0.47, 0.06}, 0.05, 0.04, 0.2, 0.03},
+                                 {{0.54, 0.13}, 0.06, 0.045, -0.45, 0.045},
+                                 {{0.52, 0.02}, 0.045, 0.035, 0.9, 0.02}};
+
+PerceptionInput parcel_scan(int frames) {
+  PerceptionInput in;
+  in.table_z = 0.0;
+  for (int k = 0; k < frames; ++k) {
+    const double s = frames > 1 ? -0.03 + 0.06 * k / (frames - 1) : 0.0;
+    Eigen::Isometry3d X = camera_at(Eigen::Vector3d(0.5, 0.08 + s, 0.25));
+    X.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix() * X.linear();
+    in.frames.push_back(render_boxes(X, kBoxes));
+  }
+  return in;
+}
+
+MotionStereoParams parcel_params() {
+  MotionStereoParams p = MotionStereoParams::improved();
+  p.target = MotionStereoTarget::kParcels;
+  p.faces.top_height = 0.03;
+  p.faces.roi_x_min = 0.35;
+  p.faces.roi_x_max = 0.65;
+  p.faces.roi_y_min = -0.1;
+  p.faces.roi_y_max = 0.25;
+  p.faces.min_side = 0.02;
+  return p;
+}
+
 bool has_flag(const PerceptionResult& r, const std::string& prefix) {
   for (const auto& f : r.flags)
     if (f.rfind(prefix, 0) == 0) return true;
@@ -173,6 +251,53 @@ TEST_CASE("monocular mode ranges an object of known size", "[motion_stereo]") {
   const PerceptionResult unknown = MotionStereoPipeline(p).run(one);
   CHECK(unknown.parcels.empty());
   CHECK(has_flag(unknown, "unknown_size"));
+}
+
+TEST_CASE("motion stereo ranges every parcel of a work area (parcels target)", "[motion_stereo]") {
+  const MotionStereoPipeline pipeline(parcel_params());
+  const PerceptionResult r = pipeline.run(parcel_scan(3));
+  INFO((r.flags.empty() ? std::string() : r.flags.front()));
+  CHECK(r.ok());
+  REQUIRE(r.parcels.size() == kBoxes.size());
+  for (const Box& b : kBoxes) {
+    const ParcelDetection* found = nullptr;
+    for (const auto& d : r.parcels)
+      if ((d.X_WP.translation().head<2>() - b.c).norm() < 0.01) found = &d;
+    REQUIRE(found);
+    // the heights the cell did not know (the faces were first found at 3 cm), and the sizes
+    // that follow from them
+    CHECK(found->size.z() == Approx(b.top).margin(0.001));
+    CHECK(found->X_WP.translation().z() == Approx(b.top).margin(0.001));
+    CHECK((found->X_WP.translation().head<2>() - b.c).norm() < 0.001);
+    CHECK(found->size.x() == Approx(b.l).margin(0.0015));
+    CHECK(found->size.y() == Approx(b.w).margin(0.0015));
+    CHECK(found->score > 0.8);
+    CHECK(found->camera == "wrist");
+  }
+}
+
+TEST_CASE("motion stereo (parcels target) flags what it cannot range", "[motion_stereo]") {
+  const MotionStereoPipeline pipeline(parcel_params());
+  SECTION("faces in the reference frame only") {
+    PerceptionInput in = parcel_scan(3);
+    in.frames[0].bgr.setTo(cv::Scalar(150, 148, 145));
+    in.frames[2].bgr.setTo(cv::Scalar(150, 148, 145));
+    const auto r = pipeline.run(in);
+    CHECK(r.parcels.empty());
+    CHECK(has_flag(r, "not_ranged: 3 face(s)"));
+  }
+  SECTION("too few frames") {
+    const auto r = pipeline.run(parcel_scan(2));
+    CHECK(r.parcels.empty());
+    CHECK(has_flag(r, "too_few_frames: 2 < 3"));
+  }
+  SECTION("an empty table") {
+    PerceptionInput in = parcel_scan(3);
+    for (auto& f : in.frames) f.bgr.setTo(cv::Scalar(150, 148, 145));
+    const auto r = pipeline.run(in);
+    CHECK(r.parcels.empty());
+    CHECK(has_flag(r, "empty_scene"));
+  }
 }
 
 TEST_CASE("motion stereo flags bad input instead of guessing", "[motion_stereo]") {
