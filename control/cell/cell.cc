@@ -230,6 +230,66 @@ struct Cell::Impl {
       self_check = std::make_unique<control::CollisionChecker>(chain, config.self_capsules, std::vector<control::Box>{});
       self_options.adjacent = config.self_adjacent;
     }
+    if (config.scan_frames > 0) plan_scan();
+  }
+
+  // the scan's stops (postures), from the pipeline's first camera on the arm
+  void plan_scan() {
+    const perception::CalibratedCamera* cam = nullptr;
+    for (const std::string& name : pipeline.cameras()) {
+      const perception::CalibratedCamera* c = calibration.camera(name);
+      if (c && !c->parent.empty()) {
+        cam = c;
+        break;
+      }
+    }
+    if (!cam) {
+      throw std::invalid_argument("cell: scan_frames is " + std::to_string(config.scan_frames) + ", but the pipeline " +
+                                  pipeline.name() + " reads no camera on the arm (set its camera to a wrist camera)");
+    }
+    scan_camera = cam->name;
+    const Vector3d line = config.scan_to - config.scan_from;
+    Vector3d along(line.x(), line.y(), 0.0);
+    if (config.scan_frames > 1 && along.norm() < 1e-3) {
+      throw std::invalid_argument("cell: scan_from and scan_to must lie apart horizontally (the frames' baselines)");
+    }
+    if (along.norm() < 1e-3) along = Vector3d::UnitX();
+    along.normalize();
+    // E straight down; its turn about W z puts the camera's image x along the line (a camera
+    // on the tool's link: its axes are fixed in E; else E's x goes along the line)
+    Isometry3d X_WE = Isometry3d::Identity();
+    X_WE.linear().col(0) = Vector3d::UnitX();
+    X_WE.linear().col(2) = -Vector3d::UnitZ();
+    X_WE.linear().col(1) = X_WE.linear().col(2).cross(X_WE.linear().col(0));
+    Vector3d x_cam_E = Vector3d::UnitX();
+    if (cam->parent == chain.tip_link()) x_cam_E = config.X_TE.linear().transpose() * cam->X_LC.linear().col(0);
+    const Vector3d w0 = X_WE.linear() * x_cam_E;
+    if (std::hypot(w0.x(), w0.y()) < 0.2) {
+      throw std::invalid_argument("cell: scan: the camera " + cam->name +
+                                  " looks along the tool's axis sideways: with the tool pointing down its "
+                                  "image x is not horizontal");
+    }
+    const double turn = std::atan2(along.y(), along.x()) - std::atan2(w0.y(), w0.x());
+    X_WE.linear() = Eigen::AngleAxisd(turn, Vector3d::UnitZ()).toRotationMatrix() * X_WE.linear();
+    VectorXd seed = config.q_home;
+    for (int k = 0; k < config.scan_frames; ++k) {
+      const double s = config.scan_frames > 1 ? static_cast<double>(k) / (config.scan_frames - 1) : 0.0;
+      X_WE.translation() = config.scan_from + s * line;
+      VectorXd q;
+      std::string why;
+      if (!solve(X_WE, seed, q, why)) {
+        throw std::invalid_argument("cell: scan: stop " + std::to_string(k + 1) + " at " + where(X_WE.translation()) +
+                                    " (tool pointing down) is out of the arm's reach: " + why +
+                                    "; move scan_from / scan_to");
+      }
+      const std::string meets = self_collision(q);
+      if (!meets.empty()) {
+        throw std::invalid_argument("cell: scan: stop " + std::to_string(k + 1) + " at " + where(X_WE.translation()) +
+                                    " runs the arm into itself (" + meets + "); move scan_from / scan_to");
+      }
+      scan_q.push_back(q);
+      seed = q;
+    }
   }
 
   // "" or, for a posture or a motion that runs the arm into itself, which links meet
@@ -288,14 +348,17 @@ struct Cell::Impl {
   // something to pick, or if the pipeline saw nothing at all (what the cameras saw is kept).
   perception::PerceptionResult perceive(int pick, perception::PerceptionInput& input) {
     const double t_start = now();
+    t_capture = clock.now();
     const auto w0 = std::chrono::steady_clock::now();
     input = {};
     input.calibration = &calibration;
     input.table_z = config.table_z;
+    if (!scan_q.empty() && !scan(input)) return {};
     const VectorXd q = arm.read().q;
-    for (const std::string& cam : pipeline.cameras()) input.frames.push_back(frame(cam, q));
+    for (const std::string& cam : pipeline.cameras())
+      if (cam != scan_camera) input.frames.push_back(frame(cam, q));
     perception::PerceptionResult r = pipeline.run(input);
-    drop_arm_detections(r, q);
+    if (scan_q.empty()) drop_arm_detections(r, q);
     std::string detail = pipeline.name() + ": " + std::to_string(r.parcels.size()) + " parcels";
     for (const auto& f : r.flags) detail += "; " + f;
     if (fallback && pick_order(r, config).empty()) {
@@ -311,9 +374,24 @@ struct Cell::Impl {
         detail += "; kept " + pipeline.name() + "'s";
       }
     }
-    charge_perception(t_start, w0);
+    charge_perception(t_capture - t0, w0);
     event("perceive", t_start, pick, detail);
     return r;
+  }
+
+  // the scan's frames, stop by stop from the end nearer the arm; false if the driver faulted
+  bool scan(perception::PerceptionInput& input) {
+    const VectorXd q0 = arm.read().q;
+    const bool reverse = (q0 - scan_q.back()).norm() < (q0 - scan_q.front()).norm();
+    for (std::size_t i = 0; i < scan_q.size(); ++i) {
+      const VectorXd& stop = scan_q[reverse ? scan_q.size() - 1 - i : i];
+      play(control::plan_joint_move(arm.read().q, stop, limits), control::ToolCommand::hold(false),
+           config.scan_settle);
+      if (faulted) return false;
+      input.frames.push_back(frame(scan_camera, arm.read().q));
+    }
+    t_capture = clock.now();
+    return true;
   }
 
   // does the arm stand between a fixed camera of the pipelines and the table? (joint origins,
@@ -480,7 +558,11 @@ struct Cell::Impl {
       return false;
     }
     // the label view: the wrist camera looking straight at O from label_distance, the tool in
-    // the grasp's orientation; the approach then runs from there
+    // the grasp's orientation; the approach then runs from there. A jaw returns to the
+    // pre-grasp by a joint move, so its view may also keep the tool in the grasp's orientation
+    // with the camera's axis (at its mount's angle) through O, turned about the face normal
+    // through O by a half or a quarter turn (a camera mounted well beside the tool reaches
+    // round then)
     VectorXd q_start = plan.q_pre;
     plan.label_view = false;
     const perception::CalibratedCamera* cam =
@@ -490,15 +572,31 @@ struct Cell::Impl {
     if (rigid) {
       const Isometry3d X_TC = cam->parent == chain.tip_link() ? cam->X_LC : chain.X_LT().inverse() * cam->X_LC;
       const Isometry3d X_EC = config.X_TE.inverse() * X_TC;
-      Isometry3d X_WC = Isometry3d::Identity();
-      X_WC.linear() = plan.X_WE_grasp.linear() * X_EC.linear();
-      X_WC.translation() = d.grasp.p_WO - X_WC.linear().col(2) * config.label_distance;
-      VectorXd q_label;
-      std::string ignored;
-      if (solve(X_WC * X_EC.inverse(), plan.q_pre, q_label, ignored) &&
-          (q_label - plan.q_pre).cwiseAbs().maxCoeff() < 1.0) {
-        q_start = q_label;
-        plan.label_view = true;
+      std::vector<Isometry3d> views;  // X_WE
+      {
+        Isometry3d X_WC = Isometry3d::Identity();
+        X_WC.linear() = plan.X_WE_grasp.linear() * X_EC.linear();
+        X_WC.translation() = d.grasp.p_WO - X_WC.linear().col(2) * config.label_distance;
+        views.push_back(X_WC * X_EC.inverse());
+      }
+      if (jaw) {
+        for (const double turn : {0.0, M_PI, M_PI / 2, -M_PI / 2}) {
+          const Eigen::Matrix3d R = Eigen::AngleAxisd(turn, d.grasp.normal_W).toRotationMatrix();
+          Isometry3d X_WE = Isometry3d::Identity();
+          X_WE.linear() = R * plan.X_WE_grasp.linear();
+          const Eigen::Matrix3d R_WC = X_WE.linear() * X_EC.linear();
+          X_WE.translation() = d.grasp.p_WO - R_WC.col(2) * config.label_distance - X_WE.linear() * X_EC.translation();
+          views.push_back(X_WE);
+        }
+      }
+      for (std::size_t k = 0; k < views.size() && !plan.label_view; ++k) {
+        VectorXd q_label;
+        std::string ignored;
+        if (solve(views[k], plan.q_pre, q_label, ignored) &&
+            (k > 0 || (q_label - plan.q_pre).cwiseAbs().maxCoeff() < 1.0) && self_collision(q_label).empty()) {
+          q_start = q_label;
+          plan.label_view = true;
+        }
       }
     }
     plan.to_pre = control::plan_joint_move(q_now, q_start, limits);
@@ -1217,7 +1315,7 @@ struct Cell::Impl {
         const VectorXd q = arm.read().q;
         hold_at(q, off, config.control_period);
         if (faulted) return;
-        if (rec.outcome.empty() && !arm_in_view(q)) {
+        if (rec.outcome.empty() && scan_q.empty() && !arm_in_view(q)) {
           ahead.emplace();
           ahead->second = perceive(pick + 1, ahead->first);
         }
@@ -1270,6 +1368,9 @@ struct Cell::Impl {
   std::unique_ptr<control::CollisionChecker> self_check;  // the arm against itself
   control::CollisionOptions self_options;
   std::map<std::string, std::unique_ptr<control::Chain>> camera_chains;
+  std::vector<VectorXd> scan_q;  // the scan's stops (empty: no scan)
+  std::string scan_camera;
+  double t_capture = 0.0;        // s on the Clock: the last perception's frames were all taken
   control::MotionLimits limits;
   control::MotionLimits smooth_limits;  // limits, always cycloidal: the approach and the touch
   control::CartesianOptions cart;

@@ -129,6 +129,17 @@ struct CellConfig {
   double self_filter = 0.08;        // m: detections this close to the arm's links are the arm
 
   // perception
+  // a motion sequence, for a pipeline that reads a camera riding on the arm (motion stereo):
+  // scan_frames > 0 frames, taken with the arm still at evenly spaced stops of the tool point
+  // E from scan_from to scan_to (W), E pointing straight down and turned so that the camera's
+  // image x runs along the line (the pairs' baselines lie along the image rows; the scan runs
+  // from the end nearer the arm). 0: one frame of each camera where the arm stands. With a
+  // scan, nothing is perceived during a release, and there is no self-filter (the camera must
+  // be mounted so that the tool stays out of its view).
+  int scan_frames = 0;
+  Eigen::Vector3d scan_from = Eigen::Vector3d::Zero();
+  Eigen::Vector3d scan_to = Eigen::Vector3d::Zero();
+  double scan_settle = 0.05;  // s held still at each stop before its frame
   std::string label_camera = "wrist";  // reads labels on the way to the grasp ("" = never)
   double label_distance = 0.25;        // m from the label camera to the face it reads
   double perception_latency = 0.25;    // s the arm waits per perception (simulation: charged on
@@ -141,7 +152,7 @@ struct CellEvent {
   double t = 0.0;         // s on the Clock, from the episode start
   double duration = 0.0;  // s
   // perceive | plan | approach | read_label | grasp | lift | transfer | release | retry | skip
-  // | fault | home
+  // | fault | home (a perceive with a scan includes its motion)
   std::string kind;
   int pick = -1;  // the pick it belongs to (-1: none)
   std::string detail;
@@ -210,7 +221,8 @@ class Cell {
   // All references must outlive the Cell. The arm is `robot` from its root to `tip_link` (the
   // tool's link; wrist cameras may ride on any link of that chain). Throws
   // std::invalid_argument for a config that cannot work (no sort bin, q_home of the wrong size,
-  // a label camera the calibration lacks), naming the field.
+  // a label camera the calibration lacks, a scan without a camera on the arm or out of its
+  // reach), naming the field.
   Cell(CellConfig config, const control::RobotDescription& robot, const std::string& tip_link,
        const perception::Pipeline& pipeline,
        const perception::QrPipeline& labels, const perception::RigCalibration& calibration,

@@ -4,6 +4,7 @@
 #include "control/cell/cell.h"
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <string>
@@ -586,6 +587,108 @@ TEST_CASE("cell: a configuration that cannot work is refused, naming the field",
   wrist.label_camera = "wrist";
   CHECK_THROWS_WITH(Cell(wrist, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig),
                     Contains("label_camera 'wrist'"));
+}
+
+// a pipeline of the wrist camera: records where each frame of each call was taken, and sees
+// one parcel until it has been picked
+class WristPipeline : public perception::Pipeline {
+ public:
+  std::string name() const override { return "wrist_scripted"; }
+  std::vector<std::string> cameras() const override { return {"wrist"}; }
+  perception::PerceptionResult run(const perception::PerceptionInput& input) const override {
+    std::vector<Eigen::Isometry3d> poses;
+    for (const perception::Frame* f : input.frames_of("wrist")) poses.push_back(f->X_WC);
+    calls.push_back(poses);
+    perception::PerceptionResult r;
+    r.pipeline = name();
+    if (calls.size() == 1) r.parcels.push_back(face(0.55, 0.0, 0.06, 0.12, 0.08));
+    else r.flags.push_back("empty_scene");
+    return r;
+  }
+  mutable std::vector<std::vector<Eigen::Isometry3d>> calls;
+};
+
+// the top camera and a wrist camera on tool0, 7.5 cm beside the tool point's axis, looking along it
+perception::RigCalibration with_wrist_camera(Eigen::Isometry3d* X_LC) {
+  perception::RigCalibration cal = top_camera();
+  perception::CalibratedCamera w = cal.cameras.front();
+  w.name = "wrist";
+  w.parent = "tool0";
+  w.X_LC = Eigen::Isometry3d::Identity();
+  w.X_LC.translation() = Vector3d(0, -0.075, 0.02);
+  w.X_WC = Eigen::Isometry3d::Identity();
+  *X_LC = w.X_LC;
+  cal.cameras.push_back(w);
+  return cal;
+}
+
+TEST_CASE("cell: a wrist-camera pipeline gets its frames from a scan along a line", "[cell]") {
+  const control::Chain chain(ur5e(), "tool0");
+  control::ManualClock clock;
+  CellConfig cfg = config();
+  cfg.scan_frames = 3;
+  cfg.scan_from = Vector3d(0.5, -0.06, 0.4);
+  cfg.scan_to = Vector3d(0.5, 0.06, 0.4);
+  control::IdealArm arm(chain, cfg.q_home, clock, {});
+  WristPipeline pipeline;
+  const perception::QrPipeline qr;
+  Eigen::Isometry3d X_LC;
+  const perception::RigCalibration cal = with_wrist_camera(&X_LC);
+  BlankRig rig;
+  Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+  const CellResult r = cell.run();
+  INFO(r.message);
+  CHECK(r.stop_reason == "table_clear");
+  REQUIRE(r.picks.size() == 1);
+  CHECK(r.picks[0].outcome == "sorted");
+  // one scan per perception (nothing is perceived during the release: the camera is over a bin)
+  REQUIRE(pipeline.calls.size() == 2);
+  for (const auto& poses : pipeline.calls) {
+    REQUIRE(poses.size() == 3);
+    std::vector<double> ys;
+    for (const Eigen::Isometry3d& X_WC : poses) {
+      // the tool point at a stop of the line, pointing down; the image x along the line
+      const Eigen::Isometry3d X_WE = X_WC * X_LC.inverse() * cfg.X_TE;
+      CHECK(X_WE.translation().x() == Approx(0.5).margin(1e-3));
+      CHECK(X_WE.translation().z() == Approx(0.4).margin(1e-3));
+      CHECK(X_WE.linear().col(2).z() == Approx(-1.0).margin(1e-3));
+      CHECK(X_WC.linear().col(0).y() > 0.999);
+      ys.push_back(X_WE.translation().y());
+    }
+    std::sort(ys.begin(), ys.end());
+    CHECK(ys[0] == Approx(-0.06).margin(1e-3));
+    CHECK(ys[1] == Approx(0.0).margin(1e-3));
+    CHECK(ys[2] == Approx(0.06).margin(1e-3));
+  }
+  // the scan's motion is part of the perception's time
+  for (const CellEvent& e : r.events)
+    if (e.kind == "perceive") CHECK(e.duration > cfg.perception_latency + 3 * cfg.scan_settle);
+}
+
+TEST_CASE("cell: a scan that cannot work is refused, naming the field", "[cell]") {
+  const control::Chain chain(ur5e(), "tool0");
+  control::ManualClock clock;
+  CellConfig cfg = config();
+  cfg.scan_frames = 3;
+  cfg.scan_from = Vector3d(0.5, -0.06, 0.4);
+  cfg.scan_to = Vector3d(0.5, 0.06, 0.4);
+  control::IdealArm arm(chain, cfg.q_home, clock, {});
+  const perception::QrPipeline qr;
+  Eigen::Isometry3d X_LC;
+  const perception::RigCalibration cal = with_wrist_camera(&X_LC);
+  BlankRig rig;
+  ScriptedPipeline top_only([](int) { return std::vector<perception::ParcelDetection>{}; });
+  CHECK_THROWS_WITH(Cell(cfg, ur5e(), "tool0", top_only, qr, cal, arm, clock, rig),
+                    Contains("reads no camera on the arm"));
+  WristPipeline wrist;
+  CellConfig far = cfg;
+  far.scan_to = Vector3d(2.5, 0.06, 0.4);
+  CHECK_THROWS_WITH(Cell(far, ur5e(), "tool0", wrist, qr, cal, arm, clock, rig),
+                    Contains("stop 2 at (1500, 0, 400) mm (tool pointing down) is out of the arm's reach"));
+  CellConfig in_place = cfg;
+  in_place.scan_to = Vector3d(0.5, -0.06, 0.3);
+  CHECK_THROWS_WITH(Cell(in_place, ur5e(), "tool0", wrist, qr, cal, arm, clock, rig),
+                    Contains("must lie apart horizontally"));
 }
 
 }  // namespace
