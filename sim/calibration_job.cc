@@ -63,13 +63,18 @@ BoardSpec board_for(const CalibrationJobOptions& options, const Scenario& scenar
   b.square = 0.05;
   b.marker = 0.037;
   b.dictionary = "DICT_4X4_50";
-  for (const Camera& c : scenario.cameras) {
-    if (c.kind != CameraKind::kWrist && c.pose.position[2] - scenario.cell.table.top_z < 0.9) {
-      b.squares_x = 7;
-      b.squares_y = 5;
-      b.square = 0.025;
-      b.marker = 0.0185;
-    }
+  // the small board for a small cell: a fixed camera under 0.9 m above the table, or, with
+  // wrist cameras alone, a table under 0.8 m across (the board is seen from the arm's reach)
+  bool small = std::min(scenario.cell.table.size[0], scenario.cell.table.size[1]) < 0.8;
+  for (const Camera& c : scenario.cameras)
+    if (c.kind != CameraKind::kWrist) small = false;
+  for (const Camera& c : scenario.cameras)
+    if (c.kind != CameraKind::kWrist && c.pose.position[2] - scenario.cell.table.top_z < 0.9) small = true;
+  if (small) {
+    b.squares_x = 7;
+    b.squares_y = 5;
+    b.square = 0.025;
+    b.marker = 0.0185;
   }
   return b;
 }
@@ -351,8 +356,10 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
   }
 
   // the board lying face up on the table at known poses, seen by every fixed camera
-  const Eigen::Vector2d table_c(scenario.cell.table.center[0], scenario.cell.table.center[1]);
-  Eigen::Vector2d look = table_c;  // the fixed cameras' mean look-at point on the table
+  // the fixed cameras' mean look-at point on the table; without fixed cameras (a wrist camera
+  // alone), the middle of the parcels' drop region: where that camera works
+  const DropRegion& drop = scenario.parcels.drop.region;
+  Eigen::Vector2d look(0.5 * (drop.x.min + drop.x.max), 0.5 * (drop.y.min + drop.y.max));
   {
     Eigen::Vector2d sum = Eigen::Vector2d::Zero();
     int n = 0;

@@ -200,7 +200,9 @@ class Evaluator : public cell::CellObserver {
     ++calls_;
     if (!scenario_.episode.keyframes || input.frames.empty()) return;
     if (calls_ != 1 && calls_ % 5 != 0 && chosen >= 0) return;
-    const perception::Frame& f = input.frames.front();
+    // (of a motion sequence, its middle frame)
+    const auto sequence = input.frames_of(input.frames.front().camera);
+    const perception::Frame& f = *sequence[sequence.size() / 2];
     cv::Mat img = f.bgr.clone();
     draw_detections(img, f, r, chosen);
     const std::string text = "t " + fmt(f.t, 1) + " s, " + f.camera + ": " + std::to_string(r.parcels.size()) +
@@ -360,6 +362,10 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.time_budget = ep.time_budget;
   cc.perception_latency = ep.perception_latency;
   cc.planning_latency = ep.planning_latency;
+  cc.scan_frames = ep.scan.frames;
+  cc.scan_from = Eigen::Vector3d(ep.scan.from[0], ep.scan.from[1], ep.scan.from[2]);
+  cc.scan_to = Eigen::Vector3d(ep.scan.to[0], ep.scan.to[1], ep.scan.to[2]);
+  cc.scan_settle = ep.scan.settle;
   return cc;
 }
 

@@ -113,6 +113,12 @@ struct EnumNames<perception::MotionStereoMode> {
       {perception::MotionStereoMode::kMonocular, "monocular"}};
 };
 template <>
+struct EnumNames<perception::MotionStereoTarget> {
+  static constexpr EnumName<perception::MotionStereoTarget> kNames[] = {
+      {perception::MotionStereoTarget::kRoundObject, "round_object"},
+      {perception::MotionStereoTarget::kParcels, "parcels"}};
+};
+template <>
 struct EnumNames<perception::DisparityMatcher> {
   static constexpr EnumName<perception::DisparityMatcher> kNames[] = {
       {perception::DisparityMatcher::kBlockMatching, "bm"},
@@ -558,6 +564,7 @@ void visit(V& v, MonoPlaneParams& p) {
   v.field("roi_x_max", p.roi_x_max, sim::kCoordinate);
   v.field("roi_y_min", p.roi_y_min, sim::kCoordinate);
   v.field("roi_y_max", p.roi_y_max, sim::kCoordinate);
+  v.field("roi_height", p.roi_height, closed(0.0, 2.0));
   v.field("gaussian_sigma", p.gaussian_sigma, closed(0.0, 20.0));
   v.field("channel", p.channel);
   v.field("binarization", p.binarization);
@@ -586,6 +593,7 @@ void visit(V& v, MotionStereoParams& p) {
   using sim::closed;
   v.field("camera", p.camera, sim::kLowerName);
   v.field("mode", p.mode);
+  v.field("target", p.target);
   v.field("min_frames", p.min_frames, closed(1, 1000));
   v.field("min_baseline", p.min_baseline, closed(0.0, 2.0));
   v.field("pairs", p.pairs);
@@ -719,6 +727,19 @@ void visit(V& v, Perception& p) {
 }
 
 template <class V>
+void visit(V& v, Scan& s) {
+  v.field("frames", s.frames, closed(0, 50));
+  v.field("from", s.from, kCoordinate);
+  v.field("to", s.to, kCoordinate);
+  v.field("settle", s.settle, closed(0.0, 5.0));
+  v.check([&](auto& c) {
+    if (s.frames > 1 && std::hypot(s.to[0] - s.from[0], s.to[1] - s.from[1]) < 0.005)
+      c.fail("to", "the scan's stops must lie at least 5 mm apart horizontally (from " + format_vector(s.from) +
+                       " to " + format_vector(s.to) + ")");
+  });
+}
+
+template <class V>
 void visit(V& v, Episode& e) {
   v.field("velocity_scale", e.velocity_scale, open_closed(0.0, 1.0));
   v.field("acceleration_scale", e.acceleration_scale, open_closed(0.0, 4.0));
@@ -738,6 +759,7 @@ void visit(V& v, Episode& e) {
   v.field("time_budget", e.time_budget, open_closed(0.0, 36000.0));
   v.field("perception_latency", e.perception_latency, closed(0.0, 10.0));
   v.field("planning_latency", e.planning_latency, closed(0.0, 10.0));
+  v.field("scan", e.scan);
   v.field("keyframes", e.keyframes);
   v.field("video", e.video);
   v.field("video_camera", e.video_camera, kOptionalLowerName);

@@ -302,6 +302,18 @@ struct Perception {
 
 // How the cell behaves: motion speeds, grasp and release timing, retry and time budgets, the
 // latency the stack's computing is charged on the simulated clock, and what is recorded.
+// The wrist camera's motion sequence for a pipeline that reads it (motion_stereo with target
+// parcels): `frames` stops of the tool point from `from` to `to` (W, m), the tool pointing down.
+struct Scan {
+  int frames = 0;  // 0: no scan (one frame where the arm stands)
+  Vec3 from{0.0, 0.0, 0.0};
+  Vec3 to{0.0, 0.0, 0.0};
+  double settle = 0.05;  // s still at each stop before its frame
+  bool operator==(const Scan& o) const {
+    return frames == o.frames && from == o.from && to == o.to && settle == o.settle;
+  }
+};
+
 struct Episode {
   double velocity_scale = 1.0;      // of the URDF joint velocity limits, (0, 1]
   double acceleration_scale = 2.0;  // of URDF velocity / 0.5 s, (0, 4]
@@ -324,6 +336,7 @@ struct Episode {
   double time_budget = 600.0;       // s simulated
   double perception_latency = 0.2;   // s charged on the simulated clock per perception
   double planning_latency = 0.02;    // s charged per pick plan
+  Scan scan;                         // the wrist camera's scan before each perception
   bool keyframes = true;             // annotated images in keyframes/
   bool video = false;                // overview.mp4 of video_camera
   std::string video_camera;          // a fixed camera of the scenario; "" = a view of the whole cell
@@ -338,7 +351,7 @@ struct Episode {
            release_time == o.release_time && max_attempts_per_parcel == o.max_attempts_per_parcel &&
            max_picks == o.max_picks && time_budget == o.time_budget &&
            perception_latency == o.perception_latency && planning_latency == o.planning_latency &&
-           keyframes == o.keyframes && video == o.video && video_camera == o.video_camera &&
+           scan == o.scan && keyframes == o.keyframes && video == o.video && video_camera == o.video_camera &&
            video_fps == o.video_fps;
   }
 };

@@ -281,6 +281,10 @@ const std::vector<BadCase>& bad_cases() {
       {"bad_enum.yaml", {"3: cameras[0].kind: must be one of fixed, stereo, wrist; got 'mono'"}},
       {"time_profile.yaml",
        {"3: episode.time_profile: must be one of time_optimal, cycloidal; got 'fastest'"}},
+      {"scan.yaml",
+       {"3: perception.motion_stereo.target: must be one of round_object, parcels; got 'all'",
+        "8: episode.scan.to: the scan's stops must lie at least 5 mm apart horizontally (from [0.5, 0, "
+        "0.4] to [0.5, 0.002, 0.3])"}},
       {"invalid_yaml.yaml", {"5: invalid YAML: end of sequence flow not found"}},
       {"top_level_list.yaml", {"1: expected a mapping, got a list of 2 items"}},
       {"range_min_max.yaml", {"3: parcels.size.x: min 0.3 > max 0.2"}},

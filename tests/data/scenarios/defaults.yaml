@@ -179,6 +179,7 @@ perception:
     roi_x_max: 1
     roi_y_min: -0.6
     roi_y_max: 0.6
+    roi_height: 0
     gaussian_sigma: 1
     channel: table_contrast
     binarization: otsu
@@ -200,6 +201,7 @@ perception:
   motion_stereo:
     camera: "wrist"
     mode: motion_stereo
+    target: round_object
     min_frames: 3
     min_baseline: 0.005
     pairs: all_pairs
@@ -280,6 +282,11 @@ episode:
   time_budget: 600
   perception_latency: 0.2
   planning_latency: 0.02
+  scan:
+    frames: 0
+    from: [0, 0, 0]
+    to: [0, 0, 0]
+    settle: 0.05
   keyframes: true
   video: false
   video_camera: ""

@@ -122,15 +122,17 @@ perception:
   motion: {length: 0.08, frames: 5}
   stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4}
   mono_plane: {binarization: adaptive, channel: gray, refine_top_face: false, split_touching: false,
-               top_height: 0.06}
+               top_height: 0.06, roi_height: 0.02}
   motion_stereo: {matcher: sgbm, mode: monocular, pairs: consecutive, parallax: dense_median,
-                  size: enclosing_circle, known_size: 0.06}
+                  size: enclosing_circle, known_size: 0.06, target: parcels}
   qr: {cameras: [top, wrist], payload_regex: "BIN:[0-9]+;ID:P[0-9]+", scale_ladder: 2}
   depth_clusters: {downscale: 1, median: 3}
 episode: {velocity_scale: 0.5, acceleration_scale: 1.5, time_profile: cycloidal, tool_speed: 0.8, tool_acceleration: 3,
           approach_distance: 0.12, clearance: 0.35, transfer_radius: 0.4, label_distance: 0.2, drop_height: 0.05, seal_timeout: 0.5,
           release_time: 0.3, max_attempts_per_parcel: 3, max_picks: 30, time_budget: 300,
-          perception_latency: 0.3, planning_latency: 0.05, keyframes: false, video: true,
+          perception_latency: 0.3, planning_latency: 0.05,
+          scan: {frames: 3, from: [0.5, -0.05, 0.4], to: [0.5, 0.05, 0.4], settle: 0.1},
+          keyframes: false, video: true,
           video_camera: overhead, video_fps: 5}
 expect: {min_sorted_fraction: 0.9, max_mis_sorted: 0, max_dropped: 1, max_left: 2, min_sorted: 5,
          min_first_try_rate: 0.8, max_mean_cycle_s: 6, max_centre_error_mm: 5, max_wall_s: 120,
