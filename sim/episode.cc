@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "control/collision.h"
@@ -180,13 +181,28 @@ class Evaluator : public cell::CellObserver {
   };
 
   Evaluator(World& world, const Scenario& scenario, const std::string& out_dir, const EpisodeOptions& options)
-      : world_(world), scenario_(scenario), out_dir_(out_dir), options_(options) {}
+      : world_(world), scenario_(scenario), out_dir_(out_dir), options_(options), places_(places()) {}
+
+  // where every parcel lies now
+  std::vector<std::string> places() const {
+    std::vector<std::string> out;
+    for (const ParcelTruth& t : compute_ground_truth(world_, scenario_).parcels) {
+      int bin = -1;
+      out.push_back(place_of(t, scenario_, &bin));
+    }
+    return out;
+  }
 
   void on_event(const cell::CellEvent& e) override {
     if (options_.log) {
       options_.log(cell::to_string(e));
     }
+    const std::vector<std::string> now = places();
+    // a grasp that held and then failed (its retry) carries nothing any more
+    if (e.kind == "retry" && e.pick == places_.carrying_pick()) places_.end_carrying(now);
+    places_.observe(e.t + e.duration, e.kind, e.pick, now);
   }
+  const std::vector<PlaceLog::Move>& moves(int parcel) const { return places_.moves(parcel); }
 
   void on_perception(const perception::PerceptionInput& input, const perception::PerceptionResult& r,
                      int chosen) override {
@@ -244,6 +260,7 @@ class Evaluator : public cell::CellObserver {
     clock_ = clock;
   }
   void on_released(const cell::PickRecord&) override {
+    places_.end_carrying(places());
     ++released_;
     if (options_.progress) options_.progress(released_, total_, clock_ ? clock_->now() : 0.0);
   }
@@ -252,6 +269,7 @@ class Evaluator : public cell::CellObserver {
     const GroundTruth truth = compute_ground_truth(world_, scenario_);
     const int p = parcel_under(truth, site_pose(world_, "tcp").translation());
     held_[rec.pick] = p;
+    places_.start_carrying(p, rec.pick);
     if (p >= 0) label_up_when_picked_[p] = truth.parcels[static_cast<std::size_t>(p)].label_up;
   }
   // whether the parcel's label faced up when it was last picked (none: never picked)
@@ -281,6 +299,7 @@ class Evaluator : public cell::CellObserver {
   std::map<std::string, Chosen> chosen_;
   std::map<int, int> held_;
   std::map<int, bool> label_up_when_picked_;
+  PlaceLog places_;
   std::vector<Keyframe> keyframes_;
   int calls_ = 0;
   int labels_ = 0;
@@ -563,6 +582,13 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
       o.outcome = "dropped";
       if (o.reason.empty()) o.reason = "on the " + o.place;
     }
+    // what moved it last, when the tool did not carry it (a knock, a bounce out of a bin)
+    if (o.outcome != "sorted" && !eval.moves(i).empty()) {
+      const auto& m = eval.moves(i).back();
+      o.reason += std::string(o.reason.empty() ? "" : "; ") + "moved from the " + m.from + " to the " + m.to +
+                  (m.pick >= 0 ? " during pick " + std::to_string(m.pick) + "'s " + m.during : " during " + m.during) +
+                  " (by " + fmt(m.t, 1) + " s)";
+    }
     if (o.outcome == "sorted") {
       ++s.sorted;
       o.reason.clear();
@@ -673,7 +699,13 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
                        {"motion_s", o.cycle >= 0 ? json(o.motion) : json(nullptr)},
                        {"centre_error_mm", num_or_null(o.centre_error_mm)},
                        {"t_picked", num_or_null(o.t_picked)},
-                       {"t_released", num_or_null(o.t_released)}});
+                       {"t_released", num_or_null(o.t_released)},
+                       {"moves", [&] {
+                          json moves = json::array();
+                          for (const auto& m : eval.moves(i))
+                            moves.push_back({{"t", m.t}, {"during", m.during}, {"pick", m.pick}, {"from", m.from}, {"to", m.to}});
+                          return moves;
+                        }()}});
   }
   json events = json::array();
   for (const auto& e : cr.events) {

@@ -218,4 +218,31 @@ PerceptionScore score_perception(const perception::PerceptionResult& result,
   return score;
 }
 
+void PlaceLog::observe(double t, const std::string& during, int pick, const std::vector<std::string>& places) {
+  for (std::size_t i = 0; i < places.size() && i < places_.size(); ++i) {
+    if (static_cast<int>(i) == carrying_ || places[i] == places_[i]) continue;
+    moves_[static_cast<int>(i)].push_back({t, during, pick, places_[i], places[i]});
+    places_[i] = places[i];
+  }
+}
+
+void PlaceLog::start_carrying(int parcel, int pick) {
+  carrying_ = parcel;
+  carrying_pick_ = pick;
+}
+
+void PlaceLog::end_carrying(const std::vector<std::string>& places) {
+  if (carrying_ >= 0 && static_cast<std::size_t>(carrying_) < places_.size() &&
+      static_cast<std::size_t>(carrying_) < places.size())
+    places_[static_cast<std::size_t>(carrying_)] = places[static_cast<std::size_t>(carrying_)];
+  carrying_ = -1;
+  carrying_pick_ = -1;
+}
+
+const std::vector<PlaceLog::Move>& PlaceLog::moves(int parcel) const {
+  static const std::vector<Move> kNone;
+  auto it = moves_.find(parcel);
+  return it == moves_.end() ? kNone : it->second;
+}
+
 }  // namespace twinpick::sim

@@ -82,4 +82,32 @@ double top_face_visible(const ParcelTruth& parcel, const RenderedView& view);
 // Summary statistics (median, p95 by nearest rank, max, mean) of values.
 Stats summarize(std::vector<double> values);
 
+// Where each parcel of an episode lies ("table", "floor", "bin <id>") at the end of each cell
+// event, and its changes of place while the tool did not carry it: what knocked it off the
+// table, or bounced it out of its bin. The parcel carried (from its grasp to the end of its
+// release, or its retry) is not followed; where it lies then is its place from there on.
+class PlaceLog {
+ public:
+  struct Move {
+    double t = 0.0;      // s, the end of the event it was seen at
+    std::string during;  // that event's kind (approach, grasp, lift, transfer, ...)
+    int pick = -1;       // that event's pick
+    std::string from, to;
+  };
+
+  explicit PlaceLog(std::vector<std::string> initial) : places_(std::move(initial)) {}
+  // the places at the end of an event (one per parcel, as the initial ones)
+  void observe(double t, const std::string& during, int pick, const std::vector<std::string>& places);
+  void start_carrying(int parcel, int pick);
+  // the carried parcel lies in `places` now (the others are left to observe())
+  void end_carrying(const std::vector<std::string>& places);
+  int carrying_pick() const { return carrying_pick_; }
+  const std::vector<Move>& moves(int parcel) const;
+
+ private:
+  std::vector<std::string> places_;
+  std::map<int, std::vector<Move>> moves_;
+  int carrying_ = -1, carrying_pick_ = -1;
+};
+
 }  // namespace twinpick::sim

@@ -141,3 +141,48 @@ TEST_CASE("expected_bin: the label's bin when it faced up as picked or was read,
 }
 
 }  // namespace twinpick::sim
+
+namespace twinpick::sim {
+
+TEST_CASE("PlaceLog: a parcel the tool does not carry is followed off the table and out of its bin",
+          "[evaluate]") {
+  PlaceLog log({"table", "table", "table"});
+  // pick 0 takes parcel 1 to bin 2; its neighbour 0 is knocked off the table on the way up
+  log.observe(1.0, "approach", 0, {"table", "table", "table"});
+  log.start_carrying(1, 0);
+  log.observe(2.0, "grasp", 0, {"table", "table", "table"});
+  log.observe(2.5, "lift", 0, {"floor", "table", "table"});
+  log.observe(3.5, "transfer", 0, {"floor", "bin 2", "table"});
+  log.observe(3.7, "release", 0, {"floor", "bin 2", "table"});
+  log.end_carrying({"floor", "bin 2", "table"});
+  // pick 1's approach bounces parcel 1 out of its bin
+  log.observe(4.5, "approach", 1, {"floor", "bin 1", "table"});
+  REQUIRE(log.moves(0).size() == 1);
+  CHECK(log.moves(0)[0].t == 2.5);
+  CHECK(log.moves(0)[0].during == "lift");
+  CHECK(log.moves(0)[0].pick == 0);
+  CHECK(log.moves(0)[0].from == "table");
+  CHECK(log.moves(0)[0].to == "floor");
+  // the carried parcel's way to its bin is no move; what happened to it afterwards is
+  REQUIRE(log.moves(1).size() == 1);
+  CHECK(log.moves(1)[0].from == "bin 2");
+  CHECK(log.moves(1)[0].to == "bin 1");
+  CHECK(log.moves(1)[0].during == "approach");
+  CHECK(log.moves(1)[0].pick == 1);
+  CHECK(log.moves(2).empty());
+  CHECK(log.carrying_pick() == -1);
+}
+
+TEST_CASE("PlaceLog: a grasp that fails carries nothing any more", "[evaluate]") {
+  PlaceLog log({"table"});
+  log.start_carrying(0, 3);
+  CHECK(log.carrying_pick() == 3);
+  log.observe(1.0, "lift", 3, {"floor"});  // carried: not a move
+  log.end_carrying({"table"});            // it slipped back onto the table
+  log.observe(2.0, "approach", 4, {"floor"});
+  REQUIRE(log.moves(0).size() == 1);
+  CHECK(log.moves(0)[0].from == "table");
+  CHECK(log.moves(0)[0].to == "floor");
+}
+
+}  // namespace twinpick::sim
