@@ -87,6 +87,7 @@ struct Face {
   std::vector<int> pixels;  // row-major indices into the working image
   PlaneFit plane;
   bool alive = true;
+  bool merged = false;  // pieces joined across a gap (its fill closes gaps that wide)
 };
 
 // a rectangle fitted to a face's points in its own plane
@@ -344,7 +345,6 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     return v;
   };
   constexpr int kMinPixels = 12;
-  constexpr int kMergeGap = 12;  // px without points (or unassigned) between two pieces
   constexpr int kClose = 3;      // raster cells closed when measuring a face's fill
   constexpr int kGrowRings = 4;  // px the faces grow back over the edge bands
   for (int l = 1; l < n_labels; ++l) {
@@ -408,20 +408,26 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   const double spacing = spacing_sum / static_cast<double>(spacing_n);
 
   // merge pieces that one colour edge (tape, label, shadow) cut apart: neighbours on one plane
-  // whose union is one rectangle
+  // whose union is one rectangle, across a gap of up to merge_gap without points or on their
+  // plane (a strip of tape is textureless: no points across its width)
+  const int merge_gap_px = std::max(1, static_cast<int>(std::ceil(params.merge_gap / spacing)));
   std::map<std::pair<int, int>, int> contact;  // (a < b) -> shared boundary length, px
   for (int y = 0; y < rows; ++y) {
     for (int x = 0; x < cols; ++x) {
       const int i = y * cols + x;
       if (lab[i] <= 0) continue;
-      // the next face right and down, across a gap of a few pixels without points (a
-      // textureless strip of tape)
+      const PlaneFit& pl = faces[static_cast<size_t>(lab[i])].plane;
+      // the next face right and down, across the gap: pixels without points or on this face's
+      // plane (a point off it, the table or a side face, is something else between them)
       for (int dir = 0; dir < 2; ++dir) {
-        for (int k = 1; k <= kMergeGap + 1; ++k) {
+        for (int k = 1; k <= merge_gap_px + 1; ++k) {
           const int xx = dir == 0 ? x + k : x, yy = dir == 0 ? y : y + k;
           if (xx >= cols || yy >= rows) break;
           const int j = yy * cols + xx;
-          if (lab[j] == 0 && valid_point(pts[j]) && !parcel(j)) break;  // table between them
+          if (lab[j] == 0 && valid_point(pts[j]) &&
+              (!parcel(j) ||
+               std::abs(pl.normal.dot(to_eigen(pts[j]) - pl.centroid)) > params.grow_tolerance))
+            break;
           if (lab[j] == 0) continue;
           if (lab[j] > 0 && lab[j] != lab[i])
             ++contact[{std::min(lab[i], lab[j]), std::max(lab[i], lab[j])}];
@@ -435,26 +441,32 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   std::sort(pairs.begin(), pairs.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<int> parent(static_cast<size_t>(n_labels));
   std::iota(parent.begin(), parent.end(), 0);
-  const double coplanar_cos = std::cos(8.0 * CV_PI / 180.0);
   for (const auto& [len, ab] : pairs) {
     if (len < 3) continue;
     const int a = find_root(&parent, ab.first), b = find_root(&parent, ab.second);
     if (a == b) continue;
     Face& fa = faces[static_cast<size_t>(a)];
     Face& fb = faces[static_cast<size_t>(b)];
-    if (std::abs(fa.plane.normal.dot(fb.plane.normal)) < coplanar_cos) continue;
-    if (std::abs(fa.plane.normal.dot(fb.plane.centroid - fa.plane.centroid)) > params.grow_tolerance ||
-        std::abs(fb.plane.normal.dot(fa.plane.centroid - fb.plane.centroid)) > params.grow_tolerance)
-      continue;
+    // one plane: the smaller piece's points on the larger one's plane (a thin strip's own plane
+    // is poorly determined across it, so its normal is not compared)
+    const Face& big = fa.pixels.size() >= fb.pixels.size() ? fa : fb;
+    const Face& small = &big == &fa ? fb : fa;
+    double sq = 0.0;
+    for (int i : small.pixels) {
+      const double dist = big.plane.normal.dot(to_eigen(pts[i]) - big.plane.centroid);
+      sq += dist * dist;
+    }
+    if (std::sqrt(sq / static_cast<double>(small.pixels.size())) > params.grow_tolerance) continue;
     std::vector<int> pix = fa.pixels;
     pix.insert(pix.end(), fb.pixels.begin(), fb.pixels.end());
     const std::vector<Eigen::Vector3d> up = points_of(pix);
     const PlaneFit pu = fit_plane(up);
-    const FaceRect r = fit_rect(up, pu, spacing, kMergeGap / 2 + 1);
+    const FaceRect r = fit_rect(up, pu, spacing, merge_gap_px / 2 + 1);
     if (!r.ok || r.fill < params.merge_fill || r.long_side > params.max_side) continue;
     parent[static_cast<size_t>(b)] = a;
     fa.pixels = std::move(pix);
     fa.plane = pu;
+    fa.merged = true;
     fb.alive = false;
   }
 
@@ -470,7 +482,7 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     if (pl.normal.dot(p_W_viewer - pl.centroid) < 0) pl.normal = -pl.normal;
     if (std::abs(pl.normal.dot(table.n_W)) < tilt_cos) continue;
     if (pl.rms > params.max_plane_rms) continue;
-    const FaceRect r = fit_rect(fp, pl, spacing, kClose);
+    const FaceRect r = fit_rect(fp, pl, spacing, f.merged ? merge_gap_px / 2 + 1 : kClose);
     if (!r.ok || r.fill < params.min_fill || r.short_side < params.min_side ||
         r.long_side > params.max_side)
       continue;

@@ -62,6 +62,9 @@ struct DepthClustersParams {
   double max_side = 0.40;      // m, longest accepted rectangle side
   double min_fill = 0.80;      // face area / rectangle area to accept a face
   double merge_fill = 0.90;    // two pieces merge when their union fills its rectangle this well
+  double merge_gap = 0.06;     // m, widest gap without points (or on their plane) between two
+                               // pieces that merge (a strip of tape is textureless: no points
+                               // across its 48 mm on the default parcels)
   double max_plane_rms = 0.006;  // m, residual of the face's plane fit
   double max_face_tilt_deg = 50.0;  // face normal vs W z
 

@@ -654,6 +654,7 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("max_side", p.max_side, closed(0.0, 5.0));
   v.field("min_fill", p.min_fill, closed(0.0, 1.0));
   v.field("merge_fill", p.merge_fill, closed(0.0, 1.0));
+  v.field("merge_gap", p.merge_gap, closed(0.0, 1.0));
   v.field("max_plane_rms", p.max_plane_rms, closed(0.0, 1.0));
   v.field("max_face_tilt_deg", p.max_face_tilt_deg, closed(0.0, 90.0));
   v.field("min_mean_grey", p.min_mean_grey, closed(0.0, 255.0));

@@ -119,6 +119,32 @@ TEST_CASE("depth_clusters: touching parcels of different heights separate at the
   }
 }
 
+// no points where (x, y) lies in the band |x - x0| < w/2 on the box top at height h (a strip of
+// textureless tape across the face: stereo matches nothing there)
+void blank_strip(cv::Mat* cloud, double x0, double w, double h) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int i = 0; i < static_cast<int>(cloud->total()); ++i) {
+    cv::Vec3f& p = cloud->at<cv::Vec3f>(i);
+    if (!std::isnan(p[0]) && std::abs(p[2] - h) < 0.003 && std::abs(p[0] - x0) < w / 2)
+      p = cv::Vec3f(nan, nan, nan);
+  }
+}
+
+TEST_CASE("depth_clusters: a face cut by a strip of tape near its end is one face",
+          "[depth_clusters]") {
+  // the default parcels' tape: 48 mm wide across the short side, centred a quarter of the long
+  // side from the middle, leaving a strip of about 20 mm beyond it (a poorly determined plane)
+  const Box b{0.45, 0.05, 0.18, 0.12, 0.07};
+  cv::Mat cloud = cast_cloud({b}, 0.0005);
+  blank_strip(&cloud, b.x - b.sx / 4, 0.048, b.h);
+  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  REQUIRE(dets.size() == 1);
+  CHECK((dets[0].X_WP.translation().head<2>() - Eigen::Vector2d(b.x, b.y)).norm() < 0.006);
+  // the whole face (the piece short of the tape alone is about 0.11 m long)
+  CHECK(dets[0].size.x() == Approx(b.sx).margin(0.02));
+  CHECK(dets[0].size.y() == Approx(b.sy).margin(0.012));
+}
+
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
           "[depth_clusters]") {
   const std::vector<Box> boxes = {{0.50, 0.00, 0.20, 0.15, 0.05}, {0.50, 0.00, 0.07, 0.06, 0.10}};

@@ -256,6 +256,7 @@ perception:
     max_side: 0.4
     min_fill: 0.8
     merge_fill: 0.9
+    merge_gap: 0.06
     max_plane_rms: 0.006
     max_face_tilt_deg: 50
     min_mean_grey: 18
