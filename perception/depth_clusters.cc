@@ -63,6 +63,7 @@ struct PlaneFit {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
   Eigen::Vector3d axis_major = Eigen::Vector3d::UnitX();
   double rms = 0.0;
+  double minor_sd = 0.0;  // m, spread of the points along the in-plane minor axis
 };
 
 PlaneFit fit_plane(const std::vector<Eigen::Vector3d>& pts) {
@@ -79,6 +80,7 @@ PlaneFit fit_plane(const std::vector<Eigen::Vector3d>& pts) {
   fit.normal = es.eigenvectors().col(0);
   fit.axis_major = es.eigenvectors().col(2);
   fit.rms = std::sqrt(std::max(0.0, es.eigenvalues()(0)) / static_cast<double>(pts.size()));
+  fit.minor_sd = std::sqrt(std::max(0.0, es.eigenvalues()(1)) / static_cast<double>(pts.size()));
   return fit;
 }
 
@@ -441,16 +443,21 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   std::sort(pairs.begin(), pairs.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<int> parent(static_cast<size_t>(n_labels));
   std::iota(parent.begin(), parent.end(), 0);
+  const double coplanar_cos = std::cos(8.0 * CV_PI / 180.0);
+  constexpr double kWellDetermined = 0.01;  // m, minor_sd of a piece about 35 mm across
   for (const auto& [len, ab] : pairs) {
     if (len < 3) continue;
     const int a = find_root(&parent, ab.first), b = find_root(&parent, ab.second);
     if (a == b) continue;
     Face& fa = faces[static_cast<size_t>(a)];
     Face& fb = faces[static_cast<size_t>(b)];
-    // one plane: the smaller piece's points on the larger one's plane (a thin strip's own plane
-    // is poorly determined across it, so its normal is not compared)
     const Face& big = fa.pixels.size() >= fb.pixels.size() ? fa : fb;
     const Face& small = &big == &fa ? fb : fa;
+    // one plane: both normals agree where both are well determined (a thin strip's plane is
+    // poorly determined across it), and the smaller piece's points lie on the larger's plane
+    if (small.plane.minor_sd >= kWellDetermined &&
+        std::abs(fa.plane.normal.dot(fb.plane.normal)) < coplanar_cos)
+      continue;
     double sq = 0.0;
     for (int i : small.pixels) {
       const double dist = big.plane.normal.dot(to_eigen(pts[i]) - big.plane.centroid);
