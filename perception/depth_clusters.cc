@@ -493,6 +493,8 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     if (!r.ok || r.fill < params.min_fill || r.short_side < params.min_side ||
         r.long_side > params.max_side)
       continue;
+    // too small for a face of the cell's parcels: a label or a sliver of a face
+    if (r.long_side < params.min_long_side) continue;
     ParcelDetection det;
     try {
       det = detection_from_corners(r.corners_W, p_W_viewer);

@@ -60,6 +60,9 @@ struct DepthClustersParams {
   double grow_tolerance = 0.006;  // m, edge pixels join a face within this distance to its plane
   double min_side = 0.035;     // m, shortest accepted rectangle side
   double max_side = 0.40;      // m, longest accepted rectangle side
+  double min_long_side = 0.055;  // m, shortest accepted long side: no face of the cell's parcels
+                                 // is shorter (the default cell's: 60 mm at least) while labels
+                                 // (50 mm squares) and slivers of faces are
   double min_fill = 0.80;      // face area / rectangle area to accept a face
   double merge_fill = 0.90;    // two pieces merge when their union fills its rectangle this well
   double merge_gap = 0.06;     // m, widest gap without points (or on their plane) between two

@@ -16,3 +16,6 @@ parcels:
   drop:
     height: [0.01, 0.2]
     tilt_max_deg: 10
+perception:
+  # discs 50 mm across (found about 10 mm short) are smaller than the default cell's parcels
+  depth_clusters: {min_long_side: 0.035}

@@ -145,6 +145,20 @@ TEST_CASE("depth_clusters: a face cut by a strip of tape near its end is one fac
   CHECK(dets[0].size.y() == Approx(b.sy).margin(0.012));
 }
 
+TEST_CASE("depth_clusters: a face shorter than the cell's parcels' faces is no parcel",
+          "[depth_clusters]") {
+  // a label-sized patch: 55 x 50 mm (found about 9 mm short), a face no default parcel has
+  const std::vector<Box> boxes = {{0.45, 0.05, 0.055, 0.05, 0.06}};
+  CHECK(detect_faces(cast_cloud(boxes, 0.0005), cv::Mat(), nominal_table(), kViewer,
+                     DepthClustersParams{})
+            .empty());
+  // a cell of smaller parcels says so
+  DepthClustersParams small;
+  small.min_long_side = 0.03;
+  CHECK(detect_faces(cast_cloud(boxes, 0.0005), cv::Mat(), nominal_table(), kViewer, small).size() ==
+        1);
+}
+
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
           "[depth_clusters]") {
   const std::vector<Box> boxes = {{0.50, 0.00, 0.20, 0.15, 0.05}, {0.50, 0.00, 0.07, 0.06, 0.10}};

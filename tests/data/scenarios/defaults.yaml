@@ -254,6 +254,7 @@ perception:
     grow_tolerance: 0.006
     min_side: 0.035
     max_side: 0.4
+    min_long_side: 0.055
     min_fill: 0.8
     merge_fill: 0.9
     merge_gap: 0.06
