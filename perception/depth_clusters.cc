@@ -477,6 +477,56 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     fb.alive = false;
   }
 
+  // the fraction of a face's outline on its side toward the viewer where the first point off
+  // its plane, a few pixels out, lies above it and outside its rectangle: something in front
+  // of the face hides its continuation (a higher surface beyond its far side is seen past it,
+  // and one inside its rectangle lies on it: the face is whole, not fully exposed)
+  const int probe_px = std::max(2, static_cast<int>(std::ceil(0.02 / spacing)));
+  constexpr double kHideStep = 0.015;  // m above the face's plane
+  constexpr double kOnFace = 0.01;     // m inside the rectangle's edges: lies on the face
+  const auto hidden_outline = [&](int l, const PlaneFit& pl, const FaceRect& rect) {
+    const Eigen::Vector3d o = rect.corners_W[0];
+    const Eigen::Vector3d e1 = rect.corners_W[1] - o, e2 = rect.corners_W[3] - o;
+    const auto on_face = [&](const Eigen::Vector3d& q) {
+      const double u = (q - o).dot(e1) / e1.squaredNorm(), w = (q - o).dot(e2) / e2.squaredNorm();
+      const double mu = kOnFace / e1.norm(), mw = kOnFace / e2.norm();
+      return u > mu && u < 1 - mu && w > mw && w < 1 - mw;
+    };
+    const auto in_face = [&](int j) { return lab[j] > 0 && find_root(&parent, lab[j]) == l; };
+    const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
+    int outline = 0, hidden = 0;
+    for (int i : faces[static_cast<size_t>(l)].pixels) {
+      const int x = i % cols, y = i / cols;
+      for (int k = 0; k < 4; ++k) {
+        const int x1 = x + dx[k], y1 = y + dy[k], x0 = x - dx[k], y0 = y - dy[k];
+        if (x1 < 0 || y1 < 0 || x1 >= cols || y1 >= rows || in_face(y1 * cols + x1)) continue;
+        ++outline;
+        // outward in W (from the pixel behind this one), toward the viewer or away
+        if (x0 < 0 || y0 < 0 || x0 >= cols || y0 >= rows || !valid_point(pts[y0 * cols + x0]))
+          continue;
+        const Eigen::Vector3d p = to_eigen(pts[i]);
+        Eigen::Vector3d out = p - to_eigen(pts[y0 * cols + x0]), to_viewer = p_W_viewer - p;
+        out -= pl.normal * pl.normal.dot(out);
+        to_viewer -= pl.normal * pl.normal.dot(to_viewer);
+        if (out.dot(to_viewer) <= 0) continue;
+        for (int step = 1; step <= probe_px; ++step) {
+          const int xx = x + step * dx[k], yy = y + step * dy[k];
+          if (xx < 0 || yy < 0 || xx >= cols || yy >= rows) break;
+          const int j = yy * cols + xx;
+          if (in_face(j) || !valid_point(pts[j])) continue;
+          const double above = pl.normal.dot(to_eigen(pts[j]) - pl.centroid);
+          if (above < -params.grow_tolerance || (above < params.grow_tolerance && lab[j] > 0))
+            break;  // lower (its own edge), or another face on its plane
+          if (above > kHideStep) {
+            hidden += !on_face(to_eigen(pts[j]));
+            break;
+          }
+        }
+      }
+    }
+    return outline ? hidden / static_cast<double>(outline) : 0.0;
+  };
+
   // one rectangle per surviving face
   const double tilt_cos = std::cos(params.max_face_tilt_deg * CV_PI / 180.0);
   const double min_area_px = 0.7 * (params.min_side / spacing) * (params.min_side / spacing);
@@ -495,6 +545,8 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
       continue;
     // too small for a face of the cell's parcels: a label or a sliver of a face
     if (r.long_side < params.min_long_side) continue;
+    // partly hidden: its rectangle is the part seen, not the face
+    if (hidden_outline(l, pl, r) > params.max_hidden_outline) continue;
     ParcelDetection det;
     try {
       det = detection_from_corners(r.corners_W, p_W_viewer);

@@ -63,6 +63,10 @@ struct DepthClustersParams {
   double min_long_side = 0.055;  // m, shortest accepted long side: no face of the cell's parcels
                                  // is shorter (the default cell's: 60 mm at least) while labels
                                  // (50 mm squares) and slivers of faces are
+  double max_hidden_outline = 0.25;  // fraction of a face's outline on its side toward the camera
+                                     // where a surface rises above its plane outside its
+                                     // rectangle (a parcel in front of it): more, the face is
+                                     // only partly seen
   double min_fill = 0.80;      // face area / rectangle area to accept a face
   double merge_fill = 0.90;    // two pieces merge when their union fills its rectangle this well
   double merge_gap = 0.06;     // m, widest gap without points (or on their plane) between two

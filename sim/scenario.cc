@@ -653,6 +653,7 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("min_side", p.min_side, closed(0.0, 5.0));
   v.field("max_side", p.max_side, closed(0.0, 5.0));
   v.field("min_long_side", p.min_long_side, closed(0.0, 5.0));
+  v.field("max_hidden_outline", p.max_hidden_outline, closed(0.0, 1.0));
   v.field("min_fill", p.min_fill, closed(0.0, 1.0));
   v.field("merge_fill", p.merge_fill, closed(0.0, 1.0));
   v.field("merge_gap", p.merge_gap, closed(0.0, 1.0));

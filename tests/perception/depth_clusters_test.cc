@@ -159,6 +159,21 @@ TEST_CASE("depth_clusters: a face shorter than the cell's parcels' faces is no p
         1);
 }
 
+TEST_CASE("depth_clusters: a face partly hidden behind a taller parcel is dropped",
+          "[depth_clusters]") {
+  // the taller box stands between the camera's nadir (y = 0) and the lower one, whose near
+  // side it hides: a 45 mm strip of the lower top is not seen, the rest is a smaller rectangle
+  const Box tall{0.50, 0.13, 0.16, 0.10, 0.25}, low{0.50, 0.24, 0.16, 0.12, 0.05};
+  const cv::Mat cloud = cast_cloud({tall, low}, 0.0005);
+  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  REQUIRE(dets.size() == 1);
+  CHECK(dets[0].X_WP.translation().z() == Approx(tall.h).margin(0.003));
+  // without the rule the visible part of the lower face is taken for a face
+  DepthClustersParams keep;
+  keep.max_hidden_outline = 1.0;
+  CHECK(detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, keep).size() == 2);
+}
+
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
           "[depth_clusters]") {
   const std::vector<Box> boxes = {{0.50, 0.00, 0.20, 0.15, 0.05}, {0.50, 0.00, 0.07, 0.06, 0.10}};

@@ -255,6 +255,7 @@ perception:
     min_side: 0.035
     max_side: 0.4
     min_long_side: 0.055
+    max_hidden_outline: 0.25
     min_fill: 0.8
     merge_fill: 0.9
     merge_gap: 0.06
