@@ -181,8 +181,8 @@ TEST_CASE("depth_clusters finds the parcels of a cluttered 20-parcel scene", "[d
   double ms = 0.0;
   const Score s = run_seed(1, &ms);
   REQUIRE(s.must_see >= 8);
-  // measured: 14 of 15 correct, 9 of 10 found, 5.7 mm
-  CHECK(s.precision() >= 0.85);
+  // measured: 13 of 13 correct, 9 of 10 found, 5.4 mm
+  CHECK(s.precision() >= 0.92);
   CHECK(s.recall() >= 0.85);
   CHECK(s.median_error() <= 0.0075);
 }
@@ -197,10 +197,10 @@ TEST_CASE("depth_clusters over several seeds", "[depth_clusters][slow]") {
   }
   std::printf("all: precision %.3f recall %.3f median centre error %.2f mm, worst %.1f ms\n",
               all.precision(), all.recall(), 1e3 * all.median_error(), worst_ms);
-  // measured: precision 0.899, recall 0.922, 7.45 mm, 35 ms (targets 0.97, 0.97, 4 mm, 250 ms)
-  CHECK(all.precision() >= 0.84);
+  // measured: precision 0.940, recall 0.922, 6.67 mm, 98 ms (targets 0.97, 0.97, 4 mm, 250 ms)
+  CHECK(all.precision() >= 0.90);
   CHECK(all.recall() >= 0.90);
-  CHECK(all.median_error() <= 0.0085);
+  CHECK(all.median_error() <= 0.0080);
   CHECK(worst_ms <= 250.0);
 }
 
