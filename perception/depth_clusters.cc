@@ -63,6 +63,7 @@ struct PlaneFit {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
   Eigen::Vector3d axis_major = Eigen::Vector3d::UnitX();
   double rms = 0.0;
+  double minor_sd = 0.0;  // m, spread of the points along the in-plane minor axis
 };
 
 PlaneFit fit_plane(const std::vector<Eigen::Vector3d>& pts) {
@@ -79,6 +80,7 @@ PlaneFit fit_plane(const std::vector<Eigen::Vector3d>& pts) {
   fit.normal = es.eigenvectors().col(0);
   fit.axis_major = es.eigenvectors().col(2);
   fit.rms = std::sqrt(std::max(0.0, es.eigenvalues()(0)) / static_cast<double>(pts.size()));
+  fit.minor_sd = std::sqrt(std::max(0.0, es.eigenvalues()(1)) / static_cast<double>(pts.size()));
   return fit;
 }
 
@@ -87,6 +89,7 @@ struct Face {
   std::vector<int> pixels;  // row-major indices into the working image
   PlaneFit plane;
   bool alive = true;
+  bool merged = false;  // pieces joined across a gap (its fill closes gaps that wide)
 };
 
 // a rectangle fitted to a face's points in its own plane
@@ -344,7 +347,6 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     return v;
   };
   constexpr int kMinPixels = 12;
-  constexpr int kMergeGap = 12;  // px without points (or unassigned) between two pieces
   constexpr int kClose = 3;      // raster cells closed when measuring a face's fill
   constexpr int kGrowRings = 4;  // px the faces grow back over the edge bands
   for (int l = 1; l < n_labels; ++l) {
@@ -408,20 +410,26 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   const double spacing = spacing_sum / static_cast<double>(spacing_n);
 
   // merge pieces that one colour edge (tape, label, shadow) cut apart: neighbours on one plane
-  // whose union is one rectangle
+  // whose union is one rectangle, across a gap of up to merge_gap without points or on their
+  // plane (a strip of tape is textureless: no points across its width)
+  const int merge_gap_px = std::max(1, static_cast<int>(std::ceil(params.merge_gap / spacing)));
   std::map<std::pair<int, int>, int> contact;  // (a < b) -> shared boundary length, px
   for (int y = 0; y < rows; ++y) {
     for (int x = 0; x < cols; ++x) {
       const int i = y * cols + x;
       if (lab[i] <= 0) continue;
-      // the next face right and down, across a gap of a few pixels without points (a
-      // textureless strip of tape)
+      const PlaneFit& pl = faces[static_cast<size_t>(lab[i])].plane;
+      // the next face right and down, across the gap: pixels without points or on this face's
+      // plane (a point off it, the table or a side face, is something else between them)
       for (int dir = 0; dir < 2; ++dir) {
-        for (int k = 1; k <= kMergeGap + 1; ++k) {
+        for (int k = 1; k <= merge_gap_px + 1; ++k) {
           const int xx = dir == 0 ? x + k : x, yy = dir == 0 ? y : y + k;
           if (xx >= cols || yy >= rows) break;
           const int j = yy * cols + xx;
-          if (lab[j] == 0 && valid_point(pts[j]) && !parcel(j)) break;  // table between them
+          if (lab[j] == 0 && valid_point(pts[j]) &&
+              (!parcel(j) ||
+               std::abs(pl.normal.dot(to_eigen(pts[j]) - pl.centroid)) > params.grow_tolerance))
+            break;
           if (lab[j] == 0) continue;
           if (lab[j] > 0 && lab[j] != lab[i])
             ++contact[{std::min(lab[i], lab[j]), std::max(lab[i], lab[j])}];
@@ -436,27 +444,88 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   std::vector<int> parent(static_cast<size_t>(n_labels));
   std::iota(parent.begin(), parent.end(), 0);
   const double coplanar_cos = std::cos(8.0 * CV_PI / 180.0);
+  constexpr double kWellDetermined = 0.01;  // m, minor_sd of a piece about 35 mm across
   for (const auto& [len, ab] : pairs) {
     if (len < 3) continue;
     const int a = find_root(&parent, ab.first), b = find_root(&parent, ab.second);
     if (a == b) continue;
     Face& fa = faces[static_cast<size_t>(a)];
     Face& fb = faces[static_cast<size_t>(b)];
-    if (std::abs(fa.plane.normal.dot(fb.plane.normal)) < coplanar_cos) continue;
-    if (std::abs(fa.plane.normal.dot(fb.plane.centroid - fa.plane.centroid)) > params.grow_tolerance ||
-        std::abs(fb.plane.normal.dot(fa.plane.centroid - fb.plane.centroid)) > params.grow_tolerance)
+    const Face& big = fa.pixels.size() >= fb.pixels.size() ? fa : fb;
+    const Face& small = &big == &fa ? fb : fa;
+    // one plane: both normals agree where both are well determined (a thin strip's plane is
+    // poorly determined across it), and the smaller piece's points lie on the larger's plane
+    if (small.plane.minor_sd >= kWellDetermined &&
+        std::abs(fa.plane.normal.dot(fb.plane.normal)) < coplanar_cos)
       continue;
+    double sq = 0.0;
+    for (int i : small.pixels) {
+      const double dist = big.plane.normal.dot(to_eigen(pts[i]) - big.plane.centroid);
+      sq += dist * dist;
+    }
+    if (std::sqrt(sq / static_cast<double>(small.pixels.size())) > params.grow_tolerance) continue;
     std::vector<int> pix = fa.pixels;
     pix.insert(pix.end(), fb.pixels.begin(), fb.pixels.end());
     const std::vector<Eigen::Vector3d> up = points_of(pix);
     const PlaneFit pu = fit_plane(up);
-    const FaceRect r = fit_rect(up, pu, spacing, kMergeGap / 2 + 1);
+    const FaceRect r = fit_rect(up, pu, spacing, merge_gap_px / 2 + 1);
     if (!r.ok || r.fill < params.merge_fill || r.long_side > params.max_side) continue;
     parent[static_cast<size_t>(b)] = a;
     fa.pixels = std::move(pix);
     fa.plane = pu;
+    fa.merged = true;
     fb.alive = false;
   }
+
+  // the fraction of a face's outline on its side toward the viewer where the first point off
+  // its plane, a few pixels out, lies above it and outside its rectangle: something in front
+  // of the face hides its continuation (a higher surface beyond its far side is seen past it,
+  // and one inside its rectangle lies on it: the face is whole, not fully exposed)
+  const int probe_px = std::max(2, static_cast<int>(std::ceil(0.02 / spacing)));
+  constexpr double kHideStep = 0.015;  // m above the face's plane
+  constexpr double kOnFace = 0.01;     // m inside the rectangle's edges: lies on the face
+  const auto hidden_outline = [&](int l, const PlaneFit& pl, const FaceRect& rect) {
+    const Eigen::Vector3d o = rect.corners_W[0];
+    const Eigen::Vector3d e1 = rect.corners_W[1] - o, e2 = rect.corners_W[3] - o;
+    const auto on_face = [&](const Eigen::Vector3d& q) {
+      const double u = (q - o).dot(e1) / e1.squaredNorm(), w = (q - o).dot(e2) / e2.squaredNorm();
+      const double mu = kOnFace / e1.norm(), mw = kOnFace / e2.norm();
+      return u > mu && u < 1 - mu && w > mw && w < 1 - mw;
+    };
+    const auto in_face = [&](int j) { return lab[j] > 0 && find_root(&parent, lab[j]) == l; };
+    const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
+    int outline = 0, hidden = 0;
+    for (int i : faces[static_cast<size_t>(l)].pixels) {
+      const int x = i % cols, y = i / cols;
+      for (int k = 0; k < 4; ++k) {
+        const int x1 = x + dx[k], y1 = y + dy[k], x0 = x - dx[k], y0 = y - dy[k];
+        if (x1 < 0 || y1 < 0 || x1 >= cols || y1 >= rows || in_face(y1 * cols + x1)) continue;
+        ++outline;
+        // outward in W (from the pixel behind this one), toward the viewer or away
+        if (x0 < 0 || y0 < 0 || x0 >= cols || y0 >= rows || !valid_point(pts[y0 * cols + x0]))
+          continue;
+        const Eigen::Vector3d p = to_eigen(pts[i]);
+        Eigen::Vector3d out = p - to_eigen(pts[y0 * cols + x0]), to_viewer = p_W_viewer - p;
+        out -= pl.normal * pl.normal.dot(out);
+        to_viewer -= pl.normal * pl.normal.dot(to_viewer);
+        if (out.dot(to_viewer) <= 0) continue;
+        for (int step = 1; step <= probe_px; ++step) {
+          const int xx = x + step * dx[k], yy = y + step * dy[k];
+          if (xx < 0 || yy < 0 || xx >= cols || yy >= rows) break;
+          const int j = yy * cols + xx;
+          if (in_face(j) || !valid_point(pts[j])) continue;
+          const double above = pl.normal.dot(to_eigen(pts[j]) - pl.centroid);
+          if (above < -params.grow_tolerance || (above < params.grow_tolerance && lab[j] > 0))
+            break;  // lower (its own edge), or another face on its plane
+          if (above > kHideStep) {
+            hidden += !on_face(to_eigen(pts[j]));
+            break;
+          }
+        }
+      }
+    }
+    return outline ? hidden / static_cast<double>(outline) : 0.0;
+  };
 
   // one rectangle per surviving face
   const double tilt_cos = std::cos(params.max_face_tilt_deg * CV_PI / 180.0);
@@ -470,10 +539,14 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     if (pl.normal.dot(p_W_viewer - pl.centroid) < 0) pl.normal = -pl.normal;
     if (std::abs(pl.normal.dot(table.n_W)) < tilt_cos) continue;
     if (pl.rms > params.max_plane_rms) continue;
-    const FaceRect r = fit_rect(fp, pl, spacing, kClose);
+    const FaceRect r = fit_rect(fp, pl, spacing, f.merged ? merge_gap_px / 2 + 1 : kClose);
     if (!r.ok || r.fill < params.min_fill || r.short_side < params.min_side ||
         r.long_side > params.max_side)
       continue;
+    // too small for a face of the cell's parcels: a label or a sliver of a face
+    if (r.long_side < params.min_long_side) continue;
+    // partly hidden: its rectangle is the part seen, not the face
+    if (hidden_outline(l, pl, r) > params.max_hidden_outline) continue;
     ParcelDetection det;
     try {
       det = detection_from_corners(r.corners_W, p_W_viewer);

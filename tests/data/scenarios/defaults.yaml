@@ -256,8 +256,11 @@ perception:
     grow_tolerance: 0.006
     min_side: 0.035
     max_side: 0.4
+    min_long_side: 0.055
+    max_hidden_outline: 0.25
     min_fill: 0.8
     merge_fill: 0.9
+    merge_gap: 0.06
     max_plane_rms: 0.006
     max_face_tilt_deg: 50
     min_mean_grey: 18
