@@ -199,7 +199,7 @@ class Evaluator : public cell::CellObserver {
     }
     const std::vector<std::string> now = places();
     // a grasp that held and then failed (its retry) carries nothing any more
-    if (e.kind == "retry" && e.pick == places_.carrying_pick()) places_.end_carrying(now);
+    if (e.kind == "retry" && e.pick == places_.carrying_pick()) places_.end_carrying(e.t, e.kind, now);
     places_.observe(e.t + e.duration, e.kind, e.pick, now);
   }
   const std::vector<PlaceLog::Move>& moves(int parcel) const { return places_.moves(parcel); }
@@ -259,8 +259,8 @@ class Evaluator : public cell::CellObserver {
     total_ = total;
     clock_ = clock;
   }
-  void on_released(const cell::PickRecord&) override {
-    places_.end_carrying(places());
+  void on_released(const cell::PickRecord& rec) override {
+    places_.end_carrying(rec.t_released, "release", places());
     ++released_;
     if (options_.progress) options_.progress(released_, total_, clock_ ? clock_->now() : 0.0);
   }

@@ -231,10 +231,13 @@ void PlaceLog::start_carrying(int parcel, int pick) {
   carrying_pick_ = pick;
 }
 
-void PlaceLog::end_carrying(const std::vector<std::string>& places) {
+void PlaceLog::end_carrying(double t, const std::string& during, const std::vector<std::string>& places) {
   if (carrying_ >= 0 && static_cast<std::size_t>(carrying_) < places_.size() &&
-      static_cast<std::size_t>(carrying_) < places.size())
-    places_[static_cast<std::size_t>(carrying_)] = places[static_cast<std::size_t>(carrying_)];
+      static_cast<std::size_t>(carrying_) < places.size()) {
+    const std::string& now = places[static_cast<std::size_t>(carrying_)];
+    if (now.rfind("bin", 0) != 0) moves_[carrying_].push_back({t, during, carrying_pick_, "tool", now});
+    places_[static_cast<std::size_t>(carrying_)] = now;
+  }
   carrying_ = -1;
   carrying_pick_ = -1;
 }

@@ -85,7 +85,8 @@ Stats summarize(std::vector<double> values);
 // Where each parcel of an episode lies ("table", "floor", "bin <id>") at the end of each cell
 // event, and its changes of place while the tool did not carry it: what knocked it off the
 // table, or bounced it out of its bin. The parcel carried (from its grasp to the end of its
-// release, or its retry) is not followed; where it lies then is its place from there on.
+// release, or its retry) is not followed; where it lies then is its place from there on (a
+// move from "tool" when that is not a bin: it bounced out as it was let go, or fell short).
 class PlaceLog {
  public:
   struct Move {
@@ -99,8 +100,9 @@ class PlaceLog {
   // the places at the end of an event (one per parcel, as the initial ones)
   void observe(double t, const std::string& during, int pick, const std::vector<std::string>& places);
   void start_carrying(int parcel, int pick);
-  // the carried parcel lies in `places` now (the others are left to observe())
-  void end_carrying(const std::vector<std::string>& places);
+  // the tool let go of the carried parcel at t (during `during`): it lies in `places` now (the
+  // others are left to observe()); landed anywhere but in a bin, that is a move from "tool"
+  void end_carrying(double t, const std::string& during, const std::vector<std::string>& places);
   int carrying_pick() const { return carrying_pick_; }
   const std::vector<Move>& moves(int parcel) const;
 

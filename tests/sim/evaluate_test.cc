@@ -154,7 +154,7 @@ TEST_CASE("PlaceLog: a parcel the tool does not carry is followed off the table 
   log.observe(2.5, "lift", 0, {"floor", "table", "table"});
   log.observe(3.5, "transfer", 0, {"floor", "bin 2", "table"});
   log.observe(3.7, "release", 0, {"floor", "bin 2", "table"});
-  log.end_carrying({"floor", "bin 2", "table"});
+  log.end_carrying(3.7, "release", {"floor", "bin 2", "table"});
   // pick 1's approach bounces parcel 1 out of its bin
   log.observe(4.5, "approach", 1, {"floor", "bin 1", "table"});
   REQUIRE(log.moves(0).size() == 1);
@@ -178,11 +178,26 @@ TEST_CASE("PlaceLog: a grasp that fails carries nothing any more", "[evaluate]")
   log.start_carrying(0, 3);
   CHECK(log.carrying_pick() == 3);
   log.observe(1.0, "lift", 3, {"floor"});  // carried: not a move
-  log.end_carrying({"table"});            // it slipped back onto the table
+  log.end_carrying(1.5, "retry", {"table"});  // it slipped back onto the table
   log.observe(2.0, "approach", 4, {"floor"});
+  REQUIRE(log.moves(0).size() == 2);
+  CHECK(log.moves(0)[0].from == "tool");
+  CHECK(log.moves(0)[0].to == "table");
+  CHECK(log.moves(0)[0].during == "retry");
+  CHECK(log.moves(0)[0].pick == 3);
+  CHECK(log.moves(0)[1].from == "table");
+  CHECK(log.moves(0)[1].to == "floor");
+}
+
+TEST_CASE("PlaceLog: a parcel let go over its bin that lands beside it is a move from the tool", "[evaluate]") {
+  PlaceLog log({"table"});
+  log.start_carrying(0, 5);
+  log.observe(3.0, "transfer", 5, {"bin 2"});
+  log.end_carrying(3.2, "release", {"floor"});
   REQUIRE(log.moves(0).size() == 1);
-  CHECK(log.moves(0)[0].from == "table");
+  CHECK(log.moves(0)[0].from == "tool");
   CHECK(log.moves(0)[0].to == "floor");
+  CHECK(log.moves(0)[0].t == 3.2);
 }
 
 }  // namespace twinpick::sim
