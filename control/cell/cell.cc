@@ -256,18 +256,22 @@ struct Cell::Impl {
     if (along.norm() < 1e-3) along = Vector3d::UnitX();
     along.normalize();
     // E straight down; its turn about W z puts the camera's image x along the line (a camera
-    // on the tool's link: its axes are fixed in E; else E's x goes along the line)
+    // on the tip link, or on the link that carries it rigidly: its axes are fixed in E; else
+    // E's x goes along the line)
     Isometry3d X_WE = Isometry3d::Identity();
     X_WE.linear().col(0) = Vector3d::UnitX();
     X_WE.linear().col(2) = -Vector3d::UnitZ();
     X_WE.linear().col(1) = X_WE.linear().col(2).cross(X_WE.linear().col(0));
     Vector3d x_cam_E = Vector3d::UnitX();
-    if (cam->parent == chain.tip_link()) x_cam_E = config.X_TE.linear().transpose() * cam->X_LC.linear().col(0);
+    if (cam->parent == chain.tip_link() || cam->parent == chain.joints().back().child_link) {
+      const Isometry3d X_TC = cam->parent == chain.tip_link() ? cam->X_LC : chain.X_LT().inverse() * cam->X_LC;
+      x_cam_E = config.X_TE.linear().transpose() * X_TC.linear().col(0);
+    }
     const Vector3d w0 = X_WE.linear() * x_cam_E;
     if (std::hypot(w0.x(), w0.y()) < 0.2) {
       throw std::invalid_argument("cell: scan: the camera " + cam->name +
-                                  " looks along the tool's axis sideways: with the tool pointing down its "
-                                  "image x is not horizontal");
+                                  "'s image x runs along the tool's axis: with the tool pointing down it is "
+                                  "not horizontal, and the frames' baselines cannot lie along the image rows");
     }
     const double turn = std::atan2(along.y(), along.x()) - std::atan2(w0.y(), w0.x());
     X_WE.linear() = Eigen::AngleAxisd(turn, Vector3d::UnitZ()).toRotationMatrix() * X_WE.linear();

@@ -608,16 +608,19 @@ class WristPipeline : public perception::Pipeline {
   mutable std::vector<std::vector<Eigen::Isometry3d>> calls;
 };
 
-// the top camera and a wrist camera on tool0, 7.5 cm beside the tool point's axis, looking along it
-perception::RigCalibration with_wrist_camera(Eigen::Isometry3d* X_LC) {
+// the top camera and a wrist camera 7.5 cm beside the tool point's axis, looking along it,
+// its image x along tool0's y (X_TC, in tool0), mounted on `parent`: tool0 itself or
+// wrist_3_link, which carries it
+perception::RigCalibration with_wrist_camera(Eigen::Isometry3d* X_TC, const std::string& parent = "tool0") {
   perception::RigCalibration cal = top_camera();
   perception::CalibratedCamera w = cal.cameras.front();
   w.name = "wrist";
-  w.parent = "tool0";
-  w.X_LC = Eigen::Isometry3d::Identity();
-  w.X_LC.translation() = Vector3d(0, -0.075, 0.02);
+  w.parent = parent;
+  *X_TC = Eigen::Isometry3d::Identity();
+  X_TC->linear() = Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitZ()).toRotationMatrix();
+  X_TC->translation() = Vector3d(0, -0.075, 0.02);
+  w.X_LC = parent == "tool0" ? *X_TC : control::Chain(ur5e(), "tool0").X_LT() * *X_TC;
   w.X_WC = Eigen::Isometry3d::Identity();
-  *X_LC = w.X_LC;
   cal.cameras.push_back(w);
   return cal;
 }
@@ -632,8 +635,10 @@ TEST_CASE("cell: a wrist-camera pipeline gets its frames from a scan along a lin
   control::IdealArm arm(chain, cfg.q_home, clock, {});
   WristPipeline pipeline;
   const perception::QrPipeline qr;
-  Eigen::Isometry3d X_LC;
-  const perception::RigCalibration cal = with_wrist_camera(&X_LC);
+  Eigen::Isometry3d X_LC;  // (the camera in tool0)
+  const std::string parent = GENERATE(std::string("tool0"), std::string("wrist_3_link"));
+  INFO("camera on " << parent);
+  const perception::RigCalibration cal = with_wrist_camera(&X_LC, parent);
   BlankRig rig;
   Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
   const CellResult r = cell.run();
