@@ -273,8 +273,23 @@ struct Cell::Impl {
                                   "'s image x runs along the tool's axis: with the tool pointing down it is "
                                   "not horizontal, and the frames' baselines cannot lie along the image rows");
     }
+    // the image x along the line or against it (the pairs' order does not matter): the first
+    // of the two turns the arm reaches at every stop
     const double turn = std::atan2(along.y(), along.x()) - std::atan2(w0.y(), w0.x());
-    X_WE.linear() = Eigen::AngleAxisd(turn, Vector3d::UnitZ()).toRotationMatrix() * X_WE.linear();
+    std::string first_error;
+    for (const double t : {turn, turn + M_PI}) {
+      Isometry3d X = X_WE;
+      X.linear() = Eigen::AngleAxisd(t, Vector3d::UnitZ()).toRotationMatrix() * X_WE.linear();
+      const std::string error = scan_postures(X, line);
+      if (error.empty()) return;
+      if (first_error.empty()) first_error = error;
+    }
+    throw std::invalid_argument(first_error);
+  }
+
+  // scan_q for the tool turned as X_WE at every stop; "" or what stops it
+  std::string scan_postures(Isometry3d X_WE, const Vector3d& line) {
+    scan_q.clear();
     VectorXd seed = config.q_home;
     for (int k = 0; k < config.scan_frames; ++k) {
       const double s = config.scan_frames > 1 ? static_cast<double>(k) / (config.scan_frames - 1) : 0.0;
@@ -282,18 +297,20 @@ struct Cell::Impl {
       VectorXd q;
       std::string why;
       if (!solve(X_WE, seed, q, why)) {
-        throw std::invalid_argument("cell: scan: stop " + std::to_string(k + 1) + " at " + where(X_WE.translation()) +
-                                    " (tool pointing down) is out of the arm's reach: " + why +
-                                    "; move scan_from / scan_to");
+        scan_q.clear();
+        return "cell: scan: stop " + std::to_string(k + 1) + " at " + where(X_WE.translation()) +
+               " (tool pointing down) is out of the arm's reach: " + why + "; move scan_from / scan_to";
       }
       const std::string meets = self_collision(q);
       if (!meets.empty()) {
-        throw std::invalid_argument("cell: scan: stop " + std::to_string(k + 1) + " at " + where(X_WE.translation()) +
-                                    " runs the arm into itself (" + meets + "); move scan_from / scan_to");
+        scan_q.clear();
+        return "cell: scan: stop " + std::to_string(k + 1) + " at " + where(X_WE.translation()) +
+               " runs the arm into itself (" + meets + "); move scan_from / scan_to";
       }
       scan_q.push_back(q);
       seed = q;
     }
+    return "";
   }
 
   // "" or, for a posture or a motion that runs the arm into itself, which links meet
