@@ -625,13 +625,19 @@ perception::RigCalibration with_wrist_camera(Eigen::Isometry3d* X_TC, const std:
   return cal;
 }
 
-TEST_CASE("cell: a wrist-camera pipeline gets its frames from a scan along a line", "[cell]") {
-  const control::Chain chain(ur5e(), "tool0");
-  control::ManualClock clock;
+// the cell with a scan of three stops 12 cm apart along y, 40 cm up
+CellConfig scan_config() {
   CellConfig cfg = config();
   cfg.scan_frames = 3;
   cfg.scan_from = Vector3d(0.5, -0.06, 0.4);
   cfg.scan_to = Vector3d(0.5, 0.06, 0.4);
+  return cfg;
+}
+
+TEST_CASE("cell: a wrist-camera pipeline gets its frames from a scan along a line", "[cell]") {
+  const control::Chain chain(ur5e(), "tool0");
+  control::ManualClock clock;
+  const CellConfig cfg = scan_config();
   control::IdealArm arm(chain, cfg.q_home, clock, {});
   WristPipeline pipeline;
   const perception::QrPipeline qr;
@@ -673,10 +679,7 @@ TEST_CASE("cell: a wrist-camera pipeline gets its frames from a scan along a lin
 TEST_CASE("cell: a scan that cannot work is refused, naming the field", "[cell]") {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;
-  CellConfig cfg = config();
-  cfg.scan_frames = 3;
-  cfg.scan_from = Vector3d(0.5, -0.06, 0.4);
-  cfg.scan_to = Vector3d(0.5, 0.06, 0.4);
+  const CellConfig cfg = scan_config();
   control::IdealArm arm(chain, cfg.q_home, clock, {});
   const perception::QrPipeline qr;
   Eigen::Isometry3d X_LC;

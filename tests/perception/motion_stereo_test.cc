@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <opencv2/imgproc.hpp>
 
 namespace twinpick::perception {
@@ -43,29 +44,24 @@ double speckle(double x, double y) {
   return static_cast<double>(h % 1000) / 1000.0;  // 0..1
 }
 
-// the view of the disc (centre p_WD, top face at kTopZ) from X_WC
-Frame render(const Eigen::Isometry3d& X_WC, const Eigen::Vector2d& p_WD) {
+// An ideal pinhole view from X_WC, 2x2 supersampled: `shade` gives the colour a ray (origin,
+// direction in W) sees.
+Frame trace(const Eigen::Isometry3d& X_WC,
+            const std::function<cv::Vec3d(const Eigen::Vector3d&, const Eigen::Vector3d&)>& shade) {
   Frame f;
   f.camera = "wrist";
   f.model = model();
   f.X_WC = X_WC;
   const double cx = f.model.K(0, 2), cy = f.model.K(1, 2);
   f.bgr = cv::Mat(kSize, CV_8UC3);
-  const cv::Vec3d table(150, 148, 145), disc(60, 120, 175);
+  const Eigen::Vector3d o = X_WC.translation();
   for (int v = 0; v < kSize.height; ++v) {
     for (int u = 0; u < kSize.width; ++u) {
       cv::Vec3d sum(0, 0, 0);
       for (int s = 0; s < 4; ++s) {
         const double du = (s % 2) * 0.5 - 0.25, dv = (s / 2) * 0.5 - 0.25;
         const Eigen::Vector3d ray_C((u + du - cx) / kF, (v + dv - cy) / kF, 1.0);
-        const Eigen::Vector3d ray_W = X_WC.linear() * ray_C;
-        const Eigen::Vector3d o = X_WC.translation();
-        const Eigen::Vector3d hit = o + ray_W * ((kTopZ - o.z()) / ray_W.z());
-        if ((hit.head<2>() - p_WD).norm() < kRadius) {
-          sum += disc * (0.75 + 0.5 * speckle(hit.x(), hit.y()));
-        } else {
-          sum += table;
-        }
+        sum += shade(o, X_WC.linear() * ray_C);
       }
       const cv::Vec3d c = sum / 4.0;
       f.bgr.at<cv::Vec3b>(v, u) =
@@ -74,6 +70,18 @@ Frame render(const Eigen::Isometry3d& X_WC, const Eigen::Vector2d& p_WD) {
     }
   }
   return f;
+}
+
+const cv::Vec3d kTable(150, 148, 145);
+
+// the view of the disc (centre p_WD, top face at kTopZ) from X_WC
+Frame render(const Eigen::Isometry3d& X_WC, const Eigen::Vector2d& p_WD) {
+  const cv::Vec3d disc(60, 120, 175);
+  return trace(X_WC, [&](const Eigen::Vector3d& o, const Eigen::Vector3d& ray_W) {
+    const Eigen::Vector3d hit = o + ray_W * ((kTopZ - o.z()) / ray_W.z());
+    if ((hit.head<2>() - p_WD).norm() < kRadius) return cv::Vec3d(disc * (0.75 + 0.5 * speckle(hit.x(), hit.y())));
+    return kTable;
+  });
 }
 
 // K frames along x over `travel`, centred over the disc, camera `distance` above the top face
@@ -98,43 +106,20 @@ struct Box {
 };
 
 Frame render_boxes(const Eigen::Isometry3d& X_WC, const std::vector<Box>& boxes) {
-  Frame f;
-  f.camera = "wrist";
-  f.model = model();
-  f.X_WC = X_WC;
-  const double cx = f.model.K(0, 2), cy = f.model.K(1, 2);
-  f.bgr = cv::Mat(kSize, CV_8UC3);
-  const cv::Vec3d table(150, 148, 145), card(70, 125, 180);
+  const cv::Vec3d card(70, 125, 180);
   std::vector<const Box*> by_height;
   for (const auto& b : boxes) by_height.push_back(&b);
   std::sort(by_height.begin(), by_height.end(), [](const Box* a, const Box* b) { return a->top > b->top; });
-  for (int v = 0; v < kSize.height; ++v) {
-    for (int u = 0; u < kSize.width; ++u) {
-      cv::Vec3d sum(0, 0, 0);
-      for (int s = 0; s < 4; ++s) {
-        const double du = (s % 2) * 0.5 - 0.25, dv = (s / 2) * 0.5 - 0.25;
-        const Eigen::Vector3d ray_W = X_WC.linear() * Eigen::Vector3d((u + du - cx) / kF, (v + dv - cy) / kF, 1.0);
-        const Eigen::Vector3d o = X_WC.translation();
-        cv::Vec3d c = table;
-        for (const Box* b : by_height) {
-          const Eigen::Vector3d hit = o + ray_W * ((b->top - o.z()) / ray_W.z());
-          const Eigen::Vector2d d = hit.head<2>() - b->c;
-          const double a = std::cos(b->yaw) * d.x() + std::sin(b->yaw) * d.y();
-          const double e = -std::sin(b->yaw) * d.x() + std::cos(b->yaw) * d.y();
-          if (std::abs(a) < b->l / 2 && std::abs(e) < b->w / 2) {
-            c = card * (0.75 + 0.5 * speckle(hit.x(), hit.y()));
-            break;
-          }
-        }
-        sum += c;
-      }
-      const cv::Vec3d c = sum / 4.0;
-      f.bgr.at<cv::Vec3b>(v, u) =
-          cv::Vec3b(cv::saturate_cast<uchar>(c[0]), cv::saturate_cast<uchar>(c[1]),
-                    cv::saturate_cast<uchar>(c[2]));
+  return trace(X_WC, [&](const Eigen::Vector3d& o, const Eigen::Vector3d& ray_W) {
+    for (const Box* b : by_height) {
+      const Eigen::Vector3d hit = o + ray_W * ((b->top - o.z()) / ray_W.z());
+      const Eigen::Vector2d d = hit.head<2>() - b->c;
+      const double a = std::cos(b->yaw) * d.x() + std::sin(b->yaw) * d.y();
+      const double e = -std::sin(b->yaw) * d.x() + std::cos(b->yaw) * d.y();
+      if (std::abs(a) < b->l / 2 && std::abs(e) < b->w / 2) return cv::Vec3d(card * (0.75 + 0.5 * speckle(hit.x(), hit.y())));
     }
-  }
-  return f;
+    return kTable;
+  });
 }
 
 // three parcels of different heights, seen from 0.25 m above the table in `frames` frames along
