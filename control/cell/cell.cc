@@ -356,9 +356,10 @@ struct Cell::Impl {
     return f;
   }
 
-  // a perception's cost: its wall time counted, its latency charged on the clock (the arm still)
-  void charge_perception(double t_start, std::chrono::steady_clock::time_point w0) {
-    result.perception_wall_ms += wall_ms_since(w0);
+  // a perception's cost: its wall time counted (less `motion_wall_ms` spent moving the arm), its
+  // latency charged on the clock (the arm still)
+  void charge_perception(double t_start, std::chrono::steady_clock::time_point w0, double motion_wall_ms = 0.0) {
+    result.perception_wall_ms += wall_ms_since(w0) - motion_wall_ms;
     ++result.perception_calls;
     clock.sleep_until(t0 + t_start + config.perception_latency);
   }
@@ -369,12 +370,13 @@ struct Cell::Impl {
   // something to pick, or if the pipeline saw nothing at all (what the cameras saw is kept).
   perception::PerceptionResult perceive(int pick, perception::PerceptionInput& input) {
     const double t_start = now();
-    t_capture = clock.now();
     const auto w0 = std::chrono::steady_clock::now();
     input = {};
     input.calibration = &calibration;
     input.table_z = config.table_z;
-    if (!scan_q.empty() && !scan(input)) return {};
+    double motion_wall_ms = 0.0;
+    if (!scan_q.empty() && !scan(input, motion_wall_ms)) return {};
+    const double t_captured = now();  // (after a scan's motion: the latency counts from here)
     const VectorXd q = arm.read().q;
     for (const std::string& cam : pipeline.cameras())
       if (cam != scan_camera) input.frames.push_back(frame(cam, q));
@@ -386,7 +388,7 @@ struct Cell::Impl {
       for (const std::string& cam : fallback->cameras())
         if (!input.frame(cam)) input.frames.push_back(frame(cam, q));
       perception::PerceptionResult second = fallback->run(input);
-      drop_arm_detections(second, q);
+      if (scan_q.empty()) drop_arm_detections(second, q);
       detail += "; fallback " + fallback->name() + ": " + std::to_string(second.parcels.size()) + " parcels";
       for (const auto& f : second.flags) detail += "; " + f;
       if (!pick_order(second, config).empty() || r.parcels.empty()) {
@@ -395,23 +397,25 @@ struct Cell::Impl {
         detail += "; kept " + pipeline.name() + "'s";
       }
     }
-    charge_perception(t_capture - t0, w0);
+    charge_perception(t_captured, w0, motion_wall_ms);
     event("perceive", t_start, pick, detail);
     return r;
   }
 
-  // the scan's frames, stop by stop from the end nearer the arm; false if the driver faulted
-  bool scan(perception::PerceptionInput& input) {
+  // the scan's frames, stop by stop from the end nearer the arm (the wall time of its motion
+  // added to motion_wall_ms); false if the driver faulted
+  bool scan(perception::PerceptionInput& input, double& motion_wall_ms) {
     const VectorXd q0 = arm.read().q;
     const bool reverse = (q0 - scan_q.back()).norm() < (q0 - scan_q.front()).norm();
     for (std::size_t i = 0; i < scan_q.size(); ++i) {
       const VectorXd& stop = scan_q[reverse ? scan_q.size() - 1 - i : i];
+      const auto w0 = std::chrono::steady_clock::now();
       play(control::plan_joint_move(arm.read().q, stop, limits), control::ToolCommand::hold(false),
            config.scan_settle);
+      motion_wall_ms += wall_ms_since(w0);
       if (faulted) return false;
       input.frames.push_back(frame(scan_camera, arm.read().q));
     }
-    t_capture = clock.now();
     return true;
   }
 
@@ -1391,7 +1395,6 @@ struct Cell::Impl {
   std::map<std::string, std::unique_ptr<control::Chain>> camera_chains;
   std::vector<VectorXd> scan_q;  // the scan's stops (empty: no scan)
   std::string scan_camera;
-  double t_capture = 0.0;        // s on the Clock: the last perception's frames were all taken
   control::MotionLimits limits;
   control::MotionLimits smooth_limits;  // limits, always cycloidal: the approach and the touch
   control::CartesianOptions cart;
