@@ -132,10 +132,10 @@ struct CellConfig {
   // a motion sequence, for a pipeline that reads a camera riding on the arm (motion stereo):
   // scan_frames > 0 frames, taken with the arm still at evenly spaced stops of the tool point
   // E from scan_from to scan_to (W), E pointing straight down and turned so that the camera's
-  // image x runs along the line (the pairs' baselines lie along the image rows; the scan runs
-  // from the end nearer the arm). 0: one frame of each camera where the arm stands. With a
-  // scan, nothing is perceived during a release, and there is no self-filter (the camera must
-  // be mounted so that the tool stays out of its view).
+  // image x runs along the line, or against it where only that is reached (the pairs' baselines
+  // lie along the image rows; the scan runs from the end nearer the arm). 0: one frame of each
+  // camera where the arm stands. With a scan, nothing is perceived during a release, and there
+  // is no self-filter (the camera must be mounted so that the tool stays out of its view).
   int scan_frames = 0;
   Eigen::Vector3d scan_from = Eigen::Vector3d::Zero();
   Eigen::Vector3d scan_to = Eigen::Vector3d::Zero();
