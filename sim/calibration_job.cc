@@ -65,12 +65,13 @@ BoardSpec board_for(const CalibrationJobOptions& options, const Scenario& scenar
   b.dictionary = "DICT_4X4_50";
   // the small board for a small cell: a fixed camera under 0.9 m above the table, or, with
   // wrist cameras alone, a table under 0.8 m across (the board is seen from the arm's reach)
-  bool small = std::min(scenario.cell.table.size[0], scenario.cell.table.size[1]) < 0.8;
-  for (const Camera& c : scenario.cameras)
-    if (c.kind != CameraKind::kWrist) small = false;
-  for (const Camera& c : scenario.cameras)
-    if (c.kind != CameraKind::kWrist && c.pose.position[2] - scenario.cell.table.top_z < 0.9) small = true;
-  if (small) {
+  bool fixed = false, low = false;
+  for (const Camera& c : scenario.cameras) {
+    if (c.kind == CameraKind::kWrist) continue;
+    fixed = true;
+    low = low || c.pose.position[2] - scenario.cell.table.top_z < 0.9;
+  }
+  if (low || (!fixed && std::min(scenario.cell.table.size[0], scenario.cell.table.size[1]) < 0.8)) {
     b.squares_x = 7;
     b.squares_y = 5;
     b.square = 0.025;
