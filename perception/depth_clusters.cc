@@ -596,6 +596,168 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   return out;
 }
 
+int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
+                 const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W) {
+  if (params.edge_search <= 0.0 || grey.empty() || grey.type() != CV_8UC1) return 0;
+  std::array<Eigen::Vector3d, 4>& c = *corners_W;
+  const Eigen::Vector3d o = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+  Eigen::Vector3d n = (c[1] - c[0]).cross(c[2] - c[0]) + (c[2] - c[0]).cross(c[3] - c[0]);
+  if (n.norm() < 1e-12) return 0;
+  n.normalize();
+  const Eigen::Isometry3d X_CW = X_WC.inverse();
+  const cv::Mat K(model.K);
+  const double inward = params.edge_search_inward, outward_max = params.edge_search;
+  constexpr double kStep = 0.0005;  // m between offsets
+  constexpr double kSide = 0.0015;  // m either side of an edge where its two surfaces are seen
+  const int n_off = static_cast<int>(std::lround((inward + outward_max) / kStep)) + 1;
+  const auto project_all = [&](const std::vector<Eigen::Vector3d>& pts_W, std::vector<cv::Point2d>* img) {
+    std::vector<cv::Point3d> obj;
+    obj.reserve(pts_W.size());
+    for (const auto& p : pts_W) {
+      const Eigen::Vector3d q = X_CW * p;
+      if (q.z() <= 1e-6) return false;
+      obj.emplace_back(q.x(), q.y(), q.z());
+    }
+    cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, model.dist, *img);
+    return true;
+  };
+
+  // the smoothed image and its gradient over the face's neighbourhood only
+  cv::Rect box;
+  {
+    std::vector<Eigen::Vector3d> ends;
+    const double reach = std::max(inward, outward_max) + 2 * kSide;
+    for (int i = 0; i < 4; ++i) ends.push_back(c[i] + (c[i] - o).normalized() * (1.5 * reach));
+    std::vector<cv::Point2d> img;
+    if (!project_all(ends, &img)) return 0;
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    for (const auto& p : img) {
+      x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+    }
+    if (!(x1 - x0 < 4 * grey.cols && y1 - y0 < 4 * grey.rows)) return 0;
+    box = cv::Rect(cv::Point(static_cast<int>(x0) - 4, static_cast<int>(y0) - 4),
+                   cv::Point(static_cast<int>(x1) + 6, static_cast<int>(y1) + 6)) &
+          cv::Rect(0, 0, grey.cols, grey.rows);
+    if (box.width < 16 || box.height < 16) return 0;
+  }
+  cv::Mat smooth, gx, gy;
+  grey(box).convertTo(smooth, CV_32F);
+  cv::GaussianBlur(smooth, smooth, cv::Size(5, 5), 1.0);
+  cv::Sobel(smooth, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(smooth, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  const auto at = [&](const cv::Mat& m, const cv::Point2d& uv) {
+    const double x = uv.x - box.x, y = uv.y - box.y;
+    const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+    if (ix < 0 || iy < 0 || ix + 1 >= m.cols || iy + 1 >= m.rows) return std::numeric_limits<float>::quiet_NaN();
+    const float fx = static_cast<float>(x - ix), fy = static_cast<float>(y - iy);
+    const float* r0 = m.ptr<float>(iy);
+    const float* r1 = m.ptr<float>(iy + 1);
+    return (1 - fy) * ((1 - fx) * r0[ix] + fx * r0[ix + 1]) + fy * ((1 - fx) * r1[ix] + fx * r1[ix + 1]);
+  };
+
+  // the face's own grey level: a low quantile over it (its label and tape are lighter, and may
+  // cover most of a small face's middle)
+  float face_grey = 0.0f;
+  {
+    std::vector<Eigen::Vector3d> grid;
+    for (int i = 0; i < 11; ++i)
+      for (int j = 0; j < 11; ++j) {
+        const double u = 0.08 + 0.84 * i / 10.0, v = 0.08 + 0.84 * j / 10.0;
+        grid.push_back(c[0] + u * (c[1] - c[0]) + v * (c[3] - c[0]));
+      }
+    std::vector<cv::Point2d> img;
+    if (!project_all(grid, &img)) return 0;
+    std::vector<float> g;
+    for (const auto& uv : img) {
+      const float v = at(smooth, uv);
+      if (!std::isnan(v)) g.push_back(v);
+    }
+    if (g.size() < 20) return 0;
+    const size_t q = g.size() / 4;
+    std::nth_element(g.begin(), g.begin() + static_cast<long>(q), g.end());
+    face_grey = g[q];
+  }
+
+  std::array<double, 4> shift{0, 0, 0, 0};
+  std::array<Eigen::Vector3d, 4> out_dir;
+  int moved = 0;
+  for (int s = 0; s < 4; ++s) {
+    const Eigen::Vector3d a = c[s], b = c[(s + 1) % 4];
+    const double len = (b - a).norm();
+    Eigen::Vector3d w = n.cross(b - a).normalized();
+    if (w.dot(0.5 * (a + b) - o) < 0) w = -w;
+    out_dir[s] = w;
+    if (len < 0.02) continue;
+    // samples along the side's middle (its ends meet the neighbouring sides' edges); at each,
+    // the offsets across it, and a point kSide inside and outside each offset
+    const int n_along = std::max(8, static_cast<int>(0.7 * len / 0.002));
+    std::vector<Eigen::Vector3d> pts;
+    pts.reserve(static_cast<size_t>(n_along * n_off * 3));
+    for (int k = 0; k < n_along; ++k) {
+      const Eigen::Vector3d p = a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along);
+      for (int j = 0; j < n_off; ++j) {
+        const Eigen::Vector3d q = p + w * (-inward + j * kStep);
+        pts.push_back(q);
+        pts.push_back(q - w * kSide);
+        pts.push_back(q + w * kSide);
+      }
+    }
+    std::vector<cv::Point2d> img;
+    if (!project_all(pts, &img)) continue;
+    // at each offset, across-side gradient magnitude where the surface just inside looks like
+    // the face (a label's or a strip of tape's edge inside the face, or the far edge of a strip
+    // of another surface the face was grown onto, has something else on its inner side)
+    std::vector<std::vector<float>> across(static_cast<size_t>(n_off));
+    for (int k = 0; k < n_along; ++k) {
+      const cv::Point2d* row = &img[static_cast<size_t>(k * n_off * 3)];
+      for (int j = 0; j < n_off; ++j) {
+        const cv::Point2d& uv = row[3 * j];
+        const cv::Point2d d = row[3 * j + 2] - row[3 * j + 1];
+        const double dl = std::hypot(d.x, d.y);
+        const float vx = at(gx, uv), vy = at(gy, uv), in = at(smooth, row[3 * j + 1]);
+        if (dl <= 0 || std::isnan(vx) || std::isnan(vy) || std::isnan(in)) continue;
+        const bool face_inside = std::abs(in - face_grey) <= params.edge_face_grey;
+        across[static_cast<size_t>(j)].push_back(
+            face_inside ? std::abs(static_cast<float>((vx * d.x + vy * d.y) / dl)) : 0.0f);
+      }
+    }
+    std::vector<double> profile(static_cast<size_t>(n_off), 0.0);
+    double peak = 0.0;
+    for (int j = 0; j < n_off; ++j) {
+      auto& v = across[static_cast<size_t>(j)];
+      if (v.size() * 2 < static_cast<size_t>(n_along)) continue;
+      const size_t q = std::min(v.size() - 1, static_cast<size_t>((1.0 - params.edge_quantile) * (v.size() - 1)));
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(q), v.end());
+      profile[static_cast<size_t>(j)] = v[q];
+      peak = std::max(peak, profile[static_cast<size_t>(j)]);
+    }
+    if (peak < params.edge_min_contrast) continue;
+    // the local maximum of at least half the strongest nearest to where the cloud put the side
+    const int zero = static_cast<int>(std::lround(inward / kStep));
+    int best = -1;
+    for (int j = 1; j + 1 < n_off; ++j) {
+      const double v = profile[static_cast<size_t>(j)];
+      if (v < params.edge_min_contrast || v < 0.5 * peak || v < profile[static_cast<size_t>(j - 1)] ||
+          v < profile[static_cast<size_t>(j + 1)])
+        continue;
+      if (best < 0 || std::abs(j - zero) < std::abs(best - zero)) best = j;
+    }
+    if (best < 0) continue;
+    const double l = profile[static_cast<size_t>(best - 1)], m = profile[static_cast<size_t>(best)],
+                 r = profile[static_cast<size_t>(best + 1)];
+    const double den = l - 2 * m + r;
+    const double sub = den < 0 ? std::clamp(0.5 * (l - r) / den, -0.5, 0.5) : 0.0;
+    shift[static_cast<size_t>(s)] = -inward + (best + sub) * kStep;
+    ++moved;
+  }
+  // corner i lies on sides i-1 and i
+  std::array<Eigen::Vector3d, 4> moved_c;
+  for (int i = 0; i < 4; ++i)
+    moved_c[i] = c[i] + out_dir[(i + 3) % 4] * shift[(i + 3) % 4] + out_dir[i] * shift[i];
+  c = moved_c;
+  return moved;
+}
+
 DepthClustersPipeline::DepthClustersPipeline(DepthClustersParams params)
     : params_(std::move(params)) {
   if (params_.downscale != 1 && params_.downscale != 2 && params_.downscale != 4)
@@ -699,6 +861,7 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
     result.flags.push_back("overexposed: " + fmt(100 * saturated, 0) + "% saturated");
     return finish();
   }
+  const cv::Mat grey_full = grey_l;  // the sides are refined at full resolution
   if (rig->scale > 1) {
     cv::resize(grey_l, grey_l, rig->size, 0, 0, cv::INTER_AREA);
     cv::resize(grey_r, grey_r, rig->size, 0, 0, cv::INTER_AREA);
@@ -850,6 +1013,20 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   t = std::chrono::steady_clock::now();
   result.parcels = detect_faces(points, rect_l, table, nadir, params_);
   result.timings_ms["faces"] = ms_since(t);
+  t = std::chrono::steady_clock::now();
+  for (auto& det : result.parcels) {
+    std::array<Eigen::Vector3d, 4> corners = det.corners_W;
+    if (refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) == 0) continue;
+    try {
+      ParcelDetection refined = detection_from_corners(corners, nadir);
+      refined.size.z() = table.height(refined.X_WP.translation());
+      refined.score = det.score;
+      refined.fully_exposed = det.fully_exposed;
+      det = refined;
+    } catch (const std::invalid_argument&) {
+    }
+  }
+  result.timings_ms["sides"] = ms_since(t);
   const Eigen::Isometry3d X_CW = cam_l->X_WC.inverse();
   for (auto& det : result.parcels) {
     det.camera = pair->left;

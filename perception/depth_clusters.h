@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <array>
 #include <memory>
 #include <mutex>
 #include <opencv2/core.hpp>
@@ -75,6 +76,19 @@ struct DepthClustersParams {
   double max_plane_rms = 0.006;  // m, residual of the face's plane fit
   double max_face_tilt_deg = 50.0;  // face normal vs W z
 
+  // sides refined on the full-resolution left image: each side of a face's rectangle moves, in
+  // the face's plane, to the nearest straight intensity edge within its search band whose inner
+  // side looks like the face. The cloud's outline is 5-10 mm off either way: disparity spreads
+  // over depth steps, a face's edge band is regrown only where its points lie on its plane, and a
+  // face may grow onto a strip of a neighbour at its height.
+  double edge_search = 0.02;          // m outward of the cloud's side; 0 = no refinement
+  double edge_search_inward = 0.03;   // m inward
+  double edge_quantile = 0.5;     // of the samples along a side: the edge must run this far along it
+  double edge_min_contrast = 3.0; // grey levels per px at that quantile: a weaker edge, the side stays
+  double edge_face_grey = 20.0;   // grey levels: the image just inside an edge is within this of
+                                  // the face's own grey (the lower quartile over the face: its
+                                  // label and tape are lighter); a label's edge is not
+
   // light
   double min_mean_grey = 18.0;      // below: "underexposed" (empty result)
   double max_saturated = 0.40;      // fraction of pixels >= 250: "overexposed" (empty result)
@@ -99,6 +113,15 @@ struct TablePlane {
 // plane_min_fraction of them.
 TablePlane fit_table_plane(const cv::Mat& points_W, double table_z,
                            const DepthClustersParams& params);
+
+// Moves each side of a face's rectangle (corners in W, one plane) in that plane to the intensity
+// edge parallel to it nearest to where it is, between edge_search_inward inside and edge_search
+// outside, measured along the side's middle in `grey` (CV_8U, the camera's raw image; `model`
+// includes its distortion). An edge counts where it runs along edge_quantile of the side with
+// edge_min_contrast and the image just inside it has the face's grey (edge_face_grey). Sides
+// without one stay. Returns the number of sides moved.
+int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
+                 const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W);
 
 // The clustering and box-fit stage on its own: an organized cloud in W (CV_32FC3, NaN = none) and
 // the grey image it was measured in (CV_8U, same size, may be empty: no colour edges), the table

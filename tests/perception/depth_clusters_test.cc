@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <random>
 
 namespace twinpick::perception {
@@ -191,6 +192,103 @@ TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
   CHECK(hi.fully_exposed);
   CHECK_FALSE(lo.fully_exposed);
   CHECK(hi.size.x() == Approx(0.07 - 0.009).margin(0.006));
+}
+
+// a downward camera at kViewer, 1280x720, f = 868 px, image x along -y W, image y along -x W
+CameraModel down_camera(Eigen::Isometry3d* X_WC) {
+  CameraModel m;
+  m.size = cv::Size(1280, 720);
+  m.K = cv::Matx33d(868, 0, 639.5, 0, 868, 359.5, 0, 0, 1);
+  X_WC->setIdentity();
+  X_WC->linear() << 0, -1, 0, -1, 0, 0, 0, 0, -1;
+  X_WC->translation() = kViewer;
+  return m;
+}
+
+// what that camera sees of a top face at height `h` (grey 140, a faint texture) on a table
+// (grey 90): `paint(x, y)` may give another grey for a point of the face's plane (a label, a
+// strip of a neighbour at the face's height), or -1 for the default
+template <typename Paint>
+cv::Mat face_image(const Box& b, const Paint& paint) {
+  Eigen::Isometry3d X_WC;
+  const CameraModel m = down_camera(&X_WC);
+  cv::Mat img(m.size, CV_8UC1);
+  for (int v = 0; v < img.rows; ++v) {
+    for (int u = 0; u < img.cols; ++u) {
+      const Eigen::Vector3d dir = X_WC.linear() * Eigen::Vector3d((u - 639.5) / 868, (v - 359.5) / 868, 1);
+      const Eigen::Vector3d p = kViewer + dir * ((b.h - kViewer.z()) / dir.z());
+      const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
+      double g = 90;
+      if (std::abs(p.x() - b.x) < b.sx / 2 && std::abs(p.y() - b.y) < b.sy / 2) g = 140 + texture;
+      const double other = paint(p.x(), p.y());
+      if (other >= 0) g = other + texture;
+      img.at<uchar>(v, u) = cv::saturate_cast<uchar>(g);
+    }
+  }
+  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.7);  // the lens's blur
+  return img;
+}
+
+// the face's corners with each side (+x, +y, -x, -y of the box) moved outward by d[k] m
+std::array<Eigen::Vector3d, 4> face_corners(const Box& b, const std::array<double, 4>& d) {
+  const double x0 = b.x - b.sx / 2 - d[2], x1 = b.x + b.sx / 2 + d[0];
+  const double y0 = b.y - b.sy / 2 - d[3], y1 = b.y + b.sy / 2 + d[1];
+  return {Eigen::Vector3d(x0, y0, b.h), Eigen::Vector3d(x1, y0, b.h), Eigen::Vector3d(x1, y1, b.h),
+          Eigen::Vector3d(x0, y1, b.h)};
+}
+
+double worst_corner_error(const std::array<Eigen::Vector3d, 4>& a, const std::array<Eigen::Vector3d, 4>& b) {
+  double e = 0;
+  for (int i = 0; i < 4; ++i) e = std::max(e, (a[i] - b[i]).norm());
+  return e;
+}
+
+TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[depth_clusters]") {
+  const Box b{0.52, 0.03, 0.16, 0.11, 0.08};
+  Eigen::Isometry3d X_WC;
+  const CameraModel cam = down_camera(&X_WC);
+  const DepthClustersParams params;
+  const auto truth = face_corners(b, {0, 0, 0, 0});
+
+  SECTION("spread over the depth step, short of it, grown onto a neighbour at its height") {
+    // a lighter neighbour (a strip of tape on it) touches the face's +x side; the cloud's
+    // rectangle took 15 mm of it
+    const cv::Mat img = face_image(b, [&](double x, double y) {
+      return x > b.x + b.sx / 2 && x < b.x + b.sx / 2 + 0.04 && std::abs(y - b.y) < b.sy / 2 ? 185.0 : -1.0;
+    });
+    auto c = face_corners(b, {0.015, 0.008, -0.006, 0.004});
+    CHECK(refine_sides(img, cam, X_WC, params, &c) == 4);
+    CHECK(worst_corner_error(c, truth) < 0.001);
+  }
+  SECTION("a label's edge near a side is not the side") {
+    // a small face (90 x 70 mm) whose 50 mm label's edge runs 5 mm inside its +y side; the
+    // cloud put that side 9 mm inside it
+    const Box small{0.52, 0.03, 0.09, 0.07, 0.08};
+    const double edge = small.y + small.sy / 2;
+    const cv::Mat img = face_image(small, [&](double x, double y) {
+      return std::abs(x - small.x) < 0.025 && y > edge - 0.055 && y < edge - 0.005 ? 235.0 : -1.0;
+    });
+    auto c = face_corners(small, {0, -0.009, 0, 0});
+    refine_sides(img, cam, X_WC, params, &c);
+    CHECK(worst_corner_error(c, face_corners(small, {0, 0, 0, 0})) < 0.001);
+    // without the test of what lies inside an edge, the label's edge is the nearest
+    DepthClustersParams any = params;
+    any.edge_face_grey = 255;
+    c = face_corners(small, {0, -0.009, 0, 0});
+    refine_sides(img, cam, X_WC, any, &c);
+    CHECK(worst_corner_error(c, face_corners(small, {0, 0, 0, 0})) > 0.003);
+  }
+  SECTION("no edge, or refinement off: the sides stay") {
+    const cv::Mat flat(cam.size, CV_8UC1, cv::Scalar(120));
+    auto c = face_corners(b, {0.01, 0, 0, 0});
+    const auto before = c;
+    CHECK(refine_sides(flat, cam, X_WC, params, &c) == 0);
+    CHECK(worst_corner_error(c, before) == 0.0);
+    DepthClustersParams off = params;
+    off.edge_search = 0;
+    CHECK(refine_sides(face_image(b, [](double, double) { return -1.0; }), cam, X_WC, off, &c) == 0);
+    CHECK(worst_corner_error(c, before) == 0.0);
+  }
 }
 
 TEST_CASE("depth_clusters: an empty table and a thin rim give no faces", "[depth_clusters]") {
