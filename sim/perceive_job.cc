@@ -66,16 +66,17 @@ std::vector<cv::Point> outline(const RenderedView& v, const std::array<Eigen::Ve
 }
 
 // detections drawn on a camera's image where they truly are (projected with the true camera):
-// green matched, red false positive, magenta an expected parcel that was missed; labels in text
+// green matched (the true outline in thin yellow), red false positive, magenta an expected
+// parcel that was missed; labels in text
 cv::Mat overlay(const RenderedView& v, const PerceiveJobReport& r, const GroundTruth& truth) {
   cv::Mat img = v.bgr.clone();
   std::vector<bool> fp(r.result.parcels.size(), false);
   for (int i : r.score.false_positive_detections) fp[i] = true;
   for (const auto& ps : r.score.parcels) {
-    if (ps.expected && ps.detection < 0) {
-      const auto poly = outline(v, truth.parcels[ps.index].top_corners_W);
-      if (poly.size() == 4) cv::polylines(img, poly, true, cv::Scalar(255, 0, 255), 2, cv::LINE_AA);
-    }
+    const auto poly = outline(v, truth.parcels[ps.index].top_corners_W);
+    if (poly.size() != 4) continue;
+    if (ps.expected && ps.detection < 0) cv::polylines(img, poly, true, cv::Scalar(255, 0, 255), 2, cv::LINE_AA);
+    if (ps.detection >= 0) cv::polylines(img, poly, true, cv::Scalar(0, 230, 255), 1, cv::LINE_AA);
   }
   for (std::size_t i = 0; i < r.result.parcels.size(); ++i) {
     const auto& d = r.result.parcels[i];
@@ -96,7 +97,7 @@ cv::Mat overlay(const RenderedView& v, const PerceiveJobReport& r, const GroundT
     cv::putText(img, l.payload, poly[0] + cv::Point(0, -4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
                 cv::Scalar(255, 160, 0), 1, cv::LINE_AA);
   }
-  const std::string legend = r.pipeline + ": green found, red false, magenta missed";
+  const std::string legend = r.pipeline + ": green found (yellow: truth), red false, magenta missed";
   cv::putText(img, legend, {10, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
   return img;
 }
