@@ -89,6 +89,39 @@ bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eig
 
 }  // namespace
 
+std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
+                                         const std::vector<perception::LabelReading>& labels,
+                                         const perception::Frame& frame, double label_margin) {
+  const Vector3d n = face.grasp.normal_W.normalized();
+  const double max_tilt_cos = std::cos(25.0 * M_PI / 180.0);
+  std::optional<std::string> best;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (const auto& l : labels) {
+    Vector3d p;
+    if (l.X_WL) {
+      p = l.X_WL->translation();
+      if (std::abs(l.X_WL->linear().col(2).dot(n)) < max_tilt_cos) continue;
+    } else {
+      // back-project the centre onto the face plane
+      const cv::Matx33d& K = frame.model.K;
+      const Vector3d ray_C((l.center_px.x - K(0, 2)) / K(0, 0), (l.center_px.y - K(1, 2)) / K(1, 1), 1.0);
+      const Vector3d ray_W = frame.X_WC.linear() * ray_C;
+      const double den = ray_W.dot(n);
+      if (std::abs(den) < 1e-9) continue;
+      const double s = (face.grasp.p_WO - frame.X_WC.translation()).dot(n) / den;
+      if (s <= 0) continue;
+      p = frame.X_WC.translation() + s * ray_W;
+    }
+    if (!in_face(face, p, label_margin)) continue;
+    const double dist = (p - face.grasp.p_WO).norm();
+    if (dist < best_d) {
+      best_d = dist;
+      best = l.payload;
+    }
+  }
+  return best;
+}
+
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config) {
   std::vector<int> order;
   for (int i = 0; i < static_cast<int>(result.parcels.size()); ++i) {
@@ -917,35 +950,8 @@ struct Cell::Impl {
     input.frames.push_back(frame(config.label_camera, arm.read().q));
     perception::PerceptionResult r = qr.run(input);
     charge_perception(t_start, w0);
-    // the label on the target face: placed in W inside the face, or its centre's ray hits it
     const perception::Frame& f = input.frames.front();
-    std::optional<std::string> best;
-    double best_d = std::numeric_limits<double>::infinity();
-    const Vector3d n = d.grasp.normal_W.normalized();
-    for (const auto& l : r.labels) {
-      Vector3d p;
-      if (l.X_WL) {
-        p = l.X_WL->translation();
-      } else {
-        // back-project the centre onto the face plane
-        const cv::Matx33d& K = f.model.K;
-        const Vector3d ray_C((l.center_px.x - K(0, 2)) / K(0, 0), (l.center_px.y - K(1, 2)) / K(1, 1), 1.0);
-        const Vector3d ray_W = f.X_WC.linear() * ray_C;
-        const double den = ray_W.dot(n);
-        if (std::abs(den) < 1e-9) continue;
-        const double s = (d.grasp.p_WO - f.X_WC.translation()).dot(n) / den;
-        if (s <= 0) continue;
-        p = f.X_WC.translation() + s * ray_W;
-      }
-      // on the face (its outline is only as good as the pipeline's), or near its centre
-      const double reach = 0.6 * std::max(0.05, std::max(d.size.x(), d.size.y()));
-      if (!in_face(d, p, 0.02) && (p - d.grasp.p_WO).norm() > reach) continue;
-      const double dist = (p - d.grasp.p_WO).norm();
-      if (dist < best_d) {
-        best_d = dist;
-        best = l.payload;
-      }
-    }
+    const std::optional<std::string> best = label_on_face(d, r.labels, f);
     if (observer) observer->on_label(f, r, pick);
     event("read_label", t_start, pick, best ? *best : "no label read on the target (" +
                                                           std::to_string(r.labels.size()) + " seen)");

@@ -252,6 +252,16 @@ class Cell {
 // bands), then the larger face. Indices into result.parcels.
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config);
 
+// The label read on a detection's face from one frame: among `labels` read in `frame`, those
+// whose centre lies on the face (within label_margin m outside its outline, and within 20 mm of
+// its plane; a label the reader could not place in W is placed where its centre's ray meets the
+// face's plane), and whose normal, when placed, is within 25 deg of the face's; the one nearest
+// the face's centre. A label beside the face is a neighbour's, even when the face's own label is
+// not in view (it may face down): nothing then.
+std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
+                                         const std::vector<perception::LabelReading>& labels,
+                                         const perception::Frame& frame, double label_margin = 0.01);
+
 // The tool pose E at a detection's grasp point, origin at O: z along the approach (into the
 // face). Suction: x as close as possible to `x_hint_W` (projected onto the face). Jaw: y along
 // the line E-F the jaw closes on, x along the face's long side (the sign of x closer to the

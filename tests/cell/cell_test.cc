@@ -12,6 +12,7 @@
 
 #include "control/ideal_arm.h"
 #include "control/robot_description.h"
+#include "perception/camera.h"
 #include "tests/support/temp_dir.h"
 
 namespace twinpick::cell {
@@ -317,6 +318,46 @@ TEST_CASE("cell: the fallback pipeline picks what the pipeline cannot, and keeps
   bool kept = false;
   for (const auto& e : r.result.events) kept = kept || (e.kind == "perceive" && e.detail.find("kept scripted's") != std::string::npos);
   CHECK(kept);
+}
+
+TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's", "[cell]") {
+  // a 16 x 10 cm face at (0.6, 0.1), its top 12 cm up, seen by the top camera
+  const perception::ParcelDetection target = face(0.6, 0.1, 0.12);
+  perception::Frame frame;
+  frame.camera = "top";
+  frame.model = top_camera().cameras[0].model;
+  frame.X_WC = top_camera().cameras[0].X_WC;
+  const auto placed = [](const std::string& payload, const Vector3d& p_W, double tilt_rad = 0.0) {
+    perception::LabelReading l;
+    l.payload = payload;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = Eigen::AngleAxisd(tilt_rad, Vector3d::UnitX()).toRotationMatrix();
+    X.translation() = p_W;
+    l.X_WL = X;
+    return l;
+  };
+  SECTION("on the face, placed in W or not") {
+    CHECK(label_on_face(target, {placed("A", Vector3d(0.64, 0.1, 0.121))}, frame) == "A");
+    perception::LabelReading unplaced;
+    unplaced.payload = "B";
+    cv::Point2d uv;
+    REQUIRE(perception::project(frame.model, frame.X_WC, Vector3d(0.57, 0.11, 0.12), &uv));
+    unplaced.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    CHECK(label_on_face(target, {unplaced}, frame) == "B");
+    // two on it (a misread face holding two parcels' labels): the one nearer its centre
+    CHECK(label_on_face(target, {placed("far", Vector3d(0.67, 0.1, 0.12)), placed("near", Vector3d(0.61, 0.1, 0.12))},
+                        frame) == "near");
+  }
+  SECTION("beside the face, below it, or tilted off its plane: not its label") {
+    // 3 cm past its +y side, within 10 cm of its centre (a neighbour whose label shows while
+    // the target's own faces down)
+    CHECK_FALSE(label_on_face(target, {placed("beside", Vector3d(0.6, 0.18, 0.12))}, frame));
+    // inside its outline but 4 cm below it
+    CHECK_FALSE(label_on_face(target, {placed("below", Vector3d(0.6, 0.1, 0.08))}, frame));
+    // on it but on a side face
+    CHECK_FALSE(label_on_face(target, {placed("side", Vector3d(0.6, 0.1, 0.12), 1.2)}, frame));
+    CHECK_FALSE(label_on_face(target, {}, frame));
+  }
 }
 
 TEST_CASE("cell: pick order and the detections it refuses", "[cell]") {
