@@ -228,8 +228,10 @@ class Evaluator : public cell::CellObserver {
 
   void on_label(const perception::Frame& f, const perception::PerceptionResult& r, int pick) override {
     ++labels_;
-    // the first label view of the episode (one is enough to show what the wrist camera sees)
-    if (!scenario_.episode.keyframes || labels_ != 1) return;
+    // the first label view of the episode (one is enough to show what the wrist camera sees),
+    // and the first few that read no label at all (what went wrong there)
+    if (!scenario_.episode.keyframes) return;
+    if (labels_ != 1 && !(r.labels.empty() && unread_views_++ < kUnreadViews)) return;
     cv::Mat img = f.bgr.clone();
     for (const auto& l : r.labels) {
       std::vector<cv::Point> poly;
@@ -302,6 +304,8 @@ class Evaluator : public cell::CellObserver {
   std::vector<Keyframe> keyframes_;
   int calls_ = 0;
   int labels_ = 0;
+  static constexpr int kUnreadViews = 4;
+  int unread_views_ = 0;
   int released_ = 0, total_ = 0;
   SimClock* clock_ = nullptr;
 };
