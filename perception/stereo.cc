@@ -48,6 +48,8 @@ RectifiedStereo make_rectified_stereo(const CalibratedCamera& left, const Calibr
                               CV_32FC1, rig.map_lx, rig.map_ly);
   cv::initUndistortRectifyMap(cv::Mat(right.model.K), right.model.dist, rig.R2, rig.P2, rig.size,
                               CV_32FC1, rig.map_rx, rig.map_ry);
+  cv::convertMaps(rig.map_lx, rig.map_ly, rig.fixed_l1, rig.fixed_l2, CV_16SC2);
+  cv::convertMaps(rig.map_rx, rig.map_ry, rig.fixed_r1, rig.fixed_r2, CV_16SC2);
   rig.f = rig.P1.at<double>(0, 0);
   rig.cx = rig.P1.at<double>(0, 2);
   rig.cy = rig.P1.at<double>(1, 2);
@@ -94,8 +96,11 @@ std::shared_ptr<const RectifiedStereo> RectifiedStereoCache::get(const Calibrate
 
 void rectify_images(const RectifiedStereo& rig, const cv::Mat& left, const cv::Mat& right,
                     cv::Mat* left_rect, cv::Mat* right_rect) {
-  cv::remap(left, *left_rect, rig.map_lx, rig.map_ly, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-  cv::remap(right, *right_rect, rig.map_rx, rig.map_ry, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  const bool fixed = !rig.fixed_l1.empty() && !rig.fixed_r1.empty();
+  cv::remap(left, *left_rect, fixed ? rig.fixed_l1 : rig.map_lx, fixed ? rig.fixed_l2 : rig.map_ly,
+            cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::remap(right, *right_rect, fixed ? rig.fixed_r1 : rig.map_rx,
+            fixed ? rig.fixed_r2 : rig.map_ry, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
 }
 
 cv::Point2d rectify_point(const RectifiedStereo& rig, bool left_camera, const cv::Point2d& raw_px) {

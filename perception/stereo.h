@@ -21,6 +21,10 @@ struct RectifiedStereo {
   cv::Mat R1, R2, P1, P2, Q;    // as cv::stereoRectify returns them (CV_64F)
   cv::Mat map_lx, map_ly;       // CV_32F remap tables, left
   cv::Mat map_rx, map_ry;       // CV_32F remap tables, right
+  // the same tables in remap's fixed-point form (cv::convertMaps: CV_16SC2 pixel, CV_16UC1
+  // sub-pixel index), which cv::remap would otherwise derive from the float ones on every call;
+  // empty where a rig was put together by hand
+  cv::Mat fixed_l1, fixed_l2, fixed_r1, fixed_r2;
   CameraModel model_left, model_right;  // the raw cameras' intrinsics
   double f = 0.0;               // px, rectified focal length
   double cx = 0.0, cy = 0.0;    // px, rectified principal point (same in both images)
@@ -53,7 +57,8 @@ class RectifiedStereoCache {
   mutable std::shared_ptr<const RectifiedStereo> rig_;
 };
 
-// Remaps raw images (any type) into the rectified geometry (bilinear).
+// Remaps raw images (any type) into the rectified geometry (bilinear), with the fixed-point tables
+// where the rig has them (the same pixels as the float tables give).
 void rectify_images(const RectifiedStereo& rig, const cv::Mat& left, const cv::Mat& right,
                     cv::Mat* left_rect, cv::Mat* right_rect);
 
