@@ -129,19 +129,26 @@ void paint_labels(cv::Mat* bgr) {
   cv::Mat lo = cv::min(cv::min(ch[0], ch[1]), ch[2]);
   cv::Mat hi = cv::max(cv::max(ch[0], ch[1]), ch[2]);
   cv::Mat white = (lo > 175) & ((hi - lo) < 45);
+  const cv::Rect white_box = cv::boundingRect(white);
+  if (white_box.empty()) return;
+  // the closing (radius 4 + 4) and the rings below (box + 8) stay within 16 px of the white
+  // pixels: work in that window only, the rest of the image has no blobs
+  const cv::Rect image_rect(0, 0, bgr->cols, bgr->rows);
+  const cv::Rect window = (white_box + cv::Point(-16, -16) + cv::Size(32, 32)) & image_rect;
   cv::Mat blobs;
-  cv::morphologyEx(white, blobs, cv::MORPH_CLOSE,
+  cv::morphologyEx(white(window), blobs, cv::MORPH_CLOSE,
                    cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9}));
-  cv::Mat labels, stats, centroids;
+  cv::Mat labels, stats, centroids;  // in window coordinates
   const int n = cv::connectedComponentsWithStats(blobs, labels, stats, centroids, 8, CV_32S);
   const double max_area = 0.02 * bgr->total();
   for (int i = 1; i < n; ++i) {
     const int area = stats.at<int>(i, cv::CC_STAT_AREA);
     if (area < 150 || area > max_area) continue;
-    const cv::Rect box(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
+    const cv::Rect box(window.x + stats.at<int>(i, cv::CC_STAT_LEFT),
+                       window.y + stats.at<int>(i, cv::CC_STAT_TOP),
                        stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
-    const cv::Rect roi = (box + cv::Point(-8, -8) + cv::Size(16, 16)) & cv::Rect(0, 0, bgr->cols, bgr->rows);
-    cv::Mat blob = labels(roi) == i;
+    const cv::Rect roi = (box + cv::Point(-8, -8) + cv::Size(16, 16)) & image_rect;
+    cv::Mat blob = labels(roi - window.tl()) == i;
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(blob.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
     if (contours.empty()) continue;
