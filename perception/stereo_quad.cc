@@ -174,9 +174,90 @@ void paint_labels(cv::Mat* bgr) {
   }
 }
 
+// gradient magnitude, the largest over the colour channels of |(Sobel x, Sobel y)| (3x3,
+// border reflected as cv::Sobel does), computed in tiles when the sub-pixel refinement first
+// reads them: only pixels along the sides of a few quads are needed. The integer Sobel sums and
+// their squares are exact in float, so each value equals cv::magnitude of cv::Sobel's CV_32F
+// images of the whole channel.
+class GradientTiles {
+ public:
+  explicit GradientTiles(const std::vector<cv::Mat>& channels)
+      : channels_(channels),
+        grad_(channels.front().size(), CV_32F),
+        tiles_x_((grad_.cols + kTile - 1) / kTile),
+        tiles_y_((grad_.rows + kTile - 1) / kTile),
+        done_(static_cast<std::size_t>(tiles_x_) * tiles_y_, 0) {}
+
+  // makes the pixels of `rect` (clipped to the image) valid in image()
+  void require(const cv::Rect& rect) {
+    const cv::Rect r = rect & cv::Rect(0, 0, grad_.cols, grad_.rows);
+    if (r.empty()) return;
+    for (int ty = r.y / kTile; ty <= (r.br().y - 1) / kTile; ++ty) {
+      for (int tx = r.x / kTile; tx <= (r.br().x - 1) / kTile; ++tx) {
+        unsigned char& done = done_[static_cast<std::size_t>(ty) * tiles_x_ + tx];
+        if (done) continue;
+        compute(cv::Rect(tx * kTile, ty * kTile, kTile, kTile) &
+                cv::Rect(0, 0, grad_.cols, grad_.rows));
+        done = 1;
+      }
+    }
+  }
+  const cv::Mat& image() const { return grad_; }  // CV_32F, valid where required
+
+ private:
+  static constexpr int kTile = 16;  // px
+
+  // cv::BORDER_REFLECT_101
+  static int reflect(int i, int n) {
+    if (n == 1) return 0;
+    return i < 0 ? -i : (i >= n ? 2 * n - 2 - i : i);
+  }
+
+  // the largest squared gradient over the channels (sqrt is monotonic: its root is the largest
+  // magnitude), columns [x0, x1) of row y, into sq
+  void squares(int y, int x0, int x1, int* sq) const {
+    const int w = grad_.cols, h = grad_.rows;
+    const int ya = reflect(y - 1, h), yb = reflect(y + 1, h);
+    std::fill(sq, sq + (x1 - x0), 0);
+    for (const cv::Mat& ch : channels_) {
+      const unsigned char* r0 = ch.ptr<unsigned char>(ya);
+      const unsigned char* r1 = ch.ptr<unsigned char>(y);
+      const unsigned char* r2 = ch.ptr<unsigned char>(yb);
+      const auto one = [&](int x, int xa, int xb) {
+        const int gx = (r0[xb] + 2 * r1[xb] + r2[xb]) - (r0[xa] + 2 * r1[xa] + r2[xa]);
+        const int gy = (r2[xa] + 2 * r2[x] + r2[xb]) - (r0[xa] + 2 * r0[x] + r0[xb]);
+        return gx * gx + gy * gy;
+      };
+      // the image's first and last columns reflect; the rest reads both neighbours directly
+      const int inner0 = std::max(x0, 1), inner1 = std::min(x1, w - 1);
+      for (int x = x0; x < std::min(x1, inner0); ++x)
+        sq[x - x0] = std::max(sq[x - x0], one(x, reflect(x - 1, w), reflect(x + 1, w)));
+      for (int x = inner0; x < inner1; ++x) sq[x - x0] = std::max(sq[x - x0], one(x, x - 1, x + 1));
+      for (int x = std::max(inner1, x0); x < x1; ++x)
+        sq[x - x0] = std::max(sq[x - x0], one(x, reflect(x - 1, w), reflect(x + 1, w)));
+    }
+  }
+
+  void compute(const cv::Rect& tile) {
+    int sq[kTile];
+    for (int y = tile.y; y < tile.br().y; ++y) {
+      squares(y, tile.x, tile.br().x, sq);
+      float* out = grad_.ptr<float>(y);
+      for (int x = tile.x; x < tile.br().x; ++x)
+        out[x] = std::sqrt(static_cast<float>(sq[x - tile.x]));
+    }
+  }
+
+  const std::vector<cv::Mat>& channels_;
+  cv::Mat grad_;
+  int tiles_x_, tiles_y_;
+  std::vector<unsigned char> done_;  // tiles_y_ x tiles_x_
+};
+
 // sub-pixel vertices: along each side, the gradient-magnitude maximum across the side (parabola
 // through the peak), a robust line through those points, adjacent lines intersected
-bool refine_quad(const cv::Mat& grad, std::array<cv::Point2d, 4>* quad) {
+bool refine_quad(GradientTiles* tiles, std::array<cv::Point2d, 4>* quad) {
+  const cv::Mat& grad = tiles->image();
   std::array<cv::Vec4f, 4> lines;
   for (int s = 0; s < 4; ++s) {
     const cv::Point2d a = (*quad)[s], b = (*quad)[(s + 1) % 4];
@@ -190,6 +271,15 @@ bool refine_quad(const cv::Mat& grad, std::array<cv::Point2d, 4>* quad) {
       const double u = 0.12 + 0.76 * i / samples;  // keep clear of the corners
       const cv::Point2d p = a + d * u;
       constexpr int kHalf = 10;  // search +-5 px across the side in half-pixel steps
+      {
+        // the samples' pixels, and the pixel right of and below each
+        const cv::Point2d e = n * (kHalf * 0.5);
+        const int x0 = static_cast<int>(std::floor(std::min(p.x - e.x, p.x + e.x)));
+        const int y0 = static_cast<int>(std::floor(std::min(p.y - e.y, p.y + e.y)));
+        const int x1 = static_cast<int>(std::floor(std::max(p.x - e.x, p.x + e.x))) + 2;
+        const int y1 = static_cast<int>(std::floor(std::max(p.y - e.y, p.y + e.y))) + 2;
+        tiles->require(cv::Rect(x0 - 1, y0 - 1, x1 - x0 + 2, y1 - y0 + 2));
+      }
       float v[2 * kHalf + 1];
       float v_max = 0.0f;
       for (int k = -kHalf; k <= kHalf; ++k) {
@@ -252,16 +342,13 @@ std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& 
   std::vector<cv::Mat> channels;
   cv::split(smooth, channels);
   const cv::Mat& gray = channels[0];
-  cv::Mat edges, grad;
+  cv::Mat edges;
   for (const cv::Mat& ch : channels) {
-    cv::Mat e, gx, gy, g;
+    cv::Mat e;
     cv::Canny(ch, e, p.canny_low, p.canny_high, 3, true);
     edges = edges.empty() ? e : (edges | e);
-    cv::Sobel(ch, gx, CV_32F, 1, 0);
-    cv::Sobel(ch, gy, CV_32F, 0, 1);
-    cv::magnitude(gx, gy, g);
-    grad = grad.empty() ? g : cv::max(grad, g);
   }
+  GradientTiles grad(channels);
   // Harris on the luminance and on the blue channel (where cardboard and the grey table differ)
   std::vector<cv::Point2f> corners;
   {
@@ -326,7 +413,7 @@ std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& 
     // the region lies inside the dilated edges; its vertices are inset by ~1.5 px. Refine onto
     // the gradient maxima, or (paper mode) push each vertex out by the dilation.
     if (p.subpixel) {
-      if (!refine_quad(grad, &q.corners)) continue;
+      if (!refine_quad(&grad, &q.corners)) continue;
     } else {
       const cv::Point2d c = centroid(q.corners);
       for (auto& v : q.corners) {
