@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "perception/grasp.h"
+#include "perception/regions.h"
 #include "perception/stereo.h"
 
 namespace twinpick::perception {
@@ -366,22 +367,20 @@ std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& 
   }
   // close one-pixel gaps; the regions the edges enclose are the candidate faces
   cv::dilate(edges, edges, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-  cv::Mat free = edges == 0;
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(free, labels, stats, centroids, 4, CV_32S);
+  // (4-neighbour regions, labelled as runs of pixels: most of the image is free space)
+  const RunRegions regions(edges == 0);
 
   const double max_area = p.max_area_fraction * gray.total();
   std::vector<ImageQuad> quads;
-  for (int i = 1; i < n; ++i) {
-    const int area = stats.at<int>(i, cv::CC_STAT_AREA);
+  for (int i = 1; i < regions.count(); ++i) {
+    const int area = regions.area(i);
     if (area < p.min_area_px || area > max_area) continue;
-    const cv::Rect box(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
-                       stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+    const cv::Rect& box = regions.box(i);
     // touching the image border: not a closed face
     if (box.x <= 1 || box.y <= 1 || box.br().x >= gray.cols - 1 || box.br().y >= gray.rows - 1)
       continue;
     const cv::Rect roi = box + cv::Point(-1, -1) + cv::Size(2, 2);
-    cv::Mat mask = labels(roi) == i;
+    cv::Mat mask = regions.mask(i, roi);
     // 8-neighbour border following of the region: its chain-code contour
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl());
