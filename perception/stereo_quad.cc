@@ -337,9 +337,15 @@ std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& 
   CV_Assert(image.type() == CV_8UC1 || image.type() == CV_8UC3);
   // brown cardboard and a grey table have nearly the same grey level: the operators run on every
   // colour channel, and their answers are combined (edges OR-ed, responses and gradients max-ed)
-  cv::Mat smooth = image.clone();
-  if (p.paint_labels && smooth.channels() == 3) paint_labels(&smooth);
-  cv::GaussianBlur(smooth, smooth, cv::Size(0, 0), p.blur_sigma);
+  // (blurred into a new image: in place, GaussianBlur would copy its input first)
+  cv::Mat smooth;
+  if (p.paint_labels && image.channels() == 3) {
+    cv::Mat painted = image.clone();
+    paint_labels(&painted);
+    cv::GaussianBlur(painted, smooth, cv::Size(0, 0), p.blur_sigma);
+  } else {
+    cv::GaussianBlur(image, smooth, cv::Size(0, 0), p.blur_sigma);
+  }
   std::vector<cv::Mat> channels;
   cv::split(smooth, channels);
   const cv::Mat& gray = channels[0];
