@@ -36,15 +36,17 @@ function(twinpick_test_folder folder)
     target_link_libraries(${exe} PRIVATE ${CMAKE_DL_LIBS})
     target_link_options(${exe} PRIVATE -Wl,--export-dynamic-symbol=dlopen)
   endif()
-  catch_discover_tests(${exe} TEST_SPEC "~[slow]~[scenario]~[hil]"
+  # (--warn NoTests: a ctest test whose name matches no test case fails instead of passing
+  # with nothing run)
+  catch_discover_tests(${exe} TEST_SPEC "~[slow]~[scenario]~[hil]" EXTRA_ARGS --warn NoTests
                        PROPERTIES LABELS unit ${twinpick_test_properties})
-  catch_discover_tests(${exe} TEST_SPEC "[slow]"
+  catch_discover_tests(${exe} TEST_SPEC "[slow]" EXTRA_ARGS --warn NoTests
                        PROPERTIES LABELS slow ${twinpick_test_properties})
-  catch_discover_tests(${exe} TEST_SPEC "[scenario]"
+  catch_discover_tests(${exe} TEST_SPEC "[scenario]" EXTRA_ARGS --warn NoTests
                        PROPERTIES LABELS scenario ${twinpick_test_properties})
   # (alone: the twin's physics follows wall time, and a starved emulator lags its servos'
   # goals until the driver's following-error check faults)
-  catch_discover_tests(${exe} TEST_SPEC "[hil]"
+  catch_discover_tests(${exe} TEST_SPEC "[hil]" EXTRA_ARGS --warn NoTests
                        PROPERTIES LABELS hil RUN_SERIAL TRUE ${twinpick_test_properties})
 endfunction()
 

@@ -375,7 +375,7 @@ TEST_CASE("cell: pick order and the detections it refuses", "[cell]") {
   CHECK(order == std::vector<int>{1, 2, 0, 3});
 }
 
-TEST_CASE("cell: the tool pose follows the face normal; the jaw closes across the face", "[cell]") {
+TEST_CASE("cell: the tool pose follows the face normal, and the jaw closes across the face", "[cell]") {
   perception::ParcelDetection d = face(0.5, 0.0, 0.05);
   const Vector3d n = Vector3d(0.2, 0.0, 1.0).normalized();
   d.grasp.normal_W = n;

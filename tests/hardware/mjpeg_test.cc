@@ -317,7 +317,7 @@ TEST_CASE("mjpeg: clients that vanish do not stop the server", "[mjpeg]") {
   ::close(silent);
 }
 
-TEST_CASE("mjpeg: a server destroyed under its clients; the client reconnects", "[mjpeg]") {
+TEST_CASE("mjpeg: a server destroyed under its clients, and the client reconnects", "[mjpeg]") {
   auto server = std::make_unique<MjpegServer>();
   server->add_stream("top");
   const int port = server->port();

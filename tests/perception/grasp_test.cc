@@ -57,7 +57,7 @@ TEST_CASE("detection_from_corners rejects a degenerate face", "[grasp]") {
   CHECK_THROWS_AS(detection_from_corners(f, Eigen::Vector3d(0, 0, 1)), std::invalid_argument);
 }
 
-TEST_CASE("fold_yaw folds into (-pi/2, pi/2]", "[grasp]") {
+TEST_CASE("fold_yaw folds a yaw into the half-open range from -pi/2 (out) to pi/2 (in)", "[grasp]") {
   CHECK(fold_yaw(kPi) == Approx(0.0).margin(1e-12));
   CHECK(fold_yaw(kPi / 2) == Approx(kPi / 2));
   CHECK(fold_yaw(-kPi / 2) == Approx(kPi / 2));

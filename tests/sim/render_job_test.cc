@@ -34,7 +34,7 @@ std::map<std::string, std::string> tree(const fs::path& root) {
   return files;
 }
 
-TEST_CASE("two renders of one scenario are byte-identical; another seed differs", "[render_job]") {
+TEST_CASE("two renders of one scenario are byte-identical, and another seed differs", "[render_job]") {
   testing::TempDir dir("render_det");
   Scenario s = small_scenario(6, 21);
   s.cameras[0].noise_sigma = 2.0;  // noise is seeded too

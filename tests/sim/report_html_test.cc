@@ -375,7 +375,7 @@ TEST_CASE("the page has an svg per plot, tooltips with parcel ids and is well-fo
   CHECK(html.find("driver_fault") != std::string::npos);
 }
 
-TEST_CASE("an empty report renders with no-data notes; a bare object does not throw",
+TEST_CASE("an empty report renders with no-data notes, and a bare object does not throw",
           "[report_html]") {
   const std::string html = render_report_html(empty_report().dump(), "/nonexistent");
   CHECK(count(html, "no data: ") == 3);
@@ -406,7 +406,7 @@ TEST_CASE("a keyframe path outside the report directory is not read", "[report_h
   CHECK(html.find("href=\"javascript") == std::string::npos);
 }
 
-TEST_CASE("same report, same bytes; write_report_html writes report.html next to it",
+TEST_CASE("same report, same bytes, and write_report_html writes report.html next to it",
           "[report_html]") {
   testing::TempDir dir("report_html_write");
   write_synthetic(dir.path());

@@ -155,7 +155,7 @@ TEST_CASE("an empty file is the default scenario", "[scenario_file]") {
 
 // ---- loading -------------------------------------------------------------------------------
 
-TEST_CASE("missing keys keep defaults; lists replace the default list", "[scenario_file]") {
+TEST_CASE("missing keys keep defaults, and lists replace the default list", "[scenario_file]") {
   SECTION("a scalar") {
     const Scenario s = parse_scenario("parcels:\n  count: 3\n", "t.yaml");
     Scenario expected = default_scenario();

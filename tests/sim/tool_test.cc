@@ -124,7 +124,7 @@ TEST_CASE("suction holds a 2 kg parcel within 2 mm through 5 s of motion", "[too
   CHECK(h.drift <= 0.002);
 }
 
-TEST_CASE("without vacuum the parcel stays behind; too heavy a parcel breaks the seal", "[tool]") {
+TEST_CASE("without vacuum the parcel stays behind, and too heavy a parcel breaks the seal", "[tool]") {
   Scenario s = small_scenario(0);
   s.robot.home = kCupDown;
   auto lift = [](double t, std::vector<double>& q) { q = lift_offsets(smoothstep(t)); };
