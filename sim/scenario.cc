@@ -669,9 +669,9 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("max_face_tilt_deg", p.max_face_tilt_deg, closed(0.0, 90.0));
   v.field("edge_search", p.edge_search, closed(0.0, 0.1));
   v.field("edge_search_inward", p.edge_search_inward, closed(0.0, 0.1));
-  v.field("edge_face_grey", p.edge_face_grey, closed(0.0, 255.0));
   v.field("edge_quantile", p.edge_quantile, closed(0.0, 1.0));
   v.field("edge_min_contrast", p.edge_min_contrast, closed(0.0, 255.0));
+  v.field("edge_face_grey", p.edge_face_grey, closed(0.0, 255.0));
   v.field("min_mean_grey", p.min_mean_grey, closed(0.0, 255.0));
   v.field("max_saturated", p.max_saturated, closed(0.0, 1.0));
   v.field("min_valid_fraction", p.min_valid_fraction, closed(0.0, 1.0));

@@ -263,6 +263,11 @@ perception:
     merge_gap: 0.06
     max_plane_rms: 0.006
     max_face_tilt_deg: 50
+    edge_search: 0.02
+    edge_search_inward: 0.03
+    edge_quantile: 0.5
+    edge_min_contrast: 3
+    edge_face_grey: 20
     min_mean_grey: 18
     max_saturated: 0.4
     min_valid_fraction: 0.2
