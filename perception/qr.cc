@@ -155,6 +155,88 @@ constexpr int kPaperGrey = 190;
 constexpr double kRefineFrom = 0.6;
 
 // Candidate label regions in full-resolution pixels, largest first.
+// Symbols located by their three finder patterns: in a locally binarized image, a dark square
+// ring around a dark square (a contour, its hole, the hole's island: areas about 49 : 25 : 9
+// modules), three of a similar size at the corners of a right isosceles triangle. Found where
+// the symbol's surroundings defeat the contrast blobs: a shadow edge across the label, a label
+// in shadow on a textured face, a neighbour's edge touching the paper.
+std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrParams& p) {
+  std::vector<cv::RotatedRect> out;
+  cv::Mat bin;
+  // dark against a local mean over about a finder pattern's width
+  cv::adaptiveThreshold(gray, bin, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, 31, 12);
+  std::vector<std::vector<cv::Point>> contours;
+  std::vector<cv::Vec4i> tree;  // next, previous, first child, parent
+  cv::findContours(bin, contours, tree, cv::RETR_TREE, cv::CHAIN_APPROX_SIMPLE);
+  struct Finder {
+    cv::Point2f c;
+    double side;  // px, the outer ring's edge (7 modules)
+  };
+  std::vector<Finder> finders;
+  const double min_side = 7.0 * p.min_module_px;
+  const auto squareish = [](const std::vector<cv::Point>& c, double* area) {
+    *area = cv::contourArea(c);
+    const cv::RotatedRect r = cv::minAreaRect(c);
+    const double w = r.size.width, h = r.size.height;
+    return w > 0 && h > 0 && std::max(w, h) < 1.6 * std::min(w, h) && *area > 0.75 * w * h;
+  };
+  for (std::size_t i = 0; i < contours.size(); ++i) {
+    const int hole = tree[i][2];
+    if (hole < 0) continue;
+    double a_outer = 0.0, a_hole = 0.0, a_core = 0.0;
+    if (contours[i].size() < 4 || !squareish(contours[i], &a_outer)) continue;
+    if (a_outer < min_side * min_side) continue;
+    // the hole's island: its first child contour (the centre square)
+    const int core = tree[static_cast<std::size_t>(hole)][2];
+    if (core < 0 || !squareish(contours[static_cast<std::size_t>(hole)], &a_hole) ||
+        !squareish(contours[static_cast<std::size_t>(core)], &a_core))
+      continue;
+    const double r_hole = a_hole / a_outer, r_core = a_core / a_outer;
+    if (r_hole < 0.3 || r_hole > 0.75 || r_core < 0.08 || r_core > 0.35) continue;
+    const cv::Moments m = cv::moments(contours[static_cast<std::size_t>(core)]);
+    if (m.m00 <= 0) continue;
+    finders.push_back({cv::Point2f(static_cast<float>(m.m10 / m.m00), static_cast<float>(m.m01 / m.m00)),
+                       std::sqrt(a_outer)});
+  }
+  if (finders.size() < 3 || finders.size() > 60) return out;
+  // triples: the corner finder A with B and C about equally far (the symbol seen up to ~50 deg
+  // off axis), at 14 modules apart or more, nearly perpendicular
+  for (std::size_t a = 0; a < finders.size(); ++a) {
+    for (std::size_t b = 0; b < finders.size(); ++b) {
+      for (std::size_t c = b + 1; c < finders.size(); ++c) {
+        if (a == b || a == c) continue;
+        const Finder &fa = finders[a], &fb = finders[b], &fc = finders[c];
+        const double s_lo = std::min({fa.side, fb.side, fc.side}), s_hi = std::max({fa.side, fb.side, fc.side});
+        if (s_hi > 1.6 * s_lo) continue;
+        const cv::Point2f ab = fb.c - fa.c, ac = fc.c - fa.c;
+        const double lab = std::hypot(ab.x, ab.y), lac = std::hypot(ac.x, ac.y);
+        const double s = (fa.side + fb.side + fc.side) / 3.0;
+        if (std::min(lab, lac) < 1.8 * s || std::max(lab, lac) > 1.8 * std::min(lab, lac)) continue;
+        if (std::max(lab, lac) > 25.0 * s) continue;
+        const double cosang = (ab.x * ac.x + ab.y * ac.y) / (lab * lac);
+        if (std::abs(cosang) > 0.5) continue;
+        // the symbol: the parallelogram on A, B, C, grown by half a finder each way
+        const cv::Point2f d = fb.c + fc.c - fa.c;
+        std::vector<cv::Point2f> pts;
+        for (const cv::Point2f& q : {fa.c, fb.c, fc.c, d}) {
+          const cv::Point2f centre = (fa.c + fb.c + fc.c + d) * 0.25f;
+          cv::Point2f v = q - centre;
+          const double lv = std::hypot(v.x, v.y);
+          if (lv > 0) v *= static_cast<float>((lv + 0.75 * s) / lv);
+          pts.push_back(centre + v);
+        }
+        out.push_back(cv::minAreaRect(pts));
+      }
+    }
+  }
+  // (clutter can pair stray squares, and squares of two labels: the tightest few triples)
+  std::sort(out.begin(), out.end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
+    return a.size.area() < b.size.area();
+  });
+  if (out.size() > 8) out.resize(8);
+  return out;
+}
+
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
   std::vector<cv::RotatedRect> out;
   const double min_side = 21.0 * p.min_module_px * 0.8;
@@ -194,21 +276,33 @@ std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams
       out.push_back(r);
     }
   }
-  std::sort(out.begin(), out.end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
-    return a.size.area() > b.size.area();
-  });
+  const auto by_area = [](std::vector<cv::RotatedRect>* v) {
+    std::sort(v->begin(), v->end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
+      return a.size.area() > b.size.area();
+    });
+  };
   // drop near-duplicates (same centre, similar size) found at several scales
   std::vector<cv::RotatedRect> unique;
-  for (const auto& r : out) {
-    bool dup = false;
-    for (const auto& u : unique) {
-      const double d = std::hypot(r.center.x - u.center.x, r.center.y - u.center.y);
-      if (d < 0.25 * std::min(u.size.width, u.size.height) && r.size.area() > 0.5 * u.size.area()) {
-        dup = true;
-        break;
+  const auto add_unique = [&unique](const std::vector<cv::RotatedRect>& v) {
+    for (const auto& r : v) {
+      bool dup = false;
+      for (const auto& u : unique) {
+        const double d = std::hypot(r.center.x - u.center.x, r.center.y - u.center.y);
+        if (d < 0.25 * std::min(u.size.width, u.size.height) && r.size.area() > 0.5 * u.size.area()) {
+          dup = true;
+          break;
+        }
       }
+      if (!dup) unique.push_back(r);
     }
-    if (!dup) unique.push_back(r);
+  };
+  by_area(&out);
+  add_unique(out);
+  // symbols located by their finder patterns come after: they stand for labels the blobs missed
+  if (p.finder_patterns) {
+    std::vector<cv::RotatedRect> found = finder_candidates(gray, p);
+    by_area(&found);
+    add_unique(found);
   }
   return unique;
 }

@@ -30,6 +30,9 @@ struct QrParams {
   // candidates per frame (largest first, modules under 6 px) that do not read at their own
   // scale and are tried again at 1.5x, 2x and 3x; 0 = none (faster where no small label is)
   int scale_ladder = 4;
+  // also locate symbols by their three finder patterns (where the contrast blobs merge with a
+  // shadow's edge or a neighbour's and no candidate stands for the label)
+  bool finder_patterns = true;
   double min_structure = 0.8;    // fraction of finder/timing samples that must agree
   double max_reprojection_px = 3.0;  // pose rejected (reading kept) above this
 };

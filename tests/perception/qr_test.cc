@@ -168,6 +168,48 @@ TEST_CASE("qr: a label that nearly fills a small, textured face is read", "[qr]"
   CHECK(labels[0].payload == "BIN:2;ID:P0011");
 }
 
+TEST_CASE("qr: a label in the arm's shadow, its edge across the paper, is read", "[qr]") {
+  // the wrist camera's view of a 5 cm label, 5 px per module, on grainy cardboard; the arm's
+  // shadow darkens the label and the face around it, its jagged edge (a shadow map's) cutting
+  // off one corner of the paper: the contrast blobs merge label, shadow edge and grain
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  const double size = 5.0 / px_per_m * 25.0;
+  QrParams params;
+  params.label_size = size;
+  const View v = draw("BIN:2;ID:P0010", size, label_pose(0.3, 0.15), 4);
+  cv::Mat img = v.frame.bgr.clone();
+  cv::Mat grain(img.size(), CV_8UC3);
+  cv::theRNG().state = 777;
+  cv::randn(grain, cv::Scalar(0, 0, 0), cv::Scalar(12, 12, 12));
+  cv::Mat cardboard = img == cv::Scalar(80, 120, 160);
+  cv::Mat card1;
+  cv::cvtColor(cardboard, card1, cv::COLOR_BGR2GRAY);
+  cv::add(img, grain, img, card1 == 255);
+  // the shadow: everything but a corner beyond a sawtooth line across the paper's corner next
+  // to the symbol's top-right corner
+  cv::Point2d c(0, 0);
+  for (const auto& p : v.symbol_px) c += p / 4.0;
+  const cv::Point2d diag = v.symbol_px[1] - c, cut = v.symbol_px[1] + 0.12 * diag;
+  const cv::Point2d along = cv::Point2d(-diag.y, diag.x) / std::hypot(diag.x, diag.y);
+  cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(0));
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Point2d q = cv::Point2d(x, y) - cut;
+      const double t = q.dot(along), tooth = (static_cast<int>(std::floor(t / 6.0)) % 2 ? 3.0 : -3.0);
+      if (q.dot(diag) / std::hypot(diag.x, diag.y) < tooth) mask.at<uchar>(y, x) = 255;
+    }
+  cv::Mat dark = img * 0.45;
+  dark.copyTo(img, mask);
+  Frame f = v.frame;
+  f.bgr = img;
+  const auto labels = read_labels(f, params);
+  REQUIRE(labels.size() == 1);
+  CHECK(labels[0].payload == "BIN:2;ID:P0010");
+  // the contrast blobs alone find no candidate for it
+  params.finder_patterns = false;
+  CHECK(read_labels(f, params).empty());
+}
+
 TEST_CASE("qr: symbol corners a module off are refined onto the symbol", "[qr]") {
   // a 21-module symbol of ~6 px per module; corners found from a label's paper that a shadow
   // cuts into are off by about a module (the default cell's label view, seed 1, pick 13)
