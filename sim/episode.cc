@@ -566,7 +566,6 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
     }
   }
   EpisodeSummary& s = out.summary;
-  s.parcels_total = n;
   int first_try = 0, attempted_parcels = 0;
   for (int i = 0; i < n; ++i) {
     const ParcelTruth& t = truth1.parcels[i];
@@ -576,6 +575,15 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
     o.true_bin = expected_bin(as_picked, scenario, !o.label.empty() && o.label == t.payload);
     int bin = -1;
     o.place = place_of(t, scenario, &bin);
+    // off the table before the cell began (the scene's settle bounced it off): not the task's
+    int bin0 = -1;
+    const std::string start = place_of(truth0.parcels[i], scenario, &bin0);
+    if (start != "table" && o.attempts == 0) {
+      o.outcome = "off_table";
+      o.reason = "on the " + start + " when the episode began (the scene's settle left it there): not part of the task";
+      ++s.off_table;
+      continue;
+    }
     if (bin >= 0) {
       o.outcome = bin == o.true_bin ? "sorted" : "mis_sorted";
     } else if (o.place == "table") {
@@ -608,7 +616,8 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
     }
     if (o.centre_error_mm >= 0) centre_mm.push_back(o.centre_error_mm);
   }
-  s.sorted_fraction = n ? static_cast<double>(s.sorted) / n : 1.0;
+  s.parcels_total = n - s.off_table;
+  s.sorted_fraction = s.parcels_total ? static_cast<double>(s.sorted) / s.parcels_total : 1.0;
   s.picks_attempted = picks_attempted;
   s.picks_succeeded = picks_succeeded;
   s.first_try_success_rate = attempted_parcels ? static_cast<double>(first_try) / attempted_parcels : 0.0;
@@ -743,6 +752,7 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
       {"result", {{"passed", out.passed}, {"stop_reason", cr.stop_reason}, {"message", cr.message}}},
       {"summary",
        {{"parcels_total", s.parcels_total},
+        {"parcels_off_table", s.off_table},
         {"sorted", s.sorted},
         {"mis_sorted", s.mis_sorted},
         {"dropped", s.dropped},
@@ -781,16 +791,23 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
   // ---- junit.xml: a testcase per parcel and per expectation -------------------------------
   std::ostringstream x;
   int failures = 0;
-  for (int i = 0; i < n; ++i) failures += po[i].outcome != "sorted";
+  int skipped = 0;
+  for (int i = 0; i < n; ++i) {
+    failures += po[i].outcome != "sorted" && po[i].outcome != "off_table";
+    skipped += po[i].outcome == "off_table";
+  }
   for (const auto& c : out.expect) failures += !c.passed;
   x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
   x << "<testsuites>\n<testsuite name=\"" << xml_escape("twinpick." + scenario.name) << "\" tests=\""
-    << n + out.expect.size() << "\" failures=\"" << failures << "\" time=\"" << fmt(s.wall_time_s) << "\">\n";
+    << n + out.expect.size() << "\" failures=\"" << failures << "\" skipped=\"" << skipped << "\" time=\""
+    << fmt(s.wall_time_s) << "\">\n";
   for (int i = 0; i < n; ++i) {
     const ParcelOutcome& o = po[i];
     x << "  <testcase classname=\"" << xml_escape(scenario.name + ".parcels") << "\" name=\""
       << xml_escape(truth1.parcels[i].id) << "\" time=\"" << fmt(std::max(0.0, o.cycle)) << "\">";
-    if (o.outcome != "sorted") {
+    if (o.outcome == "off_table") {
+      x << "\n    <skipped message=\"" << xml_escape(o.reason) << "\"/>\n  ";
+    } else if (o.outcome != "sorted") {
       x << "\n    <failure message=\"" << xml_escape(o.outcome + ": " + o.reason) << "\">"
         << xml_escape(truth1.parcels[i].id + " expected in bin " + std::to_string(o.true_bin) + ", is on/in " +
                       o.place + (o.reason.empty() ? "" : " (" + o.reason + ")"))

@@ -37,7 +37,9 @@ struct ExpectCheck {
 };
 
 struct EpisodeSummary {
-  int parcels_total = 0, sorted = 0, mis_sorted = 0, dropped = 0, left = 0;
+  // parcels_total: those on the table when the episode began; off_table: those the scene's
+  // settle left off it (outcome "off_table", not counted in parcels_total or sorted_fraction)
+  int parcels_total = 0, sorted = 0, mis_sorted = 0, dropped = 0, left = 0, off_table = 0;
   double sorted_fraction = 0.0;
   int picks_attempted = 0, picks_succeeded = 0;
   double first_try_success_rate = 0.0, pick_success_rate = 0.0;

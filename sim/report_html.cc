@@ -681,16 +681,20 @@ std::string summary_section(const json& report) {
   auto of_total = [&](const char* key) {
     return show(at(s, key), 0) + " <span class=\"dim\">of " + total + "</span>";
   };
-  group("Parcels", {{"sorted", of_total("sorted") + " <span class=\"dim\">(" +
-                                   percent(at(s, "sorted_fraction")) + ")</span>"},
-                    {"mis-sorted", of_total("mis_sorted")},
-                    {"dropped", of_total("dropped")},
-                    {"left on table", of_total("left")},
-                    {"labels read", show(at(s, "labels_read"), 0) +
-                                        (at(s, "labels_wrong").is_number()
-                                             ? " <span class=\"dim\">(" +
-                                                   show(at(s, "labels_wrong"), 0) + " wrong)</span>"
-                                             : "")}});
+  std::vector<std::pair<std::string, std::string>> parcel_rows = {
+      {"sorted", of_total("sorted") + " <span class=\"dim\">(" + percent(at(s, "sorted_fraction")) + ")</span>"},
+      {"mis-sorted", of_total("mis_sorted")},
+      {"dropped", of_total("dropped")},
+      {"left on table", of_total("left")},
+      {"labels read", show(at(s, "labels_read"), 0) +
+                          (at(s, "labels_wrong").is_number()
+                               ? " <span class=\"dim\">(" + show(at(s, "labels_wrong"), 0) + " wrong)</span>"
+                               : "")}};
+  // parcels the scene's settle left off the table are not in the total
+  if (number(at(s, "parcels_off_table")).value_or(0.0) > 0)
+    parcel_rows.push_back({"off the table at the start", show(at(s, "parcels_off_table"), 0) +
+                                                             " <span class=\"dim\">(not counted)</span>"});
+  group("Parcels", parcel_rows);
   group("Picks", {{"attempted", show(at(s, "picks_attempted"), 0)},
                   {"succeeded", show(at(s, "picks_succeeded"), 0)},
                   {"first-try success", percent(at(s, "first_try_success_rate"))},

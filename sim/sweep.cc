@@ -1191,7 +1191,7 @@ std::string resolve_episode(const SweepPlan& plan, const SweepEpisode& episode) 
 const std::vector<std::string>& summary_keys() {
   // clang-format off
   static const std::vector<std::string> kKeys = {
-      "parcels_total", "sorted", "mis_sorted", "dropped", "left", "sorted_fraction",
+      "parcels_total", "parcels_off_table", "sorted", "mis_sorted", "dropped", "left", "sorted_fraction",
       "picks_attempted", "picks_succeeded", "first_try_success_rate", "pick_success_rate",
       "cycle_mean_s", "cycle_p95_s",
       "cycle_perception_mean_s", "cycle_planning_mean_s", "cycle_motion_mean_s",

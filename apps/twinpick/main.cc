@@ -182,6 +182,8 @@ int cmd_run(const std::string& scenario_path, twinpick::sim::EpisodeOptions opti
     std::printf("  stopped: %s%s%s\n", r.stop_reason.c_str(), r.message.empty() ? "" : ": ", r.message.c_str());
     std::printf("  parcels %d: sorted %d, mis-sorted %d, dropped %d, left %d (%.1f %% sorted)\n",
                 s.parcels_total, s.sorted, s.mis_sorted, s.dropped, s.left, 100 * s.sorted_fraction);
+    if (s.off_table > 0)
+      std::printf("    and %d off the table when the episode began (the scene's settle), not counted\n", s.off_table);
     for (const auto& l : r.left_reasons) std::printf("    left %s\n", l.c_str());
     std::printf("  picks: %d attempted, %d held; first-try %.1f %%, overall %.1f %%\n", s.picks_attempted,
                 s.picks_succeeded, 100 * s.first_try_success_rate, 100 * s.pick_success_rate);

@@ -162,6 +162,30 @@ TEST_CASE("run: a failed expect: check exits 3 and the report is still written",
   CHECK(twinpick("run " + path + " --out " + out + " --quiet").code == 0);
 }
 
+TEST_CASE("run: parcels the scene left off the table are no part of the task", "[cli][slow]") {
+  twinpick::testing::TempDir dir("cli_run_off_table");
+  const std::string path = (dir.path() / "off.yaml").string();
+  // dropped past the table's far edge (x 0.2..1.0): both land on the floor
+  std::ofstream(path) << "name: off\nparcels: {count: 2, drop: {region: {x: [1.15, 1.25], y: [-0.1, 0.1]}}}\n"
+                         "expect: {stop_reason: table_clear}\n";
+  const std::string out = (dir.path() / "r").string();
+  const Run r = twinpick("run " + path + " --out " + out + " --quiet --no-html");
+  INFO(r.output);
+  CHECK(r.code == 0);
+  std::ifstream in(std::filesystem::path(out) / "report.json");
+  const nlohmann::json report = nlohmann::json::parse(std::string(std::istreambuf_iterator<char>(in), {}));
+  CHECK(report["summary"]["parcels_total"] == 0);
+  CHECK(report["summary"]["parcels_off_table"] == 2);
+  CHECK(report["summary"]["dropped"] == 0);
+  for (const auto& p : report["parcels"]) {
+    CHECK(p["outcome"] == "off_table");
+    CHECK(p["reason"].get<std::string>().find("when the episode began") != std::string::npos);
+  }
+  std::ifstream junit(std::filesystem::path(out) / "junit.xml");
+  const std::string xml((std::istreambuf_iterator<char>(junit)), std::istreambuf_iterator<char>());
+  CHECK(xml.find("failures=\"0\" skipped=\"2\"") != std::string::npos);
+}
+
 std::string slurp(const std::filesystem::path& p) {
   std::ifstream in(p);
   return std::string(std::istreambuf_iterator<char>(in), {});

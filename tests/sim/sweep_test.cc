@@ -355,7 +355,7 @@ TEST_CASE("rows are byte-identical whatever --jobs and however the plan is shard
   const std::string header = csv.substr(0, csv.find('\n'));
   CHECK(starts_with(header,
                     "index,id,seed,parcels.count,perception.pipeline,status,passed,stop_reason,"
-                    "parcels_total,sorted,mis_sorted,dropped,left,sorted_fraction,"));
+                    "parcels_total,parcels_off_table,sorted,mis_sorted,dropped,left,sorted_fraction,"));
   CHECK(header.find("wall") == std::string::npos);
   CHECK(header.find("real_time_factor") == std::string::npos);
   CHECK(header.substr(header.size() - 8) == ",message");
@@ -385,7 +385,7 @@ TEST_CASE("rows are byte-identical whatever --jobs and however the plan is shard
   CHECK(rows[12]["centre_error_median_mm"].is_null());  // seed 4
   // CSV: shortest round-trip numbers, empty for null, quotes doubled
   const std::string line3 = slurp(dir.path() / "jobs1" / "rows.csv").substr(0);
-  CHECK(line3.find("\n3,e0003,1,5,mono_plane,failed,false,attempt_budget,5,4,,,1,0.8,") !=
+  CHECK(line3.find("\n3,e0003,1,5,mono_plane,failed,false,attempt_budget,5,,4,,,1,0.8,") !=
         std::string::npos);
   CHECK(line3.find(",\"gave up, \"\"twice\"\"\"\n") != std::string::npos);
 
