@@ -795,13 +795,41 @@ struct Cell::Impl {
     return h / std::max(0.5, std::abs(n.z()));
   }
 
+  // what the cell has dropped into each bin (no camera sees the bins): the parcels' volume and
+  // the tallest, for the height its pile may reach
+  struct Pile {
+    double volume = 0.0;   // m^3, of the parcels' boxes
+    double tallest = 0.0;  // m
+  };
+  std::map<int, Pile> piles;
+  static constexpr double kPileFill = 0.35;  // parcels dropped at random fill about a third of the space they take
+
+  void add_to_pile(const BinPlace& b, const perception::ParcelDetection& d) {
+    const double h = hang_of(d, config.table_z);
+    Pile& p = piles[b.id];
+    p.volume += std::max(0.0, d.size.x()) * std::max(0.0, d.size.y()) * h;
+    p.tallest = std::max(p.tallest, h);
+  }
+
+  // W z of a bin's rim, or of the pile in it where that may reach higher: the tallest parcel,
+  // or the parcels' volume spread over the floor at kPileFill
+  double rim_z(const BinPlace& b) const {
+    double top = b.size.z();
+    const auto it = piles.find(b.id);
+    if (it != piles.end()) {
+      const double floor = std::max(1e-4, (b.size.x() - 2 * b.wall) * (b.size.y() - 2 * b.wall));
+      top = std::max({top, it->second.tallest, it->second.volume / (kPileFill * floor)});
+    }
+    return b.p_W.z() + top;
+  }
+
   // the height (W z of the tool point) a transfer of `target` keeps: the clearance, and above
-  // every bin rim and every face seen higher than the target's own by the parcel's hang
+  // every bin rim (or pile) and every face seen higher than the target's own by the parcel's hang
   double transfer_height(const perception::ParcelDetection& target,
                          const std::vector<perception::ParcelDetection>& seen) const {
     const double hang = hang_of(target, config.table_z);
     double z = config.table_z + config.clearance;
-    for (const BinPlace& b : config.bins) z = std::max(z, b.p_W.z() + b.size.z() + hang + config.drop_height);
+    for (const BinPlace& b : config.bins) z = std::max(z, rim_z(b) + hang + config.drop_height);
     for (const auto& o : seen) {
       const double top = o.grasp.p_WO.z();
       if (top > target.grasp.p_WO.z() + config.transfer_margin && top <= config.table_z + config.max_face_height)
@@ -844,7 +872,7 @@ struct Cell::Impl {
       for (const BinPlace& b : config.bins) {
         const Vector3d d = (p - b.p_W).cwiseAbs();
         if (d.x() < b.size.x() / 2 + radius && d.y() < b.size.y() / 2 + radius &&
-            p.z() - hang < b.p_W.z() + b.size.z() + gap)
+            p.z() - hang < rim_z(b) + gap)
           return true;
       }
     }
@@ -1358,6 +1386,7 @@ struct Cell::Impl {
       if (rec.outcome.empty()) {
         rec.outcome = lost ? "dropped" : "sorted";
         if (lost) rec.reason = "the tool lost its hold during the transfer";
+        if (!lost) add_to_pile(*bin, target);
       }
       rec.motion_s = t_motion;
       rec.t_end = now();

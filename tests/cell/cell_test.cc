@@ -502,6 +502,44 @@ TEST_CASE("cell: a transfer keeps the hanging parcel above the bins' rims", "[ce
   CHECK(lowest_over_a_bin > 0.15 + 0.01);
 }
 
+TEST_CASE("cell: transfers rise over a bin as its pile may rise over the rim", "[cell]") {
+  // six parcels 16 x 10 x 12 cm, all to bin 1 (15 cm walls, 0.13 m^2 of floor): from the
+  // fifth on, their volume at a third's fill piles higher than the rim
+  CellConfig cfg = config();
+  ScriptedPipeline pipeline([](int call) {
+    std::vector<perception::ParcelDetection> v;
+    if (call < 6) {
+      v.push_back(face(0.5, 0.1, 0.12));
+      v.back().label = "BIN:1";
+    }
+    return v;
+  });
+  std::vector<double> top;  // the highest tool point of each transfer
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  bool in_transfer = false;
+  const Run r = run_cell(
+      cfg, pipeline, {},
+      [&](control::IdealArm&, const CellEvent& e) {
+        if (e.kind == "lift") {
+          in_transfer = true;
+          top.push_back(-1e9);
+        }
+        if (e.kind == "transfer") in_transfer = false;
+      },
+      [&](const control::ArmCommand& c) {
+        if (in_transfer)
+          top.back() = std::max(top.back(), (cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation().z());
+      });
+  REQUIRE(r.result.picks.size() == 6);
+  for (const auto& pick : r.result.picks) CHECK(pick.bin == 1);
+  REQUIRE(top.size() == 6);
+  // the first four clear the rim as the first does; then each rises by the pile's growth
+  for (int k = 1; k < 4; ++k) CHECK(top[k] == Approx(top[0]).margin(0.005));
+  CHECK(top[4] > top[0] + 0.01);
+  CHECK(top[5] > top[4] + 0.02);
+}
+
 TEST_CASE("cell: a pick that would fold the arm onto itself is skipped, naming the links", "[cell]") {
   // a face 35 cm from the base, tilted 34 deg toward it: the cup comes from the base's side and
   // the forearm folds back onto the shoulder (in MuJoCo the arm stalls there, and its servos'
