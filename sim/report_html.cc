@@ -692,7 +692,7 @@ std::string summary_section(const json& report) {
                                : "")}};
   // parcels the scene's settle left off the table are not in the total
   if (number(at(s, "parcels_off_table")).value_or(0.0) > 0)
-    parcel_rows.push_back({"off the table at the start", show(at(s, "parcels_off_table"), 0) +
+    parcel_rows.push_back({"off at start", show(at(s, "parcels_off_table"), 0) +
                                                              " <span class=\"dim\">(not counted)</span>"});
   group("Parcels", parcel_rows);
   group("Picks", {{"attempted", show(at(s, "picks_attempted"), 0)},
