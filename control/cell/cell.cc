@@ -675,10 +675,26 @@ struct Cell::Impl {
     }
     plan.approach = down.trajectory;
     plan.z_transfer = transfer_height(d, seen);
+    // the lift to the transfer height (over the piles in the bins, or, where the arm cannot
+    // reach that high from the pick, over their rims)
+    const auto lift_to_transfer = [&](const VectorXd& q) {
+      control::CartesianResult up = lift_from(q, why, plan.z_transfer);
+      const double z_rims = transfer_height(d, seen, false);
+      if (!up.ok() && z_rims < plan.z_transfer - 1e-6) {
+        std::string why_rims;
+        control::CartesianResult low = lift_from(q, why_rims, z_rims);
+        if (low.ok()) {
+          plan.z_transfer = z_rims;
+          why.clear();
+          return low;
+        }
+      }
+      return up;
+    };
     if (jaw) {
       plan.touch = control::JointTrajectory();
       plan.q_contact = down.trajectory.end();
-      return lift_from(plan.q_contact, why, plan.z_transfer).ok();
+      return lift_to_transfer(plan.q_contact).ok();
     }
     Isometry3d X_WE_contact = plan.X_WE_grasp;
     X_WE_contact.translation() += plan.X_WE_grasp.linear().col(2) * config.press_depth;
@@ -694,7 +710,7 @@ struct Cell::Impl {
     plan.touch = touch.trajectory;
     plan.q_contact = touch.trajectory.end();
     // the lift is planned again from where the arm stops; this checks that one exists
-    const control::CartesianResult up = lift_from(plan.q_contact, why, plan.z_transfer);
+    const control::CartesianResult up = lift_to_transfer(plan.q_contact);
     if (!up.ok()) return false;
     using Motion = std::pair<const char*, const control::JointTrajectory*>;
     for (const auto& [what, motion] : {Motion("the move to the pick", &plan.to_pre),
@@ -825,11 +841,13 @@ struct Cell::Impl {
 
   // the height (W z of the tool point) a transfer of `target` keeps: the clearance, and above
   // every bin rim (or pile) and every face seen higher than the target's own by the parcel's hang
+  // (with_piles false: above the rims alone, for a pick from which the arm cannot lift as high)
   double transfer_height(const perception::ParcelDetection& target,
-                         const std::vector<perception::ParcelDetection>& seen) const {
+                         const std::vector<perception::ParcelDetection>& seen, bool with_piles = true) const {
     const double hang = hang_of(target, config.table_z);
     double z = config.table_z + config.clearance;
-    for (const BinPlace& b : config.bins) z = std::max(z, rim_z(b) + hang + config.drop_height);
+    for (const BinPlace& b : config.bins)
+      z = std::max(z, (with_piles ? rim_z(b) : b.p_W.z() + b.size.z()) + hang + config.drop_height);
     for (const auto& o : seen) {
       const double top = o.grasp.p_WO.z();
       if (top > target.grasp.p_WO.z() + config.transfer_margin && top <= config.table_z + config.max_face_height)
