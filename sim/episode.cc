@@ -374,6 +374,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.approach_distance = ep.approach_distance;
   cc.clearance = ep.clearance;
   cc.transfer_radius = ep.transfer_radius;
+  cc.pile_fill = ep.pile_fill;
   cc.transfer_margin = ep.transfer_margin;
   cc.label_distance = ep.label_distance;
   cc.drop_height = ep.drop_height;

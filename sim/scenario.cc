@@ -757,6 +757,7 @@ void visit(V& v, Episode& e) {
   v.field("approach_distance", e.approach_distance, closed(0.02, 0.5));
   v.field("clearance", e.clearance, closed(0.05, 1.5));
   v.field("transfer_radius", e.transfer_radius, closed(0.0, 3.0));
+  v.field("pile_fill", e.pile_fill, closed(0.0, 1.0));
   v.field("transfer_margin", e.transfer_margin, closed(0.0, 0.5));
   v.field("label_distance", e.label_distance, closed(0.05, 1.0));
   v.field("drop_height", e.drop_height, closed(0.0, 0.5));

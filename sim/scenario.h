@@ -326,6 +326,7 @@ struct Episode {
   double approach_distance = 0.15;  // m: pre-grasp distance out along the face normal
   double clearance = 0.30;          // m above the table top for transfers
   double transfer_radius = 0.0;     // m from the base: transfers turn no farther out (0 = off)
+  double pile_fill = 0.35;          // transfers clear each bin's pile at this fill (0 = its rim only)
   double transfer_margin = 0.03;    // m a hanging parcel keeps above faces higher than its own
   double label_distance = 0.25;     // m from the wrist camera to the face whose label it reads
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
@@ -345,7 +346,7 @@ struct Episode {
     return velocity_scale == o.velocity_scale && acceleration_scale == o.acceleration_scale &&
            time_profile == o.time_profile && tool_speed == o.tool_speed && tool_acceleration == o.tool_acceleration &&
            approach_distance == o.approach_distance && clearance == o.clearance &&
-           transfer_radius == o.transfer_radius && transfer_margin == o.transfer_margin &&
+           transfer_radius == o.transfer_radius && pile_fill == o.pile_fill && transfer_margin == o.transfer_margin &&
            label_distance == o.label_distance &&
            drop_height == o.drop_height && seal_timeout == o.seal_timeout &&
            release_time == o.release_time && max_attempts_per_parcel == o.max_attempts_per_parcel &&

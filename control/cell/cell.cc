@@ -818,7 +818,6 @@ struct Cell::Impl {
     double tallest = 0.0;  // m
   };
   std::map<int, Pile> piles;
-  static constexpr double kPileFill = 0.35;  // parcels dropped at random fill about a third of the space they take
 
   void add_to_pile(const BinPlace& b, const perception::ParcelDetection& d) {
     const double h = hang_of(d, config.table_z);
@@ -828,13 +827,13 @@ struct Cell::Impl {
   }
 
   // W z of a bin's rim, or of the pile in it where that may reach higher: the tallest parcel,
-  // or the parcels' volume spread over the floor at kPileFill
+  // or the parcels' volume spread over the floor at config.pile_fill
   double rim_z(const BinPlace& b) const {
     double top = b.size.z();
     const auto it = piles.find(b.id);
-    if (it != piles.end()) {
+    if (it != piles.end() && config.pile_fill > 0) {
       const double floor = std::max(1e-4, (b.size.x() - 2 * b.wall) * (b.size.y() - 2 * b.wall));
-      top = std::max({top, it->second.tallest, it->second.volume / (kPileFill * floor)});
+      top = std::max({top, it->second.tallest, it->second.volume / (config.pile_fill * floor)});
     }
     return b.p_W.z() + top;
   }

@@ -107,6 +107,9 @@ struct CellConfig {
   // there and goes out to the bin (for a ring of bins around a small arm: the parcel does not
   // pass over the bins, or what is sorted in them, at a transfer height that clears only the
   // rims). 0: straight round at the pick's radius
+  // the fill at which parcels dropped at random pile up in a bin (no camera sees the bins: the
+  // cell counts what it dropped there); transfers clear that pile, or only the rims at 0
+  double pile_fill = 0.35;
   double transfer_radius = 0.0;
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's signal

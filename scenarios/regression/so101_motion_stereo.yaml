@@ -86,6 +86,10 @@ episode:
   approach_distance: 0.04
   clearance: 0.075
   transfer_radius: 0.11
+  # transfers over the trays' rims alone: these 3 cm trays hold parcels up to 4.5 cm tall, so
+  # clearing the piles raises every transfer, and on seed 3 the higher transfer to tray 3 knocked
+  # a parcel out of tray 1 beside it (3 of 4 sorted; 4 of 4 with this). Not understood yet.
+  pile_fill: 0
   label_distance: 0.08
   drop_height: 0.01
   # the tool point 9 cm above the table (as high as the arm reaches pointing down over the

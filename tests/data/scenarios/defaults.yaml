@@ -280,6 +280,7 @@ episode:
   approach_distance: 0.15
   clearance: 0.3
   transfer_radius: 0
+  pile_fill: 0.35
   transfer_margin: 0.03
   label_distance: 0.25
   drop_height: 0.03
