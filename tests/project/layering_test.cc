@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/source_lines.h"
 #include "tests/support/temp_dir.h"
 
 namespace {
@@ -22,26 +23,16 @@ struct Rule {
 
 std::vector<std::string> violations(const Rule& rule, const fs::path& source_root) {
   std::vector<std::string> out;
-  const fs::path root = source_root / rule.folder;
-  if (!fs::exists(root)) return out;
   const std::regex include_re(R"(^\s*#\s*include\s*[<"]([^>"]+)[>"])");
-  for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (!e.is_regular_file()) continue;
-    const std::string ext = e.path().extension().string();
-    if (ext != ".h" && ext != ".cc") continue;
-    const std::string rel = fs::relative(e.path(), source_root).string();
-    if (!rule.exempt.empty() && rel.rfind(rule.exempt, 0) == 0) continue;
-    std::ifstream in(e.path());
-    std::string line;
-    int n = 0;
-    while (std::getline(in, line)) {
-      ++n;
-      std::smatch m;
-      if (!std::regex_search(line, m, include_re)) continue;
-      for (const auto& f : rule.forbidden)
-        if (m[1].str().rfind(f, 0) == 0) out.push_back(rel + ":" + std::to_string(n) + ": " + line);
-    }
-  }
+  twinpick::testing::for_each_source_line(
+      source_root / rule.folder, {".h", ".cc"}, [&](const fs::path& file, int n, const std::string& line) {
+        const std::string rel = fs::relative(file, source_root).string();
+        if (!rule.exempt.empty() && rel.rfind(rule.exempt, 0) == 0) return;
+        std::smatch m;
+        if (!std::regex_search(line, m, include_re)) return;
+        for (const auto& f : rule.forbidden)
+          if (m[1].str().rfind(f, 0) == 0) out.push_back(rel + ":" + std::to_string(n) + ": " + line);
+      });
   return out;
 }
 

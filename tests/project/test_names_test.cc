@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/source_lines.h"
 #include "tests/support/temp_dir.h"
 
 namespace {
@@ -20,20 +21,13 @@ namespace fs = std::filesystem;
 std::vector<std::string> bad_names(const fs::path& root) {
   std::vector<std::string> out;
   const std::regex test_re(R"(TEST_CASE\s*\(\s*"((?:[^"\\]|\\.)*)\")");
-  for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (!e.is_regular_file() || e.path().extension() != ".cc") continue;
-    std::ifstream in(e.path());
-    std::string line;
-    int n = 0;
-    while (std::getline(in, line)) {
-      ++n;
-      std::smatch m;
-      if (!std::regex_search(line, m, test_re)) continue;
-      const std::string name = m[1].str();
-      if (name.find_first_of("[];") != std::string::npos)
-        out.push_back(fs::relative(e.path(), root).string() + ":" + std::to_string(n) + ": " + name);
-    }
-  }
+  twinpick::testing::for_each_source_line(root, {".cc"}, [&](const fs::path& file, int n, const std::string& line) {
+    std::smatch m;
+    if (!std::regex_search(line, m, test_re)) return;
+    const std::string name = m[1].str();
+    if (name.find_first_of("[];") != std::string::npos)
+      out.push_back(fs::relative(file, root).string() + ":" + std::to_string(n) + ": " + name);
+  });
   return out;
 }
 
