@@ -826,12 +826,12 @@ struct Cell::Impl {
     p.tallest = std::max(p.tallest, h);
   }
 
-  // W z of a bin's rim, or of the pile in it where that may reach higher: the tallest parcel,
-  // or the parcels' volume spread over the floor at config.pile_fill
-  double rim_z(const BinPlace& b) const {
+  // W z of a bin's rim, or (with_piles) of the pile in it where that may reach higher: the
+  // tallest parcel, or the parcels' volume spread over the floor at config.pile_fill
+  double rim_z(const BinPlace& b, bool with_piles = true) const {
     double top = b.size.z();
     const auto it = piles.find(b.id);
-    if (it != piles.end() && config.pile_fill > 0) {
+    if (with_piles && it != piles.end() && config.pile_fill > 0) {
       const double floor = std::max(1e-4, (b.size.x() - 2 * b.wall) * (b.size.y() - 2 * b.wall));
       top = std::max({top, it->second.tallest, it->second.volume / (config.pile_fill * floor)});
     }
@@ -846,7 +846,7 @@ struct Cell::Impl {
     const double hang = hang_of(target, config.table_z);
     double z = config.table_z + config.clearance;
     for (const BinPlace& b : config.bins)
-      z = std::max(z, (with_piles ? rim_z(b) : b.p_W.z() + b.size.z()) + hang + config.drop_height);
+      z = std::max(z, rim_z(b, with_piles) + hang + config.drop_height);
     for (const auto& o : seen) {
       const double top = o.grasp.p_WO.z();
       if (top > target.grasp.p_WO.z() + config.transfer_margin && top <= config.table_z + config.max_face_height)

@@ -174,8 +174,9 @@ Score run_seed(std::uint64_t seed, double* ms) {
   return sc;
 }
 
-// the targets (precision, recall >= 0.97, median centre error <= 4 mm) are not met yet: this
-// case reports them without failing the suite; the cases below guard what is reached now
+// the precision and recall targets (>= 0.97) are not met yet (the centre error's, <= 4 mm, is
+// on seeds 2-6): this case reports them without failing the suite; the cases below guard what
+// is reached now
 
 TEST_CASE("depth_clusters finds the parcels of a cluttered 20-parcel scene", "[depth_clusters]") {
   double ms = 0.0;
