@@ -317,7 +317,14 @@ bool paper_quad(const cv::Mat& gray, const cv::Rect& roi, const cv::Point2f& cen
   if (values.size() < 64) return false;
   std::nth_element(values.begin(), values.begin() + values.size() * 95 / 100, values.end());
   const double paper = values[values.size() * 95 / 100];
-  cv::Mat bright = g > paper - 40.0;
+  // the region's rim is mostly what the label lies on: split halfway between it and the paper
+  // where it is nearly as light (a label in half shade on light cardboard)
+  std::vector<std::uint8_t> rim;
+  for (int x = 0; x < g.cols; ++x) rim.push_back(g.at<std::uint8_t>(0, x)), rim.push_back(g.at<std::uint8_t>(g.rows - 1, x));
+  for (int y = 1; y + 1 < g.rows; ++y) rim.push_back(g.at<std::uint8_t>(y, 0)), rim.push_back(g.at<std::uint8_t>(y, g.cols - 1));
+  std::nth_element(rim.begin(), rim.begin() + rim.size() / 2, rim.end());
+  const double around = rim[rim.size() / 2];
+  cv::Mat bright = g > std::max(paper - 40.0, 0.5 * (paper + around));
   // fill the ink: close over ~3 modules
   const int k = std::max(3, static_cast<int>(std::lround(3.0 * module_px)) | 1);
   cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
@@ -349,6 +356,36 @@ std::array<cv::Point2f, 4> symbol_in_paper(const std::array<cv::Point2f, 4>& pap
     const cv::Vec3d v = H * cv::Vec3d(sym[i].x, sym[i].y, 1.0);
     out[i] = cv::Point2f(static_cast<float>(v[0] / v[2]), static_cast<float>(v[1] / v[2]));
   }
+  return out;
+}
+
+// The label's paper warped face-on: a square of `side` px inside a margin of paper grey, the
+// corner paper[0] at the top left. The decoder's own detector (without its CNN models) misses
+// symbols that a slant or a turn skews, even crisp ones of 5-7 px per module, and reads them
+// at once seen square.
+cv::Mat rectified_paper(const cv::Mat& gray, const std::array<cv::Point2f, 4>& paper, int side) {
+  const int margin = side / 8;
+  const float a = static_cast<float>(margin), b = static_cast<float>(margin + side);
+  const std::vector<cv::Point2f> square = {{a, a}, {b, a}, {b, b}, {a, b}};
+  const cv::Mat H = cv::getPerspectiveTransform(std::vector<cv::Point2f>(paper.begin(), paper.end()), square);
+  // the paper's grey (the margin continues it, so the quiet zone stays unbroken)
+  std::vector<cv::Point> poly;
+  for (const auto& c : paper) poly.emplace_back(cvRound(c.x), cvRound(c.y));
+  const cv::Rect box = cv::boundingRect(poly) & cv::Rect(0, 0, gray.cols, gray.rows);
+  double paper_grey = 255.0;
+  if (box.area() > 0) {
+    const cv::Mat region = gray(box);
+    std::vector<std::uint8_t> v(region.begin<std::uint8_t>(), region.end<std::uint8_t>());
+    std::nth_element(v.begin(), v.begin() + v.size() * 9 / 10, v.end());
+    paper_grey = v[v.size() * 9 / 10];
+  }
+  cv::Mat out;
+  cv::warpPerspective(gray, out, H, cv::Size(side + 2 * margin, side + 2 * margin), cv::INTER_AREA,
+                      cv::BORDER_CONSTANT, cv::Scalar(paper_grey));
+  // the warp samples outside the paper too: whatever lies around it becomes paper
+  cv::Mat outside(out.size(), CV_8UC1, cv::Scalar(255));
+  cv::rectangle(outside, cv::Rect(margin, margin, side, side), cv::Scalar(0), cv::FILLED);
+  out.setTo(cv::Scalar(paper_grey), outside);
   return out;
 }
 
@@ -420,18 +457,21 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
         return std::vector<std::string>{};
       }
     };
-    std::vector<std::string> texts = decode(crop);
+    // the label's paper, seen square first: a crisp symbol reads at once that way, where the
+    // region as seen can cost the decoder 100s of ms to fail on
+    cv::Rect tight;
+    std::array<cv::Point2f, 4> paper;
+    const bool have_paper = paper_quad(gray, roi, cand.center, module_guess, &paper);
+    std::vector<std::string> texts;
+    if (have_paper && p.rectify) texts = decode(rectified_paper(gray, paper, 125));
+    if (texts.empty()) texts = decode(crop);
     // clutter around the label (box edges, shadows) can defeat the decoder's binarizer: retry
     // on the label's paper alone
-    cv::Rect tight;
-    {
-      std::array<cv::Point2f, 4> paper;
-      if (texts.empty() && paper_quad(gray, roi, cand.center, module_guess, &paper)) {
-        tight = cv::boundingRect(std::vector<cv::Point2f>(paper.begin(), paper.end()));
-        const int m = static_cast<int>(std::ceil(2.0 * module_guess)) + 2;
-        tight = cv::Rect(tight.x - m, tight.y - m, tight.width + 2 * m, tight.height + 2 * m) & image;
-        if (tight.width < 16 || tight.height < 16) tight = cv::Rect();
-      }
+    if (texts.empty() && have_paper) {
+      tight = cv::boundingRect(std::vector<cv::Point2f>(paper.begin(), paper.end()));
+      const int m = static_cast<int>(std::ceil(2.0 * module_guess)) + 2;
+      tight = cv::Rect(tight.x - m, tight.y - m, tight.width + 2 * m, tight.height + 2 * m) & image;
+      if (tight.width < 16 || tight.height < 16) tight = cv::Rect();
     }
     const auto decode_at = [&](const cv::Rect& r, double s) { return decode(scaled(r, s)); };
     if (texts.empty() && tight.area() > 0) texts = decode_at(tight, up);
@@ -492,8 +532,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     if (best < p.min_structure) {
       // the locator failed or disagrees with the symbol: the label's paper quad, in each of its
       // four rotations, at each module count
-      std::array<cv::Point2f, 4> paper;
-      if (!paper_quad(gray, roi, cand.center, module_guess, &paper)) continue;
+      if (!have_paper) continue;
       for (int n : module_counts) {
         const auto sym = symbol_in_paper(paper, n, p.quiet_zone_modules);
         for (int rot = 0; rot < 4; ++rot) {

@@ -33,6 +33,9 @@ struct QrParams {
   // also locate symbols by their three finder patterns (where the contrast blobs merge with a
   // shadow's edge or a neighbour's and no candidate stands for the label)
   bool finder_patterns = true;
+  // also decode each candidate's paper warped face-on (where the decoder's detector misses a
+  // symbol that a slant or a turn skews)
+  bool rectify = true;
   double min_structure = 0.8;    // fraction of finder/timing samples that must agree
   double max_reprojection_px = 3.0;  // pose rejected (reading kept) above this
 };

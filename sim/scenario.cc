@@ -623,6 +623,8 @@ void visit(V& v, QrParams& p) {
   v.field("edge_threshold", p.edge_threshold, closed(0.0, 255.0));
   v.field("max_candidates", p.max_candidates, closed(1, 1000));
   v.field("scale_ladder", p.scale_ladder, closed(0, 1000));
+  v.field("finder_patterns", p.finder_patterns);
+  v.field("rectify", p.rectify);
   v.field("min_structure", p.min_structure, closed(0.0, 1.0));
   v.field("max_reprojection_px", p.max_reprojection_px, closed(0.0, 100.0));
 }

@@ -210,6 +210,48 @@ TEST_CASE("qr: a label in the arm's shadow, its edge across the paper, is read",
   CHECK(read_labels(f, params).empty());
 }
 
+TEST_CASE("qr: crisp labels that a slant and a turn skew are read face-on", "[qr]") {
+  // a 5 cm label at ~5 px per module, its paper dim grey under specks of grain, turned and
+  // tilted as a parcel's top lies: the decoder's own detector misses such symbols, crisp as
+  // they are (6 of the 12 views below without the rectified try), and reads them squared up
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  const double size = 5.2 / px_per_m * 25.0;
+  QrParams params;
+  params.label_size = size;
+  int read = 0, read_unrectified = 0, views = 0;
+  for (const double yaw : {2.6, 2.8, 3.0, -2.9}) {
+    for (const double tilt : {0.25, 0.35, 0.45}) {
+      const View v = draw("BIN:1;ID:P0015", size, label_pose(yaw, tilt), 4);
+      cv::Mat img = v.frame.bgr.clone();
+      // the paper 165 grey and the ink 17, as a label lies in the light's half shade, with
+      // dark specks on the paper
+      cv::Mat grey;
+      cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+      cv::Mat paper = grey == 255, ink = grey == 0;
+      img.setTo(cv::Scalar(165, 165, 165), paper);
+      img.setTo(cv::Scalar(17, 17, 17), ink);
+      cv::RNG rng(static_cast<std::uint64_t>(views) + 99);
+      for (int k = 0; k < 400; ++k) {
+        const cv::Point q(rng.uniform(0, img.cols), rng.uniform(0, img.rows));
+        if (paper.at<uchar>(q)) img.at<cv::Vec3b>(q) = cv::Vec3b(60, 60, 60);
+      }
+      Frame f = v.frame;
+      f.bgr = img;
+      ++views;
+      QrParams off = params;
+      off.rectify = false;
+      const auto labels = read_labels(f, params);
+      const auto unrectified = read_labels(f, off);
+      INFO("yaw " << yaw << " tilt " << tilt << ": " << labels.size() << " / " << unrectified.size());
+      for (const auto& l : labels) CHECK(l.payload == "BIN:1;ID:P0015");
+      read += labels.size() == 1;
+      read_unrectified += unrectified.size() == 1;
+    }
+  }
+  CHECK(read == views);
+  CHECK(read_unrectified <= views / 2);
+}
+
 TEST_CASE("qr: symbol corners a module off are refined onto the symbol", "[qr]") {
   // a 21-module symbol of ~6 px per module; corners found from a label's paper that a shadow
   // cuts into are off by about a module (the default cell's label view, seed 1, pick 13)

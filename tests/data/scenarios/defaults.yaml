@@ -223,6 +223,8 @@ perception:
     edge_threshold: 50
     max_candidates: 40
     scale_ladder: 4
+    finder_patterns: true
+    rectify: true
     min_structure: 0.8
     max_reprojection_px: 3
   depth_clusters:
