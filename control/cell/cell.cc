@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <deque>
+#include <future>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -985,6 +986,59 @@ struct Cell::Impl {
     event("fault", now(), -1, message);
   }
 
+  // A label view's frame being decoded while the arm goes on (the bin is needed only for the
+  // transfer): the frame is taken with the arm still, the decode runs on its own thread, and
+  // its latency is charged from the capture, so it costs the cycle only what the grasp and the
+  // lift do not cover
+  struct PendingLabel {
+    std::unique_ptr<perception::PerceptionInput> input;
+    std::future<perception::PerceptionResult> result;
+    double t_captured = 0.0;
+    double wall_ms = 0.0;  // the decode's own wall time (set by its thread)
+  };
+
+  std::unique_ptr<PendingLabel> start_label_read() {
+    auto pending = std::make_unique<PendingLabel>();
+    pending->t_captured = now();
+    pending->input = std::make_unique<perception::PerceptionInput>();
+    pending->input->calibration = &calibration;
+    pending->input->table_z = config.table_z;
+    pending->input->frames.push_back(frame(config.label_camera, arm.read().q));
+    PendingLabel* p = pending.get();
+    pending->result = std::async(std::launch::async, [this, p] {
+      const auto w0 = std::chrono::steady_clock::now();
+      perception::PerceptionResult r = qr.run(*p->input);
+      p->wall_ms = wall_ms_since(w0);
+      return r;
+    });
+    return pending;
+  }
+
+  // the pending label's result, waiting (on the clock) for what of its latency is left; its
+  // read_label event is placed at the capture, overlapping what the arm did meanwhile
+  std::optional<std::string> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
+                                               int pick, double* waited) {
+    perception::PerceptionResult r = pending.result.get();
+    result.perception_wall_ms += pending.wall_ms;
+    ++result.perception_calls;
+    const double t_wait = now();
+    clock.sleep_until(t0 + pending.t_captured + config.perception_latency);
+    *waited = now() - t_wait;
+    const perception::Frame& f = pending.input->frames.front();
+    const std::optional<std::string> best = label_on_face(d, r.labels, f);
+    if (observer) observer->on_label(f, r, pick);
+    // (its charged latency: the arm went on meanwhile)
+    CellEvent e{pending.t_captured, config.perception_latency, "read_label", pick,
+                (best ? *best : "no label read on the target (" + std::to_string(r.labels.size()) + " seen)") +
+                    "; decoded while the arm went on"};
+    // in time order among the events already logged
+    auto at = std::upper_bound(result.events.begin(), result.events.end(), e.t,
+                               [](double t, const CellEvent& x) { return t < x.t; });
+    result.events.insert(at, e);
+    if (observer) observer->on_event(e);
+    return best;
+  }
+
   // reads the label on the target from the label camera (the arm at the pre-grasp)
   std::optional<std::string> read_label(const perception::ParcelDetection& d, int pick) {
     const double t_start = now();
@@ -1172,20 +1226,40 @@ struct Cell::Impl {
       timed("approach", [&] { play(plan.to_pre, open, 0.0); }, plan.label_view ? "to the label view" : "to the pre-grasp");
       if (faulted) break;
       rec.label = target.label;
+      // with a reject bin for what reads nothing, the label is decoded while the arm goes on
+      // to the grasp; without one, the arm waits for it (an unread parcel is left where it is)
+      std::unique_ptr<PendingLabel> pending;
       if (!rec.label && !config.label_camera.empty()) {
-        const double t_label = now();
-        rec.label = read_label(target, pick);
-        rec.perception_s += now() - t_label;
+        if (bin_for(std::nullopt)) {
+          pending = start_label_read();
+        } else {
+          const double t_label = now();
+          rec.label = read_label(target, pick);
+          rec.perception_s += now() - t_label;
+        }
       }
       // not read this time (another view, another light): what a failed grasp here read before
-      if (!rec.label) {
+      const auto remembered = [&] {
+        if (rec.label) return;
         const Place* here = place_at(target.grasp.p_WO);
         if (here && here->label) {
           rec.label = here->label;
           event("read_label", now(), pick, "remembered from the last attempt here: " + *rec.label);
         }
-      }
-      const BinPlace* bin = bin_for(rec.label);
+      };
+      const BinPlace* bin = nullptr;
+      const auto finish_label = [&] {
+        if (!pending) return;
+        double waited = 0.0;
+        rec.label = finish_label_read(*pending, target, pick, &waited);
+        rec.perception_s += waited;
+        pending.reset();
+        remembered();
+        bin = bin_for(rec.label);  // (the reject bin at worst)
+        rec.bin = bin->id;
+      };
+      if (!pending) remembered();
+      bin = bin_for(rec.label);
       if (!bin) {
         // unreadable and no reject bin: leave it
         Place& skipped = place_for(target.grasp.p_WO);
@@ -1203,7 +1277,10 @@ struct Cell::Impl {
       rec.bin = bin->id;
       if (!plan.label_to_pre.empty()) {
         timed("approach", [&] { play(plan.label_to_pre, open, 0.0); }, "to the pre-grasp");
-        if (faulted) break;
+        if (faulted) {
+          finish_label();
+          break;
+        }
       }
       const control::ToolCommand on = control::ToolCommand::hold(true);
       timed("grasp", [&] {
@@ -1258,7 +1335,10 @@ struct Cell::Impl {
           d << std::fixed << "tool on, guarded touch ended at " << touch_force << " N of push";
         return d.str();
       });
-      if (faulted) break;
+      if (faulted) {
+        finish_label();
+        break;
+      }
       const bool held = arm.tool_state().holding();
       if (held) {
         rec.t_grasped = now();
@@ -1274,6 +1354,7 @@ struct Cell::Impl {
           play(up.ok() ? up.trajectory : control::plan_joint_move(q_stop, plan.q_pre, limits), held ? on : off, 0.0);
         }, held ? "holding" : "nothing held");
       }
+      finish_label();
       if (faulted) break;
       if (!held || !arm.tool_state().holding()) {
         Place& failed = place_for(target.grasp.p_WO);

@@ -4,6 +4,8 @@
 #include "control/cell/cell.h"
 
 #include <catch2/catch.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -239,6 +241,89 @@ TEST_CASE("cell: sorts each perceived parcel, then stops on an empty table", "[c
   // events are in time order
   for (std::size_t i = 1; i < r.result.events.size(); ++i)
     CHECK(r.result.events[i].t >= r.result.events[i - 1].t - 1e-9);
+}
+
+// A fixed label camera 1.08 m over a face at z 0.12 (f 2000 px: 1.85 px per mm) that sees a
+// 7 cm label, straight, at (x, y) on the face
+class LabelRig : public CameraRig {
+ public:
+  LabelRig(const perception::CalibratedCamera& cam, const std::string& payload, const Vector3d& p_W) : cam_(cam) {
+    img_ = cv::Mat(cam.model.size, CV_8UC3, cv::Scalar(70, 110, 150));
+    cv::QRCodeEncoder::Params qp;
+    qp.correction_level = cv::QRCodeEncoder::CORRECT_LEVEL_M;
+    cv::Mat code;
+    cv::QRCodeEncoder::create(qp)->encode(payload, code);
+    cv::Mat symbol = code(cv::boundingRect(cv::Mat(code < 128))).clone(), label;
+    cv::copyMakeBorder(symbol, label, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
+    cv::Point2d c;
+    REQUIRE(perception::project(cam.model, cam.X_WC, p_W, &c));
+    const int side = cvRound(0.07 * 2000.0 / (cam.X_WC.translation().z() - p_W.z()));
+    cv::resize(label, label, cv::Size(side, side), 0, 0, cv::INTER_NEAREST);
+    cv::Mat bgr;
+    cv::cvtColor(label, bgr, cv::COLOR_GRAY2BGR);
+    bgr.copyTo(img_(cv::Rect(cvRound(c.x) - side / 2, cvRound(c.y) - side / 2, side, side)));
+  }
+  cv::Mat capture(const std::string& camera) override {
+    if (camera == cam_.name) return img_.clone();
+    return cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  }
+
+ private:
+  perception::CalibratedCamera cam_;
+  cv::Mat img_;
+};
+
+TEST_CASE("cell: a label read at the pick decides the bin; with a reject bin it decodes during the grasp", "[cell]") {
+  const perception::ParcelDetection target = face(0.6, 0.1, 0.12);
+  perception::RigCalibration cal = top_camera();
+  perception::CalibratedCamera label_cam = cal.cameras[0];
+  label_cam.name = "label";
+  label_cam.model.size = {1280, 960};
+  label_cam.model.K = cv::Matx33d(2000, 0, 639.5, 0, 2000, 479.5, 0, 0, 1);
+  cal.cameras.push_back(label_cam);
+  const auto run = [&](bool reject_bin) {
+    ScriptedPipeline pipeline([&](int call) {
+      return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
+    });
+    CellConfig cfg = config();
+    cfg.label_camera = "label";
+    if (!reject_bin) cfg.bins.pop_back();
+    const control::Chain chain(ur5e(), "tool0");
+    control::ManualClock clock;
+    control::IdealArm arm(chain, cfg.q_home, clock, control::IdealArm::Options{});
+    perception::QrParams qp;
+    qp.cameras = {"label"};
+    qp.label_size = 0.07;
+    const perception::QrPipeline qr(qp);
+    LabelRig rig(label_cam, "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
+    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    return cell.run();
+  };
+  const CellResult overlapped = run(true), waited = run(false);
+  for (const CellResult* r : {&overlapped, &waited}) {
+    INFO(r->message);
+    REQUIRE(r->picks.size() == 1);
+    CHECK(r->picks[0].label == "BIN:2;ID:P0002");
+    CHECK(r->picks[0].bin == 2);
+    CHECK(r->picks[0].outcome == "sorted");
+    for (std::size_t i = 1; i < r->events.size(); ++i) CHECK(r->events[i].t >= r->events[i - 1].t - 1e-9);
+  }
+  const auto event = [](const CellResult& r, const std::string& kind) {
+    for (const auto& e : r.events)
+      if (e.kind == kind) return e;
+    FAIL("no " << kind << " event");
+    return CellEvent{};
+  };
+  // with a reject bin the grasp starts as the label frame is taken, and the decode's latency
+  // is hidden behind the grasp and the lift; without one the arm waits for it
+  const double latency = config().perception_latency;
+  CHECK(event(overlapped, "grasp").t == Approx(event(overlapped, "read_label").t).margin(1e-6));
+  CHECK_THAT(event(overlapped, "read_label").detail, Contains("decoded while the arm went on"));
+  CHECK(event(overlapped, "read_label").duration == Approx(latency));
+  CHECK(event(waited, "grasp").t >= event(waited, "read_label").t + latency - 1e-6);
+  // (both charge the pick's perceive; only the one that waits charges the label)
+  CHECK(waited.picks[0].perception_s == Approx(overlapped.picks[0].perception_s + latency).margin(1e-6));
+  CHECK(overlapped.picks[0].t_released <= waited.picks[0].t_released - latency + 0.01);
 }
 
 TEST_CASE("cell: a grasp that never holds is retried, its place skipped, and retried once more", "[cell]") {
