@@ -377,6 +377,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.pile_fill = ep.pile_fill;
   cc.transfer_margin = ep.transfer_margin;
   cc.label_distance = ep.label_distance;
+  cc.label_margin = ep.label_margin;
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;
   cc.release_time = ep.release_time;

@@ -762,6 +762,7 @@ void visit(V& v, Episode& e) {
   v.field("pile_fill", e.pile_fill, closed(0.0, 1.0));
   v.field("transfer_margin", e.transfer_margin, closed(0.0, 0.5));
   v.field("label_distance", e.label_distance, closed(0.05, 1.0));
+  v.field("label_margin", e.label_margin, closed(0.0, 0.2));
   v.field("drop_height", e.drop_height, closed(0.0, 0.5));
   v.field("seal_timeout", e.seal_timeout, open_closed(0.0, 5.0));
   v.field("release_time", e.release_time, open_closed(0.0, 5.0));

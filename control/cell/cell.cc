@@ -25,6 +25,10 @@ using Eigen::Isometry3d;
 using Eigen::Vector3d;
 using Eigen::VectorXd;
 
+// m outside a face's outline that a label's centre may lie and still be on it (the outline's
+// own error)
+constexpr double kLabelOnOutline = 0.01;
+
 // m a dropped parcel's outline (whatever its yaw) keeps from a bin's walls
 constexpr double kDropWallGap = 0.007;
 
@@ -92,7 +96,8 @@ bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eig
 
 std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
                                          const std::vector<perception::LabelReading>& labels,
-                                         const perception::Frame& frame, double label_margin) {
+                                         const perception::Frame& frame, double label_margin,
+                                         const std::vector<perception::ParcelDetection>& others) {
   const Vector3d n = face.grasp.normal_W.normalized();
   const double max_tilt_cos = std::cos(25.0 * M_PI / 180.0);
   std::optional<std::string> best;
@@ -114,6 +119,15 @@ std::optional<std::string> label_on_face(const perception::ParcelDetection& face
       p = frame.X_WC.translation() + s * ray_W;
     }
     if (!in_face(face, p, label_margin)) continue;
+    // past the outline's own 1 cm: not on another face seen
+    if (!in_face(face, p, kLabelOnOutline)) {
+      bool on_other = false;
+      for (const auto& o : others) {
+        if ((o.grasp.p_WO - face.grasp.p_WO).norm() < 1e-6) continue;  // the face itself
+        on_other = on_other || in_face(o, p, kLabelOnOutline);
+      }
+      if (on_other) continue;
+    }
     const double dist = (p - face.grasp.p_WO).norm();
     if (dist < best_d) {
       best_d = dist;
@@ -1017,7 +1031,8 @@ struct Cell::Impl {
   // the pending label's result, waiting (on the clock) for what of its latency is left; its
   // read_label event is placed at the capture, overlapping what the arm did meanwhile
   std::optional<std::string> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
-                                               int pick, double* waited) {
+                                               const std::vector<perception::ParcelDetection>& others, int pick,
+                                               double* waited) {
     perception::PerceptionResult r = pending.result.get();
     result.perception_wall_ms += pending.wall_ms;
     ++result.perception_calls;
@@ -1025,7 +1040,7 @@ struct Cell::Impl {
     clock.sleep_until(t0 + pending.t_captured + config.perception_latency);
     *waited = now() - t_wait;
     const perception::Frame& f = pending.input->frames.front();
-    const std::optional<std::string> best = label_on_face(d, r.labels, f);
+    const std::optional<std::string> best = label_on_face(d, r.labels, f, config.label_margin, others);
     if (observer) observer->on_label(f, r, pick);
     // (its charged latency: the arm went on meanwhile)
     CellEvent e{pending.t_captured, config.perception_latency, "read_label", pick,
@@ -1040,7 +1055,8 @@ struct Cell::Impl {
   }
 
   // reads the label on the target from the label camera (the arm at the pre-grasp)
-  std::optional<std::string> read_label(const perception::ParcelDetection& d, int pick) {
+  std::optional<std::string> read_label(const perception::ParcelDetection& d,
+                                        const std::vector<perception::ParcelDetection>& others, int pick) {
     const double t_start = now();
     const auto w0 = std::chrono::steady_clock::now();
     perception::PerceptionInput input;
@@ -1050,7 +1066,7 @@ struct Cell::Impl {
     perception::PerceptionResult r = qr.run(input);
     charge_perception(t_start, w0);
     const perception::Frame& f = input.frames.front();
-    const std::optional<std::string> best = label_on_face(d, r.labels, f);
+    const std::optional<std::string> best = label_on_face(d, r.labels, f, config.label_margin, others);
     if (observer) observer->on_label(f, r, pick);
     event("read_label", t_start, pick, best ? *best : "no label read on the target (" +
                                                           std::to_string(r.labels.size()) + " seen)");
@@ -1234,7 +1250,7 @@ struct Cell::Impl {
           pending = start_label_read();
         } else {
           const double t_label = now();
-          rec.label = read_label(target, pick);
+          rec.label = read_label(target, seen.parcels, pick);
           rec.perception_s += now() - t_label;
         }
       }
@@ -1251,7 +1267,7 @@ struct Cell::Impl {
       const auto finish_label = [&] {
         if (!pending) return;
         double waited = 0.0;
-        rec.label = finish_label_read(*pending, target, pick, &waited);
+        rec.label = finish_label_read(*pending, target, seen.parcels, pick, &waited);
         rec.perception_s += waited;
         pending.reset();
         remembered();

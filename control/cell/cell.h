@@ -145,6 +145,9 @@ struct CellConfig {
   double scan_settle = 0.05;  // s held still at each stop before its frame
   std::string label_camera = "wrist";  // reads labels on the way to the grasp ("" = never)
   double label_distance = 0.25;        // m from the label camera to the face it reads
+  // m outside the target's outline a label's centre may lie and count for it (beyond 1 cm, only
+  // where it lies on no other face seen): a face the cloud cut short of its label
+  double label_margin = 0.01;
   double perception_latency = 0.25;    // s the arm waits per perception (simulation: charged on
                                        // the Clock; hardware: the real time has passed already)
   double planning_latency = 0.02;      // s the arm waits per pick plan (charged the same way)
@@ -256,14 +259,16 @@ class Cell {
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config);
 
 // The label read on a detection's face from one frame: among `labels` read in `frame`, those
-// whose centre lies on the face (within label_margin m outside its outline, and within 20 mm of
+// whose centre lies on the face (within label_margin m outside its outline, and beyond 1 cm of
+// it only where it lies on none of the `others` seen (1 cm margin); and within 20 mm of
 // its plane; a label the reader could not place in W is placed where its centre's ray meets the
 // face's plane), and whose normal, when placed, is within 25 deg of the face's; the one nearest
 // the face's centre. A label beside the face is a neighbour's, even when the face's own label is
 // not in view (it may face down): nothing then.
 std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
                                          const std::vector<perception::LabelReading>& labels,
-                                         const perception::Frame& frame, double label_margin = 0.01);
+                                         const perception::Frame& frame, double label_margin = 0.01,
+                                         const std::vector<perception::ParcelDetection>& others = {});
 
 // The tool pose E at a detection's grasp point, origin at O: z along the approach (into the
 // face). Suction: x as close as possible to `x_hint_W` (projected onto the face). Jaw: y along

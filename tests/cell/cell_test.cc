@@ -273,7 +273,7 @@ class LabelRig : public CameraRig {
   cv::Mat img_;
 };
 
-TEST_CASE("cell: a label read at the pick decides the bin; with a reject bin it decodes during the grasp", "[cell]") {
+TEST_CASE("cell: a label read at the pick decides the bin, and with a reject bin it decodes during the grasp", "[cell]") {
   const perception::ParcelDetection target = face(0.6, 0.1, 0.12);
   perception::RigCalibration cal = top_camera();
   perception::CalibratedCamera label_cam = cal.cameras[0];
@@ -442,6 +442,19 @@ TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's
     // on it but on a side face
     CHECK_FALSE(label_on_face(target, {placed("side", Vector3d(0.6, 0.1, 0.12), 1.2)}, frame));
     CHECK_FALSE(label_on_face(target, {}, frame));
+  }
+  SECTION("a wider margin takes a label the outline fell short of, unless it lies on another face") {
+    // 3 cm past the +y side: within a 4 cm margin
+    const perception::LabelReading beside = placed("beside", Vector3d(0.6, 0.18, 0.12));
+    CHECK(label_on_face(target, {beside}, frame, 0.04) == "beside");
+    // the neighbour it lies on was seen: its label, not the target's
+    const perception::ParcelDetection neighbour = face(0.6, 0.225, 0.12);
+    CHECK_FALSE(label_on_face(target, {beside}, frame, 0.04, {target, neighbour}));
+    // a neighbour elsewhere does not matter, nor does the target itself among those seen
+    CHECK(label_on_face(target, {beside}, frame, 0.04, {target, face(0.3, -0.2, 0.05)}) == "beside");
+    // within the outline's own 1 cm, another face's overlap does not take it away
+    const perception::LabelReading edge = placed("edge", Vector3d(0.6, 0.155, 0.12));
+    CHECK(label_on_face(target, {edge}, frame, 0.04, {target, face(0.6, 0.21, 0.12)}) == "edge");
   }
 }
 
