@@ -329,7 +329,7 @@ struct Episode {
   double pile_fill = 0.35;          // transfers clear each bin's pile at this fill (0 = its rim only)
   double transfer_margin = 0.03;    // m a hanging parcel keeps above faces higher than its own
   double label_distance = 0.25;     // m from the wrist camera to the face whose label it reads
-  double label_margin = 0.01;       // m outside the target's outline its label may lie
+  double label_margin = 0.03;       // m outside the target's outline its label may lie
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal
   double release_time = 0.2;        // s with the tool off over the bin

@@ -147,7 +147,7 @@ struct CellConfig {
   double label_distance = 0.25;        // m from the label camera to the face it reads
   // m outside the target's outline a label's centre may lie and count for it (beyond 1 cm, only
   // where it lies on no other face seen): a face the cloud cut short of its label
-  double label_margin = 0.01;
+  double label_margin = 0.03;
   double perception_latency = 0.25;    // s the arm waits per perception (simulation: charged on
                                        // the Clock; hardware: the real time has passed already)
   double planning_latency = 0.02;      // s the arm waits per pick plan (charged the same way)

@@ -285,7 +285,7 @@ episode:
   pile_fill: 0.35
   transfer_margin: 0.03
   label_distance: 0.25
-  label_margin: 0.01
+  label_margin: 0.03
   drop_height: 0.03
   seal_timeout: 0.4
   release_time: 0.2
