@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <future>
-#include <cmath>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -694,8 +694,9 @@ struct Cell::Impl {
     // reach that high from the pick, over their rims)
     const auto lift_to_transfer = [&](const VectorXd& q) {
       control::CartesianResult up = lift_from(q, why, plan.z_transfer);
+      if (up.ok()) return up;
       const double z_rims = transfer_height(d, seen, false);
-      if (!up.ok() && z_rims < plan.z_transfer - 1e-6) {
+      if (z_rims < plan.z_transfer - 1e-6) {
         std::string why_rims;
         control::CartesianResult low = lift_from(q, why_rims, z_rims);
         if (low.ok()) {
@@ -1029,7 +1030,8 @@ struct Cell::Impl {
   }
 
   // the pending label's result, waiting (on the clock) for what of its latency is left; its
-  // read_label event is placed at the capture, overlapping what the arm did meanwhile
+  // read_label event is placed at the capture (overlapping what the arm did meanwhile, if it
+  // went on)
   std::optional<std::string> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
                                                const std::vector<perception::ParcelDetection>& others, int pick,
                                                double* waited) {
@@ -1037,39 +1039,21 @@ struct Cell::Impl {
     result.perception_wall_ms += pending.wall_ms;
     ++result.perception_calls;
     const double t_wait = now();
+    const bool went_on = t_wait > pending.t_captured + 1e-9;  // the arm moved meanwhile
     clock.sleep_until(t0 + pending.t_captured + config.perception_latency);
     *waited = now() - t_wait;
     const perception::Frame& f = pending.input->frames.front();
     const std::optional<std::string> best = label_on_face(d, r.labels, f, config.label_margin, others);
     if (observer) observer->on_label(f, r, pick);
-    // (its charged latency: the arm went on meanwhile)
+    // (its charged latency, whether the arm waited for it or went on meanwhile)
     CellEvent e{pending.t_captured, config.perception_latency, "read_label", pick,
                 (best ? *best : "no label read on the target (" + std::to_string(r.labels.size()) + " seen)") +
-                    "; decoded while the arm went on"};
+                    (went_on ? "; decoded while the arm went on" : "")};
     // in time order among the events already logged
     auto at = std::upper_bound(result.events.begin(), result.events.end(), e.t,
                                [](double t, const CellEvent& x) { return t < x.t; });
     result.events.insert(at, e);
     if (observer) observer->on_event(e);
-    return best;
-  }
-
-  // reads the label on the target from the label camera (the arm at the pre-grasp)
-  std::optional<std::string> read_label(const perception::ParcelDetection& d,
-                                        const std::vector<perception::ParcelDetection>& others, int pick) {
-    const double t_start = now();
-    const auto w0 = std::chrono::steady_clock::now();
-    perception::PerceptionInput input;
-    input.calibration = &calibration;
-    input.table_z = config.table_z;
-    input.frames.push_back(frame(config.label_camera, arm.read().q));
-    perception::PerceptionResult r = qr.run(input);
-    charge_perception(t_start, w0);
-    const perception::Frame& f = input.frames.front();
-    const std::optional<std::string> best = label_on_face(d, r.labels, f, config.label_margin, others);
-    if (observer) observer->on_label(f, r, pick);
-    event("read_label", t_start, pick, best ? *best : "no label read on the target (" +
-                                                          std::to_string(r.labels.size()) + " seen)");
     return best;
   }
 
@@ -1242,41 +1226,35 @@ struct Cell::Impl {
       timed("approach", [&] { play(plan.to_pre, open, 0.0); }, plan.label_view ? "to the label view" : "to the pre-grasp");
       if (faulted) break;
       rec.label = target.label;
-      // with a reject bin for what reads nothing, the label is decoded while the arm goes on
-      // to the grasp; without one, the arm waits for it (an unread parcel is left where it is)
+      // the label view's frame, taken now and decoded on its own thread
       std::unique_ptr<PendingLabel> pending;
-      if (!rec.label && !config.label_camera.empty()) {
-        if (bin_for(std::nullopt)) {
-          pending = start_label_read();
-        } else {
-          const double t_label = now();
-          rec.label = read_label(target, seen.parcels, pick);
-          rec.perception_s += now() - t_label;
+      if (!rec.label && !config.label_camera.empty()) pending = start_label_read();
+      // the label once it is needed: what the frame showed or, not read this time (another
+      // view, another light), what a failed grasp here read before; and the bin it names
+      const BinPlace* bin = nullptr;
+      bool settled = false;
+      const auto settle_label = [&] {
+        if (settled) return;
+        settled = true;
+        if (pending) {
+          double waited = 0.0;
+          rec.label = finish_label_read(*pending, target, seen.parcels, pick, &waited);
+          rec.perception_s += waited;
+          pending.reset();
         }
-      }
-      // not read this time (another view, another light): what a failed grasp here read before
-      const auto remembered = [&] {
-        if (rec.label) return;
-        const Place* here = place_at(target.grasp.p_WO);
+        const Place* here = rec.label ? nullptr : place_at(target.grasp.p_WO);
         if (here && here->label) {
           rec.label = here->label;
           event("read_label", now(), pick, "remembered from the last attempt here: " + *rec.label);
         }
+        bin = bin_for(rec.label);
+        if (bin) rec.bin = bin->id;
       };
-      const BinPlace* bin = nullptr;
-      const auto finish_label = [&] {
-        if (!pending) return;
-        double waited = 0.0;
-        rec.label = finish_label_read(*pending, target, seen.parcels, pick, &waited);
-        rec.perception_s += waited;
-        pending.reset();
-        remembered();
-        bin = bin_for(rec.label);  // (the reject bin at worst)
-        rec.bin = bin->id;
-      };
-      if (!pending) remembered();
-      bin = bin_for(rec.label);
-      if (!bin) {
+      // with a reject bin for what reads nothing, the arm goes on to the grasp while the frame
+      // is decoded (the bin is needed only for the transfer); without one it waits for the
+      // label: an unread parcel is then left where it lies
+      if (!bin_for(std::nullopt)) settle_label();
+      if (settled && !bin) {
         // unreadable and no reject bin: leave it
         Place& skipped = place_for(target.grasp.p_WO);
         skipped.skip = true;
@@ -1290,11 +1268,10 @@ struct Cell::Impl {
         ++pick;
         continue;
       }
-      rec.bin = bin->id;
       if (!plan.label_to_pre.empty()) {
         timed("approach", [&] { play(plan.label_to_pre, open, 0.0); }, "to the pre-grasp");
         if (faulted) {
-          finish_label();
+          settle_label();
           break;
         }
       }
@@ -1352,7 +1329,7 @@ struct Cell::Impl {
         return d.str();
       });
       if (faulted) {
-        finish_label();
+        settle_label();
         break;
       }
       const bool held = arm.tool_state().holding();
@@ -1370,7 +1347,7 @@ struct Cell::Impl {
           play(up.ok() ? up.trajectory : control::plan_joint_move(q_stop, plan.q_pre, limits), held ? on : off, 0.0);
         }, held ? "holding" : "nothing held");
       }
-      finish_label();
+      settle_label();
       if (faulted) break;
       if (!held || !arm.tool_state().holding()) {
         Place& failed = place_for(target.grasp.p_WO);

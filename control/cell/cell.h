@@ -1,7 +1,8 @@
 // The sorting cell: the one place where perception meets motion. One episode is
 //   perceive (overview cameras) -> choose the next parcel (on the table, fully exposed, highest
 //   first) -> plan its pick (pre-grasp above the face, straight approach along the face normal,
-//   vertical lift) -> move to the pre-grasp -> read its label (wrist camera, from the pre-grasp)
+//   vertical lift) -> move to the pre-grasp -> read its label (wrist camera, from the pre-grasp:
+//   its frame is decoded while the arm goes on, where a reject bin takes what reads nothing)
 //   -> approach -> tool on, wait for the tool's own signal (vacuum switch / jaw stopped on the
 //   object) -> lift -> transfer to the bin the label names (unreadable: the reject bin) ->
 //   release -> perceive again, until the cameras see nothing left, the pick budget is spent, or
@@ -107,10 +108,10 @@ struct CellConfig {
   // there and goes out to the bin (for a ring of bins around a small arm: the parcel does not
   // pass over the bins, or what is sorted in them, at a transfer height that clears only the
   // rims). 0: straight round at the pick's radius
+  double transfer_radius = 0.0;
   // the fill at which parcels dropped at random pile up in a bin (no camera sees the bins: the
   // cell counts what it dropped there); transfers clear that pile, or only the rims at 0
   double pile_fill = 0.35;
-  double transfer_radius = 0.0;
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's signal
   double release_time = 0.2;        // s with the tool off above the bin
