@@ -77,6 +77,10 @@ cv::Mat overlay(const RenderedView& v, const PerceiveJobReport& r, const GroundT
     if (poly.size() != 4) continue;
     if (ps.expected && ps.detection < 0) cv::polylines(img, poly, true, cv::Scalar(255, 0, 255), 2, cv::LINE_AA);
     if (ps.detection >= 0) cv::polylines(img, poly, true, cv::Scalar(0, 230, 255), 1, cv::LINE_AA);
+    // the truth id of every expected face, at its first corner (perception.json's "parcels")
+    if (ps.expected)
+      cv::putText(img, ps.id, poly[0] + cv::Point(2, 12), cv::FONT_HERSHEY_SIMPLEX, 0.35,
+                  ps.detection >= 0 ? cv::Scalar(0, 230, 255) : cv::Scalar(255, 0, 255), 1, cv::LINE_AA);
   }
   for (std::size_t i = 0; i < r.result.parcels.size(); ++i) {
     const auto& d = r.result.parcels[i];
@@ -85,8 +89,12 @@ cv::Mat overlay(const RenderedView& v, const PerceiveJobReport& r, const GroundT
     const cv::Scalar colour = fp[i] ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 220, 0);
     cv::polylines(img, poly, true, colour, 2, cv::LINE_AA);
     cv::Point2d o;
-    if (perception::project(v.model, v.X_WC, d.grasp.p_WO, &o))
+    if (perception::project(v.model, v.X_WC, d.grasp.p_WO, &o)) {
       cv::circle(img, cv::Point(cvRound(o.x), cvRound(o.y)), 4, colour, -1, cv::LINE_AA);
+      // the detection's index in perception.json's "detections"
+      cv::putText(img, "#" + std::to_string(i), cv::Point(cvRound(o.x) + 6, cvRound(o.y) + 4),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv::LINE_AA);
+    }
     if (d.label) cv::putText(img, *d.label, poly[0], cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1, cv::LINE_AA);
   }
   for (const auto& l : r.result.labels) {
@@ -97,7 +105,7 @@ cv::Mat overlay(const RenderedView& v, const PerceiveJobReport& r, const GroundT
     cv::putText(img, l.payload, poly[0] + cv::Point(0, -4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
                 cv::Scalar(255, 160, 0), 1, cv::LINE_AA);
   }
-  const std::string legend = r.pipeline + ": green found (yellow: truth), red false, magenta missed";
+  const std::string legend = r.pipeline + ": green found (yellow: truth), red false, magenta missed; #N detection, PNNNN expected parcel";
   cv::putText(img, legend, {10, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
   return img;
 }
