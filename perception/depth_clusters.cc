@@ -55,6 +55,31 @@ cv::Mat shrink_map(const cv::Mat& map, int scale, const cv::Size& size) {
 
 bool valid_point(const cv::Vec3f& p) { return !std::isnan(p[0]); }
 
+// an organized cloud shrunk by `f`: each block of f x f pixels becomes the mean of its points,
+// or no point when fewer than half of them have one (a block across a depth step averages two
+// surfaces: it then has a large spread, and the face stage cuts it as a step anyway)
+cv::Mat pool_cloud(const cv::Mat& points, int f) {
+  cv::Mat out(points.rows / f, points.cols / f, CV_32FC3);
+  const int need = (f * f + 1) / 2;
+  for (int y = 0; y < out.rows; ++y) {
+    for (int x = 0; x < out.cols; ++x) {
+      cv::Vec3f sum(0, 0, 0);
+      int n = 0;
+      for (int v = 0; v < f; ++v) {
+        const cv::Vec3f* row = points.ptr<cv::Vec3f>(y * f + v) + x * f;
+        for (int u = 0; u < f; ++u) {
+          if (std::isnan(row[u][0])) continue;
+          sum += row[u];
+          ++n;
+        }
+      }
+      out.at<cv::Vec3f>(y, x) =
+          n >= need ? sum / static_cast<float>(n) : cv::Vec3f(std::numeric_limits<float>::quiet_NaN(), 0, 0);
+    }
+  }
+  return out;
+}
+
 Eigen::Vector3d to_eigen(const cv::Vec3f& p) { return {p[0], p[1], p[2]}; }
 
 // least-squares plane through points: centroid and unit normal (smallest eigenvector)
@@ -477,48 +502,50 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     fb.alive = false;
   }
 
-  // the fraction of a face's outline on its side toward the viewer where the first point off
-  // its plane, a few pixels out, lies above it and outside its rectangle: something in front
-  // of the face hides its continuation (a higher surface beyond its far side is seen past it,
-  // and one inside its rectangle lies on it: the face is whole, not fully exposed)
+  // the fraction of a face's outer outline where the first point off its plane, a few pixels
+  // out, lies above it: something rests on the face or stands in front of it, and the face may
+  // go on under it. In the default cell's piles most faces seen in part are covered by a parcel
+  // leaning or lying on them, on any side (the side toward the viewer alone missed those), and
+  // a parcel lying on a face inside the rectangle of the part seen leaves that rectangle no
+  // more than the part seen. Holes in the face (a label or a strip of tape that the face did not
+  // take in, a parcel lying inside its outline) are no outline: the face goes round them.
   const int probe_px = std::max(2, static_cast<int>(std::ceil(0.02 / spacing)));
   constexpr double kHideStep = 0.015;  // m above the face's plane
-  constexpr double kOnFace = 0.01;     // m inside the rectangle's edges: lies on the face
-  const auto hidden_outline = [&](int l, const PlaneFit& pl, const FaceRect& rect) {
-    const Eigen::Vector3d o = rect.corners_W[0];
-    const Eigen::Vector3d e1 = rect.corners_W[1] - o, e2 = rect.corners_W[3] - o;
-    const auto on_face = [&](const Eigen::Vector3d& q) {
-      const double u = (q - o).dot(e1) / e1.squaredNorm(), w = (q - o).dot(e2) / e2.squaredNorm();
-      const double mu = kOnFace / e1.norm(), mw = kOnFace / e2.norm();
-      return u > mu && u < 1 - mu && w > mw && w < 1 - mw;
-    };
+  const auto hidden_outline = [&](int l, const PlaneFit& pl) {
     const auto in_face = [&](int j) { return lab[j] > 0 && find_root(&parent, lab[j]) == l; };
+    const std::vector<int>& pix = faces[static_cast<size_t>(l)].pixels;
+    // the face's mask over its bounding box, a pixel of margin round it, holes filled: the
+    // outside is what a flood from the margin reaches
+    int x0 = cols, y0 = rows, x1 = -1, y1 = -1;
+    for (int i : pix) {
+      x0 = std::min(x0, i % cols), x1 = std::max(x1, i % cols);
+      y0 = std::min(y0, i / cols), y1 = std::max(y1, i / cols);
+    }
+    cv::Mat outside = cv::Mat::zeros(y1 - y0 + 3, x1 - x0 + 3, CV_8U);
+    for (int i : pix) outside.at<uchar>(i / cols - y0 + 1, i % cols - x0 + 1) = 1;
+    cv::floodFill(outside, cv::Point(0, 0), cv::Scalar(2), nullptr, cv::Scalar(0), cv::Scalar(0), 4);
+    const auto is_outside = [&](int xx, int yy) {
+      const int u = xx - x0 + 1, v = yy - y0 + 1;
+      return u < 0 || v < 0 || u >= outside.cols || v >= outside.rows || outside.at<uchar>(v, u) == 2;
+    };
+    const auto inside = [&](int xx, int yy) { return xx >= 0 && yy >= 0 && xx < cols && yy < rows; };
     const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
     int outline = 0, hidden = 0;
-    for (int i : faces[static_cast<size_t>(l)].pixels) {
+    for (int i : pix) {
       const int x = i % cols, y = i / cols;
       for (int k = 0; k < 4; ++k) {
-        const int x1 = x + dx[k], y1 = y + dy[k], x0 = x - dx[k], y0 = y - dy[k];
-        if (x1 < 0 || y1 < 0 || x1 >= cols || y1 >= rows || in_face(y1 * cols + x1)) continue;
+        if (!inside(x + dx[k], y + dy[k]) || !is_outside(x + dx[k], y + dy[k])) continue;
         ++outline;
-        // outward in W (from the pixel behind this one), toward the viewer or away
-        if (x0 < 0 || y0 < 0 || x0 >= cols || y0 >= rows || !valid_point(pts[y0 * cols + x0]))
-          continue;
-        const Eigen::Vector3d p = to_eigen(pts[i]);
-        Eigen::Vector3d out = p - to_eigen(pts[y0 * cols + x0]), to_viewer = p_W_viewer - p;
-        out -= pl.normal * pl.normal.dot(out);
-        to_viewer -= pl.normal * pl.normal.dot(to_viewer);
-        if (out.dot(to_viewer) <= 0) continue;
         for (int step = 1; step <= probe_px; ++step) {
           const int xx = x + step * dx[k], yy = y + step * dy[k];
-          if (xx < 0 || yy < 0 || xx >= cols || yy >= rows) break;
+          if (!inside(xx, yy)) break;
           const int j = yy * cols + xx;
           if (in_face(j) || !valid_point(pts[j])) continue;
           const double above = pl.normal.dot(to_eigen(pts[j]) - pl.centroid);
           if (above < -params.grow_tolerance || (above < params.grow_tolerance && lab[j] > 0))
             break;  // lower (its own edge), or another face on its plane
           if (above > kHideStep) {
-            hidden += !on_face(to_eigen(pts[j]));
+            ++hidden;
             break;
           }
         }
@@ -546,7 +573,7 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     // too small for a face of the cell's parcels: a label or a sliver of a face
     if (r.long_side < params.min_long_side) continue;
     // partly hidden: its rectangle is the part seen, not the face
-    if (hidden_outline(l, pl, r) > params.max_hidden_outline) continue;
+    if (hidden_outline(l, pl) > params.max_hidden_outline) continue;
     ParcelDetection det;
     try {
       det = detection_from_corners(r.corners_W, p_W_viewer);
@@ -1009,9 +1036,16 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
     return finish();
   }
 
-  // faces
+  // faces (on the cloud pooled by faces_downscale: the disparity keeps its resolution)
   t = std::chrono::steady_clock::now();
-  result.parcels = detect_faces(points, rect_l, table, nadir, params_);
+  if (params_.faces_downscale > 1) {
+    cv::Mat pooled_grey;
+    const cv::Mat pooled = pool_cloud(points, params_.faces_downscale);
+    cv::resize(rect_l, pooled_grey, pooled.size(), 0, 0, cv::INTER_AREA);
+    result.parcels = detect_faces(pooled, pooled_grey, table, nadir, params_);
+  } else {
+    result.parcels = detect_faces(points, rect_l, table, nadir, params_);
+  }
   result.timings_ms["faces"] = ms_since(t);
   t = std::chrono::steady_clock::now();
   for (auto& det : result.parcels) {

@@ -1,7 +1,8 @@
-// depth_clusters: the 3-D baseline. Dense SGBM disparity on a calibrated stereo pair (at a reduced
-// resolution, disparity range derived from the rig and the table) -> organized point cloud in W ->
-// table plane by RANSAC -> heights above it -> faces cut by height steps and colour edges ->
-// a rectangle fitted to each face in its own plane -> ParcelDetection with grasp.
+// depth_clusters: the 3-D baseline. Dense SGBM disparity on a calibrated stereo pair (at full
+// resolution by default, disparity range derived from the rig and the table) -> organized point
+// cloud in W -> table plane by RANSAC -> the cloud pooled 2 x 2 -> heights above the plane ->
+// faces cut by height steps and colour edges -> a rectangle fitted to each face in its own plane
+// -> its sides refined on the full-resolution image -> ParcelDetection with grasp.
 //
 // Stacked parcels separate by the height step between their tops; touching parcels of the same
 // height by the colour edge between them, kept only where the pieces on either side are not one
@@ -29,8 +30,13 @@ struct DepthClustersParams {
   double roi_x_min = 0.2, roi_x_max = 1.0;
   double roi_y_min = -0.6, roi_y_max = 0.6;
 
-  // disparity (SGBM on images shrunk by `downscale`; block, speckle sizes are at that scale)
-  int downscale = 2;            // 1, 2 or 4
+  // disparity (SGBM on images shrunk by `downscale`; block, speckle sizes are at that scale).
+  // At half resolution a face's disparity spreads over the depth steps around it by a block of
+  // 10 full-resolution pixels: small pieces of faces then fit planes 10-20 deg off and the
+  // outlines swell or shrink by millimetres. The face stage needs no more than half resolution:
+  // it runs on the full-resolution cloud pooled by faces_downscale (4x fewer pixels).
+  int downscale = 1;            // 1, 2 or 4
+  int faces_downscale = 2;      // 1, 2 or 4: the cloud is pooled by this before the face stage
   double max_height = 0.40;     // m above the table the disparity range must reach
   int sgbm_block = 5;           // px, odd
   int sgbm_p1 = 8;              // smoothness penalties, per block pixel: P = p * block^2
@@ -64,9 +70,9 @@ struct DepthClustersParams {
   double min_long_side = 0.055;  // m, shortest accepted long side: no face of the cell's parcels
                                  // is shorter (the default cell's: 60 mm at least) while labels
                                  // (50 mm squares) and slivers of faces are
-  double max_hidden_outline = 0.25;  // fraction of a face's outline on its side toward the camera
-                                     // where a surface rises above its plane outside its
-                                     // rectangle (a parcel in front of it): more, the face is
+  double max_hidden_outline = 0.25;  // fraction of a face's outer outline where a surface just
+                                     // outside rises above its plane (a parcel lying or leaning
+                                     // on it, or standing in front of it): more, the face is
                                      // only partly seen
   double min_fill = 0.80;      // face area / rectangle area to accept a face
   double merge_fill = 0.90;    // two pieces merge when their union fills its rectangle this well

@@ -638,6 +638,7 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("roi_y_min", p.roi_y_min, sim::kCoordinate);
   v.field("roi_y_max", p.roi_y_max, sim::kCoordinate);
   v.field("downscale", p.downscale, sim::OneOf<3>{{1, 2, 4}});
+  v.field("faces_downscale", p.faces_downscale, sim::OneOf<3>{{1, 2, 4}});
   v.field("max_height", p.max_height, closed(0.0, 2.0));
   v.field("sgbm_block", p.sgbm_block, closed(1, 31));
   v.field("sgbm_p1", p.sgbm_p1, closed(0, 1000));

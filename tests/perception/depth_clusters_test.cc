@@ -104,8 +104,17 @@ TEST_CASE("depth_clusters: touching parcels of different heights separate at the
           "[depth_clusters]") {
   // two boxes side by side with no gap, tops 30 mm apart
   const std::vector<Box> boxes = {{0.45, 0.00, 0.16, 0.12, 0.05}, {0.45, 0.12, 0.14, 0.12, 0.08}};
-  const auto dets = detect_faces(cast_cloud(boxes, 0.0005), cv::Mat(), nominal_table(), kViewer,
-                                 DepthClustersParams{});
+  const cv::Mat cloud = cast_cloud(boxes, 0.0005);
+  // the lower top meets the taller box's wall along a whole side (a quarter of its outline):
+  // from the cloud alone that is also what a parcel lying on its far end looks like, so by
+  // default the lower face is taken for one seen in part and dropped
+  const auto by_default = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  REQUIRE(by_default.size() == 1);
+  CHECK(by_default[0].X_WP.translation().z() == Approx(boxes[1].h).margin(0.003));
+  // the step itself separates the two faces
+  DepthClustersParams keep;
+  keep.max_hidden_outline = 1.0;
+  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, keep);
   REQUIRE(dets.size() == 2);
   for (const auto& b : boxes) {
     double e = 0;
@@ -173,6 +182,24 @@ TEST_CASE("depth_clusters: a face partly hidden behind a taller parcel is droppe
   DepthClustersParams keep;
   keep.max_hidden_outline = 1.0;
   CHECK(detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, keep).size() == 2);
+}
+
+TEST_CASE("depth_clusters: a face whose far end a parcel lies on is dropped", "[depth_clusters]") {
+  // the upper box lies across the lower one's far end (away from the camera's nadir, y = 0):
+  // the lower top is seen from y = 0.04 to 0.12 only, a 160 x 80 mm rectangle of a 160 x 120
+  // face, bounded on its far side by the upper box's wall (a third of its outline)
+  const Box low{0.50, 0.10, 0.16, 0.12, 0.05}, upper{0.50, 0.17, 0.20, 0.10, 0.10};
+  const cv::Mat cloud = cast_cloud({low, upper}, 0.0005);
+  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  REQUIRE(dets.size() == 1);
+  CHECK(dets[0].X_WP.translation().z() == Approx(upper.h).margin(0.003));
+  // without the rule the part seen is taken for the whole face
+  DepthClustersParams keep;
+  keep.max_hidden_outline = 1.0;
+  const auto all = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, keep);
+  REQUIRE(all.size() == 2);
+  const ParcelDetection& part = all[0].X_WP.translation().z() < all[1].X_WP.translation().z() ? all[0] : all[1];
+  CHECK(part.size.y() < 0.09);
 }
 
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",

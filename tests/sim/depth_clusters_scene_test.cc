@@ -174,19 +174,19 @@ Score run_seed(std::uint64_t seed, double* ms) {
   return sc;
 }
 
-// the precision and recall targets (>= 0.97) are not met yet (the centre error's, <= 4 mm, is
-// on seeds 2-6): this case reports them without failing the suite; the cases below guard what
-// is reached now
+// on seeds 2-6 the centre error's target (<= 4 mm) and, by this file's centre-alone match, the
+// precision's (>= 0.97) are met, the recall's (>= 0.97) is not; `twinpick perceive` scores with
+// the face's size as well over 20 seeds (README). The cases below guard what is reached now
 
 TEST_CASE("depth_clusters finds the parcels of a cluttered 20-parcel scene", "[depth_clusters]") {
   double ms = 0.0;
   const Score s = run_seed(1, &ms);
   REQUIRE(s.must_see >= 8);
-  // measured: 13 of 13 correct, 9 of 10 found, 3.5 mm (5.4 mm before the sides were refined on
-  // the image)
+  // measured: 12 of 12 correct, 10 of 10 found, 2.7 mm (at half resolution: 13 of 13, 9 of 10,
+  // 3.5 mm)
   CHECK(s.precision() >= 0.92);
-  CHECK(s.recall() >= 0.85);
-  CHECK(s.median_error() <= 0.0050);
+  CHECK(s.recall() >= 0.9);
+  CHECK(s.median_error() <= 0.0040);
 }
 
 TEST_CASE("depth_clusters over several seeds", "[depth_clusters][slow]") {
@@ -199,12 +199,13 @@ TEST_CASE("depth_clusters over several seeds", "[depth_clusters][slow]") {
   }
   std::printf("all: precision %.3f recall %.3f median centre error %.2f mm, worst %.1f ms\n",
               all.precision(), all.recall(), 1e3 * all.median_error(), worst_ms);
-  // measured: precision 0.929, recall 0.922, 3.42 mm (targets 0.97, 0.97, 4 mm); the time is
+  // measured: precision 0.985, recall 0.941, 1.33 mm (at half resolution, before the hidden
+  // outline counted every side: 0.929, 0.922, 3.42 mm; targets 0.97, 0.97, 4 mm); the time is
   // printed only: the benchmark (bench/perception_bench.cc) holds the 250 ms target, since these
   // machines are shared
-  CHECK(all.precision() >= 0.90);
-  CHECK(all.recall() >= 0.90);
-  CHECK(all.median_error() <= 0.0045);
+  CHECK(all.precision() >= 0.95);
+  CHECK(all.recall() >= 0.92);
+  CHECK(all.median_error() <= 0.0025);
 }
 
 bool has_flag(const PerceptionResult& r, const std::string& prefix) {

@@ -233,7 +233,8 @@ perception:
     roi_x_max: 1
     roi_y_min: -0.6
     roi_y_max: 0.6
-    downscale: 2
+    downscale: 1
+    faces_downscale: 2
     max_height: 0.4
     sgbm_block: 5
     sgbm_p1: 8
