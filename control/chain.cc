@@ -218,4 +218,21 @@ double manipulability(const Chain& chain, const Eigen::Ref<const Eigen::VectorXd
   return std::sqrt(std::max(det, 0.0));
 }
 
+double axial_push(const Chain& chain, const Eigen::Ref<const Eigen::VectorXd>& q,
+                  const Eigen::Isometry3d& X_TE, const Eigen::Vector3d& z_T,
+                  const Eigen::Ref<const Eigen::VectorXd>& d_tau, ChainData& data) {
+  jacobian(chain, q, data);
+  const Eigen::Matrix3d R_BT = data.X_BT.linear();
+  const Eigen::Vector3d r_B = R_BT * X_TE.translation();
+  const Eigen::Vector3d z_B = R_BT * z_T.normalized();
+  // joint efforts per newton along z_B at the point: J_E^T z_B, J_E = J_v - [r]x J_w
+  Eigen::VectorXd g(chain.dof());
+  for (int i = 0; i < chain.dof(); ++i) {
+    const Eigen::Vector3d jv = data.J.col(i).head<3>() - r_B.cross(Eigen::Vector3d(data.J.col(i).tail<3>()));
+    g(i) = jv.dot(z_B);
+  }
+  const double gg = g.squaredNorm();
+  return gg > 1e-12 ? g.dot(d_tau) / gg : 0.0;
+}
+
 }  // namespace twinpick::control

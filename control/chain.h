@@ -114,4 +114,15 @@ void jacobian_from_kinematics(const Chain& chain, ChainData& data);
 double manipulability(const Chain& chain, const Eigen::Ref<const Eigen::VectorXd>& q,
                       ChainData& data);
 
+// The push (N) along the unit axis z_T (in the tip frame T) at the point X_TE of the tip that a
+// change of joint effort d_tau (n x 1, N*m or N) stands for: the least-squares fit of
+// d_tau = J_E^T z_B f, i.e. f = (J_E^T z_B) . d_tau / |J_E^T z_B|^2, with J_E the point's
+// translational Jacobian. A full 3-D fit (J_E J_E^T)^-1 J_E d_tau amplifies by up to
+// 1/sigma_min what no push explains (gravity's share changing as the arm moves): a guarded move
+// with the arm folded near its base then reads a push that is not there. 0 where no joint
+// feels a push along that axis.
+double axial_push(const Chain& chain, const Eigen::Ref<const Eigen::VectorXd>& q,
+                  const Eigen::Isometry3d& X_TE, const Eigen::Vector3d& z_T,
+                  const Eigen::Ref<const Eigen::VectorXd>& d_tau, ChainData& data);
+
 }  // namespace twinpick::control

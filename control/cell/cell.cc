@@ -803,18 +803,10 @@ struct Cell::Impl {
     return "";
   }
 
-  // the force (N) the arm pushes with along the tool's approach axis, from a change in the
-  // servos' effort: d_tau = J_E^T f, solved for f in the least-squares sense
+  // the push (N) along the tool's approach axis from a change in the servos' effort (one-axis
+  // least squares: see control::axial_push for why not a 3-D force fit)
   double push_force(const VectorXd& q, const VectorXd& d_tau) {
-    control::forward_kinematics(chain, q, kin);
-    control::jacobian_from_kinematics(chain, kin);
-    const Eigen::Matrix3d R_BT = kin.X_BT.linear();
-    const Vector3d r_B = R_BT * config.X_TE.translation();
-    Eigen::MatrixXd J = kin.J.topRows<3>();
-    for (int i = 0; i < J.cols(); ++i) J.col(i) -= r_B.cross(Vector3d(kin.J.col(i).tail<3>()));
-    const Vector3d f_B = (J * J.transpose()).ldlt().solve(J * d_tau);
-    const Vector3d z_B = R_BT * config.X_TE.linear().col(2);
-    return f_B.dot(z_B);
+    return control::axial_push(chain, q, config.X_TE, config.X_TE.linear().col(2), d_tau, kin);
   }
 
   // how far a picked parcel may hang below the tool point: its face's height above the table

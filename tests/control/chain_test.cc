@@ -160,4 +160,41 @@ TEST_CASE("Chain: manipulability is the product of J's singular values", "[kinem
   CHECK(w5 == Approx(svd.singularValues().prod()).epsilon(1e-9));
 }
 
+TEST_CASE("Chain: axial_push reads the push along an axis from the efforts it causes", "[kinematics]") {
+  std::mt19937 rng(31);
+  for (const RobotDescription& robot : {ur5e_description(), so101_description()}) {
+    const Chain chain(robot);
+    ChainData data(chain);
+    Eigen::Isometry3d X_TE = Eigen::Isometry3d::Identity();
+    X_TE.translation() = Eigen::Vector3d(0.01, -0.02, 0.10);
+    const Eigen::Vector3d z_T(0.0, 0.0, 1.0);
+    for (int n = 0; n < 10; ++n) {
+      const Eigen::VectorXd q = random_q(chain, rng);
+      // the point's Jacobian by central differences, independent of the chain's own
+      const auto point = [&](const Eigen::VectorXd& qq) {
+        return Eigen::Vector3d(tip_pose(chain, qq, data) * X_TE.translation());
+      };
+      Eigen::MatrixXd J(3, chain.dof());
+      for (int i = 0; i < chain.dof(); ++i) {
+        Eigen::VectorXd a = q, b = q;
+        a[i] += 1e-6;
+        b[i] -= 1e-6;
+        J.col(i) = (point(a) - point(b)) / 2e-6;
+      }
+      const Eigen::Vector3d z_B = tip_pose(chain, q, data).linear() * z_T;
+      // 17 N pushed along the axis: the efforts it takes, read back
+      const Eigen::VectorXd push = J.transpose() * (17.0 * z_B);
+      CHECK(axial_push(chain, q, X_TE, z_T, push, data) == Approx(17.0).epsilon(1e-5));
+      // efforts in a pattern no push along the axis makes (gravity's share as the arm moves):
+      // none of it reads as a push
+      const Eigen::VectorXd g = J.transpose() * z_B;
+      Eigen::VectorXd other = Eigen::VectorXd::Zero(chain.dof());
+      other[1] = 3.5;
+      other -= g * (g.dot(other) / g.squaredNorm());
+      CHECK(std::abs(axial_push(chain, q, X_TE, z_T, other, data)) < 1e-6);
+      CHECK(std::abs(axial_push(chain, q, X_TE, z_T, push + other, data) - 17.0) < 1e-4);
+    }
+  }
+}
+
 }  // namespace twinpick::control
