@@ -938,15 +938,21 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   if (params_.median >= 3) cv::medianBlur(disp, disp, std::min(params_.median, 5));
   result.timings_ms["disparity"] = ms_since(t);
 
-  // textureless pixels (a plain table) match anywhere: no point there
+  // textureless pixels (a plain table) match anywhere: no point there. The threshold scales
+  // with the local grey (min_texture at a mean of kTextureGrey, never below a quarter of it): a
+  // face's texture dims with its light, and a fixed threshold takes a dimly lit face for a plain
+  // one (dim_light: only the labels kept points, and were taken for faces)
   cv::Mat textured;
   if (params_.min_texture > 0) {
-    cv::Mat g, mu, mu2;
+    constexpr float kTextureGrey = 100.0f;
+    cv::Mat g, mu, mu2, thr;
     rect_l.convertTo(g, CV_32F);
     const cv::Size win(2 * params_.texture_radius + 1, 2 * params_.texture_radius + 1);
     cv::boxFilter(g, mu, CV_32F, win);
     cv::boxFilter(g.mul(g), mu2, CV_32F, win);
-    textured = (mu2 - mu.mul(mu)) >= params_.min_texture * params_.min_texture;
+    cv::max(mu, kTextureGrey / 4, thr);
+    thr *= params_.min_texture / kTextureGrey;
+    textured = (mu2 - mu.mul(mu)) >= thr.mul(thr);
   }
   result.timings_ms["disparity"] = ms_since(t);
 

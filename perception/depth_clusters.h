@@ -45,7 +45,9 @@ struct DepthClustersParams {
   int sgbm_speckle_window = 60; // px; 0 disables the speckle filter
   int sgbm_speckle_range = 2;   // px of disparity within one speckle
   int sgbm_disp12_max_diff = 1; // px, left-right consistency
-  double min_texture = 1.0;     // grey levels: pixels whose local std dev is lower get no point
+  double min_texture = 1.0;     // grey levels at a local mean of 100 (scaled with the local mean,
+                                // never below a quarter): pixels whose local std dev is lower
+                                // get no point
   int texture_radius = 2;       // px, window (2r+1)^2 of that std dev
   int median = 5;               // px, median filter on the disparity (0 = off)
 

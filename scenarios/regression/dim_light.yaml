@@ -12,4 +12,5 @@ lighting:
   ambient: 0.08
 expect:
   min_sorted: 7  # 8 today
+  max_centre_error_mm: 8  # 4.6 today (19.7 before the texture threshold followed the light)
   max_mis_sorted: 0
