@@ -56,8 +56,8 @@ cv::Mat shrink_map(const cv::Mat& map, int scale, const cv::Size& size) {
 bool valid_point(const cv::Vec3f& p) { return !std::isnan(p[0]); }
 
 // an organized cloud shrunk by `f`: each block of f x f pixels becomes the mean of its points,
-// or no point when fewer than half of them have one (a block across a depth step averages two
-// surfaces: it then has a large spread, and the face stage cuts it as a step anyway)
+// or no point when fewer than half of them have one (a block across a depth step averages the
+// two surfaces into a point between them, which the face stage's step test cuts like the step)
 cv::Mat pool_cloud(const cv::Mat& points, int f) {
   cv::Mat out(points.rows / f, points.cols / f, CV_32FC3);
   const int need = (f * f + 1) / 2;
@@ -74,7 +74,7 @@ cv::Mat pool_cloud(const cv::Mat& points, int f) {
         }
       }
       out.at<cv::Vec3f>(y, x) =
-          n >= need ? sum / static_cast<float>(n) : cv::Vec3f(std::numeric_limits<float>::quiet_NaN(), 0, 0);
+          n >= need ? sum / static_cast<float>(n) : cv::Vec3f(kNaN, kNaN, kNaN);
     }
   }
   return out;
