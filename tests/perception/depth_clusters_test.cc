@@ -70,6 +70,18 @@ TablePlane nominal_table() {
   return t;
 }
 
+// detect_faces on a cast cloud: no image, the nominal table, seen from kViewer
+std::vector<ParcelDetection> faces_of(const cv::Mat& cloud, const DepthClustersParams& params = {}) {
+  return detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, params);
+}
+
+// the parameters with the hidden-outline rule off: a face seen only in part is kept
+DepthClustersParams keeping_partly_seen() {
+  DepthClustersParams p;
+  p.max_hidden_outline = 1.0;
+  return p;
+}
+
 // the detection whose centre is nearest (x, y), and its distance
 const ParcelDetection* nearest(const std::vector<ParcelDetection>& dets, double x, double y,
                                double* dist) {
@@ -108,13 +120,11 @@ TEST_CASE("depth_clusters: touching parcels of different heights separate at the
   // the lower top meets the taller box's wall along a whole side (a quarter of its outline):
   // from the cloud alone that is also what a parcel lying on its far end looks like, so by
   // default the lower face is taken for one seen in part and dropped
-  const auto by_default = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  const auto by_default = faces_of(cloud);
   REQUIRE(by_default.size() == 1);
   CHECK(by_default[0].X_WP.translation().z() == Approx(boxes[1].h).margin(0.003));
   // the step itself separates the two faces
-  DepthClustersParams keep;
-  keep.max_hidden_outline = 1.0;
-  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, keep);
+  const auto dets = faces_of(cloud, keeping_partly_seen());
   REQUIRE(dets.size() == 2);
   for (const auto& b : boxes) {
     double e = 0;
@@ -147,7 +157,7 @@ TEST_CASE("depth_clusters: a face cut by a strip of tape near its end is one fac
   const Box b{0.45, 0.05, 0.18, 0.12, 0.07};
   cv::Mat cloud = cast_cloud({b}, 0.0005);
   blank_strip(&cloud, b.x - b.sx / 4, 0.048, b.h);
-  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  const auto dets = faces_of(cloud);
   REQUIRE(dets.size() == 1);
   CHECK((dets[0].X_WP.translation().head<2>() - Eigen::Vector2d(b.x, b.y)).norm() < 0.006);
   // the whole face (the piece short of the tape alone is about 0.11 m long)
@@ -159,14 +169,11 @@ TEST_CASE("depth_clusters: a face shorter than the cell's parcels' faces is no p
           "[depth_clusters]") {
   // a label-sized patch: 55 x 50 mm (found about 9 mm short), a face no default parcel has
   const std::vector<Box> boxes = {{0.45, 0.05, 0.055, 0.05, 0.06}};
-  CHECK(detect_faces(cast_cloud(boxes, 0.0005), cv::Mat(), nominal_table(), kViewer,
-                     DepthClustersParams{})
-            .empty());
+  CHECK(faces_of(cast_cloud(boxes, 0.0005)).empty());
   // a cell of smaller parcels says so
   DepthClustersParams small;
   small.min_long_side = 0.03;
-  CHECK(detect_faces(cast_cloud(boxes, 0.0005), cv::Mat(), nominal_table(), kViewer, small).size() ==
-        1);
+  CHECK(faces_of(cast_cloud(boxes, 0.0005), small).size() == 1);
 }
 
 TEST_CASE("depth_clusters: a face partly hidden behind a taller parcel is dropped",
@@ -175,13 +182,11 @@ TEST_CASE("depth_clusters: a face partly hidden behind a taller parcel is droppe
   // side it hides: a 45 mm strip of the lower top is not seen, the rest is a smaller rectangle
   const Box tall{0.50, 0.13, 0.16, 0.10, 0.25}, low{0.50, 0.24, 0.16, 0.12, 0.05};
   const cv::Mat cloud = cast_cloud({tall, low}, 0.0005);
-  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  const auto dets = faces_of(cloud);
   REQUIRE(dets.size() == 1);
   CHECK(dets[0].X_WP.translation().z() == Approx(tall.h).margin(0.003));
   // without the rule the visible part of the lower face is taken for a face
-  DepthClustersParams keep;
-  keep.max_hidden_outline = 1.0;
-  CHECK(detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, keep).size() == 2);
+  CHECK(faces_of(cloud, keeping_partly_seen()).size() == 2);
 }
 
 TEST_CASE("depth_clusters: a face whose far end a parcel lies on is dropped", "[depth_clusters]") {
@@ -190,13 +195,11 @@ TEST_CASE("depth_clusters: a face whose far end a parcel lies on is dropped", "[
   // face, bounded on its far side by the upper box's wall (a third of its outline)
   const Box low{0.50, 0.10, 0.16, 0.12, 0.05}, upper{0.50, 0.17, 0.20, 0.10, 0.10};
   const cv::Mat cloud = cast_cloud({low, upper}, 0.0005);
-  const auto dets = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, DepthClustersParams{});
+  const auto dets = faces_of(cloud);
   REQUIRE(dets.size() == 1);
   CHECK(dets[0].X_WP.translation().z() == Approx(upper.h).margin(0.003));
   // without the rule the part seen is taken for the whole face
-  DepthClustersParams keep;
-  keep.max_hidden_outline = 1.0;
-  const auto all = detect_faces(cloud, cv::Mat(), nominal_table(), kViewer, keep);
+  const auto all = faces_of(cloud, keeping_partly_seen());
   REQUIRE(all.size() == 2);
   const ParcelDetection& part = all[0].X_WP.translation().z() < all[1].X_WP.translation().z() ? all[0] : all[1];
   CHECK(part.size.y() < 0.09);
@@ -205,8 +208,7 @@ TEST_CASE("depth_clusters: a face whose far end a parcel lies on is dropped", "[
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
           "[depth_clusters]") {
   const std::vector<Box> boxes = {{0.50, 0.00, 0.20, 0.15, 0.05}, {0.50, 0.00, 0.07, 0.06, 0.10}};
-  const auto dets = detect_faces(cast_cloud(boxes), cv::Mat(), nominal_table(), kViewer,
-                                 DepthClustersParams{});
+  const auto dets = faces_of(cast_cloud(boxes));
   REQUIRE(dets.size() == 2);
   double e = 0;
   const ParcelDetection* top = nearest(dets, 0.50, 0.0, &e);
@@ -320,7 +322,7 @@ TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[d
 
 TEST_CASE("depth_clusters: an empty table and a thin rim give no faces", "[depth_clusters]") {
   const DepthClustersParams params;
-  CHECK(detect_faces(cast_cloud({}, 0.001), cv::Mat(), nominal_table(), kViewer, params).empty());
+  CHECK(faces_of(cast_cloud({}, 0.001), params).empty());
   // a 10 mm wide wall is narrower than min_side
   CHECK(detect_faces(cast_cloud({{0.5, 0.0, 0.20, 0.01, 0.12}}), cv::Mat(), nominal_table(),
                      kViewer, params)
