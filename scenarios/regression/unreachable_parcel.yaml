@@ -10,6 +10,6 @@ parcels:
 # Today the two far parcels are skipped as unreachable, as they must be, and 2 of the 4
 # reachable ones are sorted, after retries (README "Measured").
 expect:
-  min_sorted: 1  # 3 today (2 at a8c6af1), and 1 label face up when picked that the label view did not read
+  min_sorted: 1  # 3 today, as at a8c6af1; 1 mis-sorted: a label face up when picked that the label view did not read
   max_mis_sorted: 1
   max_dropped: 0

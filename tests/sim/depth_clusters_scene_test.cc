@@ -182,7 +182,7 @@ TEST_CASE("depth_clusters finds the parcels of a cluttered 20-parcel scene", "[d
   double ms = 0.0;
   const Score s = run_seed(1, &ms);
   REQUIRE(s.must_see >= 8);
-  // measured: 12 of 12 correct, 10 of 10 found, 2.7 mm (at half resolution: 13 of 13, 9 of 10,
+  // measured: 12 of 12 correct, 10 of 10 found, 2.6 mm (at half resolution: 13 of 13, 9 of 10,
   // 3.5 mm)
   CHECK(s.precision() >= 0.92);
   CHECK(s.recall() >= 0.9);
@@ -199,7 +199,7 @@ TEST_CASE("depth_clusters over several seeds", "[depth_clusters][slow]") {
   }
   std::printf("all: precision %.3f recall %.3f median centre error %.2f mm, worst %.1f ms\n",
               all.precision(), all.recall(), 1e3 * all.median_error(), worst_ms);
-  // measured: precision 0.985, recall 0.941, 1.33 mm (at half resolution, before the hidden
+  // measured: precision 0.985, recall 0.941, 1.43 mm (at half resolution, before the hidden
   // outline counted every side: 0.929, 0.922, 3.42 mm; targets 0.97, 0.97, 4 mm); the time is
   // printed only: the benchmark (bench/perception_bench.cc) holds the 250 ms target, since these
   // machines are shared
