@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <memory>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 
 #include "perception/grasp.h"
@@ -18,6 +21,14 @@ double ms_since(Clock::time_point t0) {
 }
 
 constexpr double kPi = 3.14159265358979323846;
+// px: a cell whose offset lies further than this (or 3 median residuals) from the first fitted
+// offset field is left out of the second fit
+constexpr double kCellOutlierPx = 0.5;
+// px: a face whose corners lie at most this far off the offset field fitted to its pixels is
+// tried again with the corners where the field puts them
+constexpr double kMaxRefitPx = 2.0;
+// m above the table: the highest face the guided match looks for
+constexpr double kMaxStackHeight = 0.6;
 
 // Harris corners: local maxima (5x5) of the response above quality * max. They only vouch for
 // a quadrilateral's vertices (within corner_radius_px), so they are found at half resolution.
@@ -52,6 +63,16 @@ float sample(const cv::Mat& img, double x, double y) {
   const float* r1 = img.ptr<float>(y0 + 1);
   return static_cast<float>((1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
                             fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]));
+}
+
+// bilinear sample of a CV_8UC1 image (0 outside)
+float sample_u8(const cv::Mat& img, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= img.cols || y0 + 1 >= img.rows) return 0.0f;
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const unsigned char* r0 = img.ptr<unsigned char>(y0) + x0;
+  const unsigned char* r1 = img.ptr<unsigned char>(y0 + 1) + x0;
+  return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
 }
 
 // clockwise in the image (y down), starting at the top-most vertex
@@ -331,23 +352,50 @@ cv::Point2d centroid(const std::array<cv::Point2d, 4>& q) {
   return (q[0] + q[1] + q[2] + q[3]) * 0.25;
 }
 
-}  // namespace
+// One rectified view as the quad search and the guided match read it: the smoothed colour
+// channels (labels painted), their luminance, and the gradient tiles over the channels.
+struct QuadView {
+  cv::Mat smooth;                 // CV_8UC3 or CV_8UC1
+  std::vector<cv::Mat> channels;  // of smooth
+  cv::Mat luminance;              // CV_8UC1
+  cv::Mat texture;                // CV_8UC1 luminance of the image as given (labels unpainted,
+                                  // lightly smoothed): the guided match's samples
+  std::unique_ptr<GradientTiles> grad;
+};
 
-std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& p) {
+void prepare_view(const cv::Mat& image, const StereoQuadParams& p, QuadView* v) {
   CV_Assert(image.type() == CV_8UC1 || image.type() == CV_8UC3);
   // brown cardboard and a grey table have nearly the same grey level: the operators run on every
   // colour channel, and their answers are combined (edges OR-ed, responses and gradients max-ed)
   // (blurred into a new image: in place, GaussianBlur would copy its input first)
-  cv::Mat smooth;
   if (p.paint_labels && image.channels() == 3) {
     cv::Mat painted = image.clone();
     paint_labels(&painted);
-    cv::GaussianBlur(painted, smooth, cv::Size(0, 0), p.blur_sigma);
+    cv::GaussianBlur(painted, v->smooth, cv::Size(0, 0), p.blur_sigma);
   } else {
-    cv::GaussianBlur(image, smooth, cv::Size(0, 0), p.blur_sigma);
+    cv::GaussianBlur(image, v->smooth, cv::Size(0, 0), p.blur_sigma);
   }
-  std::vector<cv::Mat> channels;
-  cv::split(smooth, channels);
+  cv::split(v->smooth, v->channels);
+  if (v->smooth.channels() == 3) {
+    cv::cvtColor(v->smooth, v->luminance, cv::COLOR_BGR2GRAY);
+  } else {
+    v->luminance = v->smooth;
+  }
+  {
+    cv::Mat grey;
+    if (image.channels() == 3) {
+      cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+    } else {
+      grey = image;
+    }
+    cv::GaussianBlur(grey, v->texture, cv::Size(0, 0), 1.0);
+  }
+  v->grad = std::make_unique<GradientTiles>(v->channels);
+}
+
+std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
+  const std::vector<cv::Mat>& channels = view->channels;
+  const cv::Mat& smooth = view->smooth;
   const cv::Mat& gray = channels[0];
   cv::Mat edges;
   for (const cv::Mat& ch : channels) {
@@ -355,17 +403,11 @@ std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& 
     cv::Canny(ch, e, p.canny_low, p.canny_high, 3, true);
     edges = edges.empty() ? e : (edges | e);
   }
-  GradientTiles grad(channels);
+  GradientTiles& grad = *view->grad;
   // Harris on the luminance and on the blue channel (where cardboard and the grey table differ)
   std::vector<cv::Point2f> corners;
   {
-    cv::Mat luminance;
-    if (smooth.channels() == 3) {
-      cv::cvtColor(smooth, luminance, cv::COLOR_BGR2GRAY);
-    } else {
-      luminance = smooth;
-    }
-    corners = harris_corners(luminance, p);
+    corners = harris_corners(view->luminance, p);
     if (smooth.channels() == 3) {
       const auto blue = harris_corners(channels[0], p);
       corners.insert(corners.end(), blue.begin(), blue.end());
@@ -397,36 +439,69 @@ std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& 
     std::vector<cv::Point> hull, poly;
     cv::convexHull(contour, hull);
     cv::approxPolyDP(hull, poly, 0.03 * cv::arcLength(hull, true), true);
-    if (poly.size() != 4 || !cv::isContourConvex(poly)) continue;
-    const double quad_area = cv::contourArea(poly);
-    const double fill = cv::contourArea(contour) / std::max(1.0, quad_area);
-    if (fill < p.fill_ratio) continue;
-    ImageQuad q;
-    q.corners = order_quad(poly);
-    if (!fit_sides(contour, &q.corners)) continue;
-    q.area = quad_area;
-    q.fill = fill;
-    for (const auto& v : q.corners) {
-      for (const auto& c : corners) {
-        if (std::hypot(c.x - v.x, c.y - v.y) <= p.corner_radius_px) {
-          ++q.corner_support;
-          break;
+    if (!cv::isContourConvex(poly)) continue;
+    // the candidate quadrilaterals, each with its fill (region area inside it / its area)
+    std::vector<std::pair<std::vector<cv::Point>, double>> candidates;
+    if (poly.size() == 4) {
+      candidates.emplace_back(poly, cv::contourArea(contour) / std::max(1.0, cv::contourArea(poly)));
+    } else if (p.corner_subsets && (poly.size() == 5 || poly.size() == 6)) {
+      // a face joined through a gap in its edges to a sliver of what lies beside it: the region
+      // is a face plus a little more. Every 4 of the outline's corners, the largest first, whose
+      // quad the region fills and which holds most of the region.
+      const int n = static_cast<int>(poly.size());
+      const cv::Mat region = mask != 0;
+      cv::Mat quad_mask(region.size(), CV_8U);
+      for (int skip_a = 0; skip_a < n; ++skip_a) {
+        for (int skip_b = skip_a + 1; skip_b < n; ++skip_b) {
+          if (n == 5 && skip_b != skip_a + 1) continue;  // one vertex dropped (skip_a)
+          std::vector<cv::Point> quad;
+          for (int k = 0; k < n; ++k)
+            if (k != skip_a && (n == 5 || k != skip_b)) quad.push_back(poly[k]);
+          const double quad_area = cv::contourArea(quad);
+          if (quad_area < p.min_area_px) continue;
+          quad_mask.setTo(0);
+          std::vector<cv::Point> local;
+          for (const auto& v : quad) local.push_back(v - roi.tl());
+          cv::fillConvexPoly(quad_mask, local, 255);
+          const double in = cv::countNonZero(quad_mask & region);
+          if (in < 0.6 * area) continue;
+          candidates.emplace_back(quad, in / quad_area);
         }
       }
+      std::sort(candidates.begin(), candidates.end(), [](const auto& x, const auto& y) {
+        return cv::contourArea(x.first) > cv::contourArea(y.first);
+      });
     }
-    if (q.corner_support < p.min_corner_vertices) continue;
-    // the region lies inside the dilated edges; its vertices are inset by ~1.5 px. Refine onto
-    // the gradient maxima, or (paper mode) push each vertex out by the dilation.
-    if (p.subpixel) {
-      if (!refine_quad(&grad, &q.corners)) continue;
-    } else {
-      const cv::Point2d c = centroid(q.corners);
-      for (auto& v : q.corners) {
-        const cv::Point2d d = v - c;
-        v += d * (1.5 / std::max(1.0, std::hypot(d.x, d.y)));
+    for (const auto& [candidate, fill] : candidates) {
+      if (fill < p.fill_ratio) continue;
+      ImageQuad q;
+      q.corners = order_quad(candidate);
+      if (!fit_sides(contour, &q.corners)) continue;
+      q.area = cv::contourArea(candidate);
+      q.fill = fill;
+      for (const auto& v : q.corners) {
+        for (const auto& c : corners) {
+          if (std::hypot(c.x - v.x, c.y - v.y) <= p.corner_radius_px) {
+            ++q.corner_support;
+            break;
+          }
+        }
       }
+      if (q.corner_support < p.min_corner_vertices) continue;
+      // the region lies inside the dilated edges; its vertices are inset by ~1.5 px. Refine onto
+      // the gradient maxima, or (paper mode) push each vertex out by the dilation.
+      if (p.subpixel) {
+        if (!refine_quad(&grad, &q.corners)) continue;
+      } else {
+        const cv::Point2d c = centroid(q.corners);
+        for (auto& v : q.corners) {
+          const cv::Point2d d = v - c;
+          v += d * (1.5 / std::max(1.0, std::hypot(d.x, d.y)));
+        }
+      }
+      quads.push_back(q);
+      break;
     }
-    quads.push_back(q);
   }
   // a quad inside another (a label on a face, the face between tape edges) is not a face
   std::vector<ImageQuad> out;
@@ -438,6 +513,259 @@ std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& 
     if (!nested) out.push_back(quads[i]);
   }
   return out;
+}
+
+// Disparity of a horizontal plane in a rectified pair. A point at height h (W) seen at left
+// rectified pixel (u, v) has disparity d = b g(u, v) / (h - t_z), with g = r3 . (u - cx, v - cy, f),
+// r3 the rectified frame's z row in W and t_z its height. Seen at right pixel (u_r, v), where
+// u = u_r + d, the same point has d = b g(u_r, v) / (h - t_z - b r3_x).
+struct PlaneDisparity {
+  const RectifiedStereo& rig;
+  Eigen::Vector3d r3;
+  double t_z;
+  explicit PlaneDisparity(const RectifiedStereo& r)
+      : rig(r), r3(r.X_WR.linear().row(2).transpose()), t_z(r.X_WR.translation().z()) {}
+  double g(const cv::Point2d& uv) const {
+    return r3.dot(Eigen::Vector3d(uv.x - rig.cx, uv.y - rig.cy, rig.f));
+  }
+  // the denominator above for height h, from a pixel of the left (or the right) view
+  double denominator(double h, bool left) const {
+    return h - t_z - (left ? 0.0 : rig.baseline * r3.x());
+  }
+  double disparity(double denominator, const cv::Point2d& uv) const {
+    return rig.baseline * g(uv) / denominator;
+  }
+  // the denominator that gives disparity d at pixel uv
+  double denominator_for(double d, const cv::Point2d& uv) const {
+    return rig.baseline * g(uv) / d;
+  }
+};
+
+// zero-mean normalized cross-correlation of two sample vectors (-1 where either is flat)
+double zncc(const std::vector<float>& a, const std::vector<float>& b) {
+  const std::size_t n = a.size();
+  if (n < 2) return -1.0;
+  double ma = 0, mb = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    ma += a[i];
+    mb += b[i];
+  }
+  ma /= n;
+  mb /= n;
+  double sab = 0, saa = 0, sbb = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double da = a[i] - ma, db = b[i] - mb;
+    sab += da * db;
+    saa += da * da;
+    sbb += db * db;
+  }
+  if (saa <= 1e-6 || sbb <= 1e-6) return -1.0;
+  return sab / std::sqrt(saa * sbb);
+}
+
+// The quad `q`, closed in one rectified view, located in the other where its region may not close
+// (a neighbour that touches it there, a shadow that joins it): the face's pixels are compared
+// (ZNCC) with the other view's along the epipolar rows, shifted by the disparity of a horizontal
+// plane swept from h_min to h_max (or the nearest depth d_max allows); the best plane's shifted
+// quad is then refined onto the other view's gradient maxima. Returns false where no plane
+// correlates well or the sides do not refine.
+bool locate_in_other(const ImageQuad& q, bool from_left, const QuadView& self, QuadView* other,
+                     const PlaneDisparity& plane, double h_min, double h_max, double d_max,
+                     double min_zncc, std::array<cv::Point2d, 4>* out) {
+  const cv::Point2d c = centroid(q.corners);
+  const double d_lo = plane.disparity(plane.denominator(h_min, from_left), c);
+  if (!(d_lo > 0.0) || d_max <= d_lo) return false;
+  // samples: a grid over the quad shrunk toward its centre (clear of the edges), at most ~500
+  std::array<cv::Point2d, 4> inner;
+  for (int k = 0; k < 4; ++k) inner[k] = c + (q.corners[k] - c) * 0.8;
+  const double step = std::max(2.0, std::sqrt(std::max(1.0, q.area) * 0.64 / 500.0));
+  double x0 = inner[0].x, x1 = x0, y0 = inner[0].y, y1 = y0;
+  for (const auto& v : inner) {
+    x0 = std::min(x0, v.x);
+    x1 = std::max(x1, v.x);
+    y0 = std::min(y0, v.y);
+    y1 = std::max(y1, v.y);
+  }
+  std::vector<cv::Point2d> pts;
+  std::vector<float> a;
+  for (double y = y0; y <= y1; y += step)
+    for (double x = x0; x <= x1; x += step)
+      if (inside(inner, cv::Point2d(x, y))) {
+        pts.emplace_back(x, y);
+        a.push_back(sample_u8(self.texture, x, y));
+      }
+  if (pts.size() < 30) return false;
+  const double sign = from_left ? -1.0 : 1.0;  // the other view's x = x + sign d
+  std::vector<float> sa, sb;
+  // ZNCC at the plane whose disparity at the centre is d, over every stride-th sample
+  const auto score_at = [&](double d, std::size_t stride) {
+    const double den = plane.denominator_for(d, c);
+    sa.clear();
+    sb.clear();
+    for (std::size_t i = 0; i < pts.size(); i += stride) {
+      sa.push_back(a[i]);
+      sb.push_back(sample_u8(other->texture, pts[i].x + sign * plane.disparity(den, pts[i]), pts[i].y));
+    }
+    return zncc(sa, sb);
+  };
+  // the plane swept in one-pixel steps of the centre's disparity over a quarter of the samples,
+  // then in half-pixel steps around the best with all of them; a peak at either end of the sweep
+  // is no match (the face lies outside it: on the table, or at the view's near limit)
+  const double d_hi = std::min(d_max, plane.disparity(plane.denominator(h_max, from_left), c));
+  int coarse_best = -1, coarse_n = 0;
+  double coarse_score = -2.0;
+  for (double d = d_lo; d <= d_hi; d += 1.0, ++coarse_n) {
+    const double z = score_at(d, 4);
+    if (z > coarse_score) {
+      coarse_score = z;
+      coarse_best = coarse_n;
+    }
+  }
+  if (coarse_best <= 0 || coarse_best + 1 >= coarse_n) return false;
+  const double d_coarse = d_lo + coarse_best;
+  std::array<double, 7> scores;  // d_coarse - 1.5 .. + 1.5
+  for (int k = 0; k < 7; ++k) scores[k] = score_at(d_coarse + 0.5 * (k - 3), 1);
+  const int i = static_cast<int>(std::max_element(scores.begin(), scores.end()) - scores.begin());
+  if (scores[i] < min_zncc) return false;
+  double d_best = d_coarse + 0.5 * (i - 3);
+  if (i > 0 && i < 6) {  // parabola through the peak and its neighbours
+    const double l = scores[i - 1], m = scores[i], r = scores[i + 1];
+    const double den = l - 2 * m + r;
+    if (den < 0) d_best += 0.25 * (l - r) / den;
+  }
+  const double den = plane.denominator_for(d_best, c);
+  std::array<cv::Point2d, 4> moved;
+  for (int k = 0; k < 4; ++k)
+    moved[k] = cv::Point2d(q.corners[k].x + sign * plane.disparity(den, q.corners[k]), q.corners[k].y);
+  if (!refine_quad(other->grad.get(), &moved)) return false;
+  *out = moved;
+  return true;
+}
+
+// How well a face's plane explains the pair. Its corners are projected into the rectified left
+// view. Over the quad (15 % in from its sides), samples of the left view are compared with the
+// right view at the disparities the plane gives: `zncc` over all of them; and, cell by cell (4 x 4
+// cells in the quad's own coordinates), the disparity offset from the plane that matches best,
+// an affine offset field fitted to those, and `offset_px` its largest value at the corners. A quad
+// whose corners span two faces (a top and a side folded along an edge, a face and what covers it)
+// has a plane its pixels do not lie on: a low `zncc`, or a tilted offset field.
+struct PlaneFit {
+  double zncc = -1.0;
+  double offset_px = 1e9;
+  std::array<cv::Point2d, 4> corners_px;  // the corners in the rectified left view
+  std::array<double, 4> corner_offset_px{};  // the fitted field at each corner
+};
+
+PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadView& right,
+                   const std::array<Eigen::Vector3d, 4>& corners_W, const Eigen::Vector3d& n_W,
+                   const Eigen::Vector3d& p_W) {
+  PlaneFit fit;
+  const Eigen::Matrix3d R = rig.X_WR.linear();
+  const Eigen::Vector3d t = rig.X_WR.translation();
+  const Eigen::Vector3d n_R = R.transpose() * n_W;
+  const double c = n_W.dot(p_W - t);
+  if (std::abs(c) < 1e-9) return fit;
+  std::array<cv::Point2d, 4> q;
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector3d x = R.transpose() * (corners_W[k] - t);
+    if (x.z() <= 0) return fit;
+    q[k] = cv::Point2d(rig.f * x.x() / x.z() + rig.cx, rig.f * x.y() / x.z() + rig.cy);
+  }
+  fit.corners_px = q;
+  const auto disparity = [&](double x, double y) {
+    return rig.baseline * n_R.dot(Eigen::Vector3d(x - rig.cx, y - rig.cy, rig.f)) / c;
+  };
+  constexpr int kCells = 4, kPerSide = 6;  // cells per side, samples per cell side
+  constexpr double kInset = 0.15;
+  std::vector<cv::Point2d> pts;
+  std::vector<float> a, b;
+  pts.reserve(kCells * kCells * kPerSide * kPerSide);
+  for (int ci = 0; ci < kCells; ++ci)
+    for (int cj = 0; cj < kCells; ++cj)
+      for (int si = 0; si < kPerSide; ++si)
+        for (int sj = 0; sj < kPerSide; ++sj) {
+          const double u = kInset + (1 - 2 * kInset) * (ci + (si + 0.5) / kPerSide) / kCells;
+          const double v = kInset + (1 - 2 * kInset) * (cj + (sj + 0.5) / kPerSide) / kCells;
+          pts.push_back((1 - u) * (1 - v) * q[0] + u * (1 - v) * q[1] + u * v * q[2] + (1 - u) * v * q[3]);
+        }
+  a.resize(pts.size());
+  b.resize(pts.size());
+  std::vector<double> d(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    a[i] = sample_u8(left.texture, pts[i].x, pts[i].y);
+    d[i] = disparity(pts[i].x, pts[i].y);
+    b[i] = sample_u8(right.texture, pts[i].x - d[i], pts[i].y);
+  }
+  fit.zncc = zncc(a, b);
+  // each cell's best offset from the plane, -3 .. 3 px in half pixels, parabola-refined
+  constexpr int kSteps = 13;
+  constexpr int kPerCell = kPerSide * kPerSide;
+  std::vector<Eigen::Vector3d> rows;  // (1, x - cx, y - cy)
+  std::vector<double> offsets;
+  const cv::Point2d m = centroid(q);
+  std::vector<float> ca(kPerCell), cb(kPerCell);
+  for (int cell = 0; cell < kCells * kCells; ++cell) {
+    const std::size_t first = static_cast<std::size_t>(cell) * kPerCell;
+    std::array<double, kSteps> z;
+    for (int k = 0; k < kSteps; ++k) {
+      const double off = 0.5 * (k - kSteps / 2);
+      for (int i = 0; i < kPerCell; ++i) {
+        const cv::Point2d& p = pts[first + i];
+        ca[i] = a[first + i];
+        cb[i] = sample_u8(right.texture, p.x - d[first + i] - off, p.y);
+      }
+      z[k] = zncc(ca, cb);
+    }
+    const int k = static_cast<int>(std::max_element(z.begin(), z.end()) - z.begin());
+    if (k == 0 || k == kSteps - 1 || z[k] < 0.5) continue;  // no clear match in this cell
+    const double den = z[k - 1] - 2 * z[k] + z[k + 1];
+    const double off = 0.5 * (k - kSteps / 2) + (den < 0 ? 0.25 * (z[k - 1] - z[k + 1]) / den : 0.0);
+    cv::Point2d centre(0, 0);
+    for (int i = 0; i < kPerCell; ++i) centre += pts[first + i] * (1.0 / kPerCell);
+    rows.emplace_back(1.0, centre.x - m.x, centre.y - m.y);
+    offsets.push_back(off);
+  }
+  if (rows.size() < 6) {  // too few textured cells to fit a field: the ZNCC alone decides
+    fit.offset_px = 0.0;
+    return fit;
+  }
+  // least squares, then once more without the cells that a wrong peak put off the field (a
+  // label's modules repeat; a fold moves many cells together, along the field)
+  const auto solve = [&](const std::vector<bool>& use) {
+    const auto n = static_cast<Eigen::Index>(std::count(use.begin(), use.end(), true));
+    Eigen::MatrixXd A(n, 3);
+    Eigen::VectorXd y(n);
+    Eigen::Index r = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (!use[i]) continue;
+      A.row(r) = rows[i].transpose();
+      y(r++) = offsets[i];
+    }
+    return Eigen::Vector3d(A.colPivHouseholderQr().solve(y));
+  };
+  std::vector<bool> use(rows.size(), true);
+  Eigen::Vector3d g = solve(use);
+  std::vector<double> residual(rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) residual[i] = std::abs(rows[i].dot(g) - offsets[i]);
+  std::vector<double> sorted = residual;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double cut = std::max(kCellOutlierPx, 3.0 * sorted[sorted.size() / 2]);
+  for (std::size_t i = 0; i < rows.size(); ++i) use[i] = residual[i] <= cut;
+  if (std::count(use.begin(), use.end(), true) >= 6) g = solve(use);
+  fit.offset_px = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    fit.corner_offset_px[k] = g(0) + g(1) * (q[k].x - m.x) + g(2) * (q[k].y - m.y);
+    fit.offset_px = std::max(fit.offset_px, std::abs(fit.corner_offset_px[k]));
+  }
+  return fit;
+}
+
+}  // namespace
+
+std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& params) {
+  QuadView view;
+  prepare_view(image, params, &view);
+  return find_quads(&view, params);
 }
 
 std::vector<std::string> StereoQuadPipeline::cameras() const {
@@ -484,8 +812,11 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
   result.timings_ms["rectify"] = ms_since(t0);
 
   t0 = Clock::now();
-  const std::vector<ImageQuad> ql = find_quads(rl, params_);
-  const std::vector<ImageQuad> qr = find_quads(rr, params_);
+  QuadView vl, vr;
+  prepare_view(rl, params_, &vl);
+  prepare_view(rr, params_, &vr);
+  const std::vector<ImageQuad> ql = find_quads(&vl, params_);
+  const std::vector<ImageQuad> qr = find_quads(&vr, params_);
   result.timings_ms["quads"] = ms_since(t0);
 
   // match along epipolar lines: every vertex on (nearly) the same row, disparity in range
@@ -493,14 +824,89 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
   const double z_far = plane_depth(rig, cv::Point2d(rig.cx, rig.cy), input.table_z);
   const auto [d_min, d_max] =
       disparity_range(rig, 0.25, z_far > 0.0 ? z_far + 0.05 : 10.0, 4);
-  std::vector<bool> used(qr.size(), false);
   const Eigen::Vector3d p_W_camera = left_cam->X_WC.translation();
   const double cos_tilt = std::cos(params_.max_tilt_deg * kPi / 180.0);
-  for (const ImageQuad& a : ql) {
+  // the left image's quads of the detections so far (a guided match inside one is its label)
+  std::vector<std::array<cv::Point2d, 4>> found_left, found_right;
+  // the detection of a face with these corners in W, if it is a plausible top face
+  // (refit: a face whose corners disagree with its pixels is tried once more with the corners'
+  // depths the pixels give)
+  std::function<std::optional<ParcelDetection>(const std::array<Eigen::Vector3d, 4>&, double, bool)> make;
+  make = [&](const std::array<Eigen::Vector3d, 4>& corners_W, double score,
+             bool refit) -> std::optional<ParcelDetection> {
+    // 3-D plausibility: side lengths, planarity, and a top face rather than a side
+    for (int k = 0; k < 4; ++k) {
+      const double side = (corners_W[(k + 1) % 4] - corners_W[k]).norm();
+      if (side < params_.min_side || side > params_.max_side) return std::nullopt;
+    }
+    ParcelDetection det;
+    try {
+      det = detection_from_corners(corners_W, p_W_camera);
+    } catch (const std::invalid_argument&) {
+      return std::nullopt;
+    }
+    const Eigen::Vector3d n = det.X_WP.linear().col(2);
+    double nonplanar = 0.0;
+    for (const auto& c : corners_W) nonplanar = std::max(nonplanar, std::abs(n.dot(c - det.X_WP.translation())));
+    if (nonplanar > params_.max_nonplanarity || n.z() < cos_tilt) return std::nullopt;
+    // a quad on the table plane is a shadow or a gap between parcels, not a parcel's top
+    if (det.X_WP.translation().z() - input.table_z < params_.min_height) return std::nullopt;
+    // the face's pixels must lie on its plane
+    {
+      const PlaneFit fit = plane_fit(rig, vl, vr, corners_W, n, det.X_WP.translation());
+      if (params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
+      if (fit.offset_px > params_.max_plane_offset_px) {
+        if (!refit || fit.offset_px > kMaxRefitPx) return std::nullopt;
+        const Eigen::Vector3d n_R = rig.X_WR.linear().transpose() * n;
+        const double c = n.dot(det.X_WP.translation() - rig.X_WR.translation());
+        std::array<Eigen::Vector3d, 4> moved;
+        for (int k = 0; k < 4; ++k) {
+          const cv::Point2d& uv = fit.corners_px[k];
+          const double d = rig.baseline * n_R.dot(Eigen::Vector3d(uv.x - rig.cx, uv.y - rig.cy, rig.f)) / c +
+                           fit.corner_offset_px[k];
+          if (d <= 0) return std::nullopt;
+          moved[k] = triangulate_W(rig, uv, d);
+        }
+        return make(moved, score, false);
+      }
+    }
+    det.camera = pair->left;
+    det.fully_exposed = true;  // a closed quadrilateral is a face nothing lies on
+    det.score = std::clamp(score, 0.0, 1.0);
+    det.size.z() = std::max(0.0, det.X_WP.translation().z() - input.table_z);
+    for (const auto& c : det.corners_W) {
+      cv::Point2d uv;
+      if (project(left_cam->model, left_cam->X_WC, c, &uv)) det.outline_px.emplace_back(uv);
+    }
+    det.range = (left_cam->X_WC.inverse() * det.X_WP.translation()).z();
+    return det;
+  };
+  // triangulates a matched pair of quads; true if it is a plausible top face (then kept)
+  const auto accept = [&](const std::array<cv::Point2d, 4>& l, const std::array<cv::Point2d, 4>& r,
+                          double score) {
+    std::array<Eigen::Vector3d, 4> corners_W;
+    for (int k = 0; k < 4; ++k) {
+      const double d = l[k].x - r[k].x;
+      if (d < d_min || d > d_max) return false;
+      // the row is the mean of the two views' rows (rectified: they agree up to noise)
+      const cv::Point2d uv(l[k].x, 0.5 * (l[k].y + r[k].y));
+      corners_W[k] = triangulate_W(rig, uv, d);
+    }
+    auto det = make(corners_W, score, true);
+    if (!det) return false;
+    result.parcels.push_back(std::move(*det));
+    found_left.push_back(l);
+    found_right.push_back(r);
+    return true;
+  };
+  // the paper's matching: a quad closed in both views, vertices on the same rows
+  std::vector<bool> used_l(ql.size(), false), used_r(qr.size(), false);
+  for (std::size_t i = 0; i < ql.size(); ++i) {
+    const ImageQuad& a = ql[i];
     int best = -1;
     double best_err = params_.max_row_error_px;
     for (std::size_t j = 0; j < qr.size(); ++j) {
-      if (used[j]) continue;
+      if (used_r[j]) continue;
       double err = 0.0;
       bool ok = true;
       for (int k = 0; k < 4 && ok; ++k) {
@@ -515,42 +921,39 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
     }
     if (best < 0) continue;
     const ImageQuad& b = qr[best];
-    std::array<Eigen::Vector3d, 4> corners_W;
-    for (int k = 0; k < 4; ++k) {
-      // the row is the mean of the two views' rows (rectified: they agree up to noise)
-      const cv::Point2d uv(a.corners[k].x, 0.5 * (a.corners[k].y + b.corners[k].y));
-      corners_W[k] = triangulate_W(rig, uv, a.corners[k].x - b.corners[k].x);
+    if (accept(a.corners, b.corners, 0.5 * a.fill + 0.5 * b.fill - 0.05 * best_err)) {
+      used_l[i] = true;
+      used_r[best] = true;
     }
-    // 3-D plausibility: side lengths, planarity, and a top face rather than a side
-    bool plausible = true;
-    for (int k = 0; k < 4 && plausible; ++k) {
-      const double side = (corners_W[(k + 1) % 4] - corners_W[k]).norm();
-      plausible = side >= params_.min_side && side <= params_.max_side;
+  }
+  // beyond the paper: a quad closed in one view only, found in the other by correlation
+  if (params_.guided_match) {
+    const PlaneDisparity plane(rig);
+    const double h_min = input.table_z + params_.min_height;
+    const auto covered = [](const std::vector<std::array<cv::Point2d, 4>>& quads, const cv::Point2d& p) {
+      for (const auto& q : quads)
+        if (inside(q, p)) return true;
+      return false;
+    };
+    for (int side = 0; side < 2; ++side) {
+      const bool from_left = side == 0;
+      const auto& quads = from_left ? ql : qr;
+      const auto& used = from_left ? used_l : used_r;
+      for (std::size_t i = 0; i < quads.size(); ++i) {
+        if (used[i] || covered(from_left ? found_left : found_right, centroid(quads[i].corners))) continue;
+        std::array<cv::Point2d, 4> other;
+        if (!locate_in_other(quads[i], from_left, from_left ? vl : vr, from_left ? &vr : &vl, plane,
+                             h_min, h_min + kMaxStackHeight, d_max, params_.min_zncc, &other))
+          continue;
+        if (covered(from_left ? found_right : found_left, centroid(other))) continue;
+        const double score = 0.5 * quads[i].fill;
+        if (from_left) {
+          accept(quads[i].corners, other, score);
+        } else {
+          accept(other, quads[i].corners, score);
+        }
+      }
     }
-    if (!plausible) continue;
-    ParcelDetection det;
-    try {
-      det = detection_from_corners(corners_W, p_W_camera);
-    } catch (const std::invalid_argument&) {
-      continue;
-    }
-    const Eigen::Vector3d n = det.X_WP.linear().col(2);
-    double nonplanar = 0.0;
-    for (const auto& c : corners_W) nonplanar = std::max(nonplanar, std::abs(n.dot(c - det.X_WP.translation())));
-    if (nonplanar > params_.max_nonplanarity || n.z() < cos_tilt) continue;
-    // a quad on the table plane is a shadow or a gap between parcels, not a parcel's top
-    if (det.X_WP.translation().z() - input.table_z < params_.min_height) continue;
-    used[best] = true;
-    det.camera = pair->left;
-    det.fully_exposed = true;  // a closed quadrilateral is a face nothing lies on
-    det.score = std::clamp(0.5 * a.fill + 0.5 * b.fill - 0.05 * best_err, 0.0, 1.0);
-    det.size.z() = std::max(0.0, det.X_WP.translation().z() - input.table_z);
-    for (const auto& c : det.corners_W) {
-      cv::Point2d uv;
-      if (project(left_cam->model, left_cam->X_WC, c, &uv)) det.outline_px.emplace_back(uv);
-    }
-    det.range = (left_cam->X_WC.inverse() * det.X_WP.translation()).z();
-    result.parcels.push_back(std::move(det));
   }
   result.timings_ms["match"] = ms_since(t0);
   if (result.parcels.empty()) result.flags.push_back("empty_scene: no closed quadrilateral matched in both views");

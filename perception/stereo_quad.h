@@ -6,7 +6,10 @@
 // Beyond the paper (each switchable, so the faithful method can be measured): sub-pixel vertices
 // from lines fitted to the gradient maxima along each side, a 3-D plausibility check (planar
 // quad, side lengths, tilt: a visible side face is not a top face), white labels painted over
-// with their face's colour before the edges, and the removal of quads nested in a face.
+// with their face's colour before the edges, the removal of quads nested in a face, a quad
+// closed in one view found in the other by correlation (guided_match), a 5- or 6-cornered region
+// reduced to the quad its pixels fill (corner_subsets), and every face checked against its own
+// pixels in both views (min_plane_zncc, max_plane_offset_px).
 #pragma once
 
 #include <array>
@@ -40,6 +43,24 @@ struct StereoQuadParams {
   double min_height = 0.015;          // m, a top face lies at least this far above the table
   bool subpixel = true;               // line-fit vertex refinement (off: the paper's pixel corners)
   bool paint_labels = true;           // fill white labels with the face colour before the edges
+  // a quad closed in one view only is looked for in the other: its pixels correlated (ZNCC at
+  // least min_zncc) along the epipolar rows over the disparities of horizontal planes, then its
+  // sides refined there (off: the paper's match of quads closed in both views)
+  bool guided_match = true;
+  // a region whose outline has 5 or 6 corners (a face joined through a gap in its edges to a
+  // sliver of its neighbour) gives the quad of 4 of them that its pixels fill (off: 4 only)
+  bool corner_subsets = true;
+  // a face's pixels must lie on the plane of its corners: the ZNCC of the left view's pixels
+  // inside it with the right view's at the plane's disparities, at least this (-1: not checked).
+  // A quad whose corners span a top and a side face, or a face and what covers it, fails.
+  double min_plane_zncc = 0.95;
+  // and each of 4 x 4 cells of it is matched on its own (the disparity offset from the plane that
+  // correlates best); the affine offset field fitted to the cells may reach at most this at the
+  // corners (px; a large value: not checked). A fold between faces tilts the field; so do
+  // corners that the right view placed a pixel off: a face off by at most 2 px is tried once
+  // more with its corners' depths from the field, and kept if it then passes.
+  double max_plane_offset_px = 0.75;
+  double min_zncc = 0.7;
 };
 
 // A quadrilateral found in one rectified image (exposed for tests and overlays).

@@ -553,6 +553,11 @@ void visit(V& v, StereoQuadParams& p) {
   v.field("min_height", p.min_height, closed(0.0, 2.0));
   v.field("subpixel", p.subpixel);
   v.field("paint_labels", p.paint_labels);
+  v.field("guided_match", p.guided_match);
+  v.field("min_zncc", p.min_zncc, closed(-1.0, 1.0));
+  v.field("corner_subsets", p.corner_subsets);
+  v.field("min_plane_zncc", p.min_plane_zncc, closed(-1.0, 1.0));
+  v.field("max_plane_offset_px", p.max_plane_offset_px, closed(0.0, 1e9));
 }
 
 template <class V>

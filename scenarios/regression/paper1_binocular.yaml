@@ -9,12 +9,12 @@ parcels:
 perception:
   pipeline: stereo_quad
   fallback: ""
-# Today 6 of 8 are sorted; 2 are left when nothing more is seen as pickable. Two of the picks
-# were planned from quadrilaterals 34 mm off the true top face, and still held (median centre
-# error 3.5 mm). With the cycloidal profile, 7 were sorted at 3 mm: its slower picks left the
-# table in another state.
+# Today 7 of 8 are sorted (median centre error 2.3 mm); 1 is left when nothing more is seen as
+# pickable. Before stereo_quad checked each face against its pixels (and re-triangulated faces
+# whose corners the right view placed a pixel off), 6 were sorted at 3.5 mm, two of them picked
+# from quadrilaterals 34 mm off the true top face.
 expect:
-  min_sorted: 6
+  min_sorted: 7
   max_mis_sorted: 0
   max_dropped: 0
   max_centre_error_mm: 4

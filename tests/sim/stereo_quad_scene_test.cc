@@ -58,18 +58,18 @@ TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[ster
   for (std::uint64_t seed : {1, 2, 3}) {
     const auto score = run_seed(seed, {}, std::getenv("TWINPICK_TEST_VERBOSE") != nullptr);
     INFO("seed " << seed);
-    // what the method achieves today (README "Perception"): the centre targets hold; precision
-    // suffers from tape strips taken for faces, the normal target (1.5 deg) misses on seed 2, and
-    // recall (0.25-0.55 of the exposed faces) is far from the 95 % target
+    // what the method achieves today (README "Perception"): the centre median holds; recall
+    // (0.60-0.64 of the exposed faces of seeds 1-3; the paper's matching alone: 0.25-0.55) is
+    // far from the 95 % target
     CHECK(score.precision >= 0.75);
-    CHECK(score.recall >= 0.25);
+    CHECK(score.recall >= 0.55);
     CHECK(score.center_mm.median <= 2.0);
-    // at most one face far off (seed 3 since the bins grew to 0.40 x 0.35 m had a tape strip
-    // taken for its parcel's face, 35 mm from the face's centre, which the evaluator now
-    // counts as a false positive of the wrong size)
+    // at most two faces far off: seed 3 has two parcels whose tape cuts their face in two, and
+    // the larger piece of each is taken for the face, 30-35 mm from its centre (the pipeline
+    // does not join the pieces across the tape)
     int far_off = 0;
     for (const auto& p : score.parcels) far_off += p.detection >= 0 && p.center_error > 0.005;
-    CHECK(far_off <= 1);
+    CHECK(far_off <= 2);
     CHECK(score.normal_deg.median <= 2.0);
   }
 }
@@ -77,6 +77,52 @@ TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[ster
 }  // namespace twinpick
 
 namespace twinpick {
+
+TEST_CASE("stereo_quad: faces closed in one view only, or joined to a sliver, are found",
+          "[stereo_quad]") {
+  // a face that a neighbour touches in one view has a region that does not close there; a gap in
+  // a face's edges joins it to a sliver of what lies beside it. The guided match and the corner
+  // subsets find those; the paper's matching of quads closed in both views does not.
+  perception::StereoQuadParams paper;
+  paper.guided_match = false;
+  paper.corner_subsets = false;
+  int found = 0, found_paper = 0;
+  for (std::uint64_t seed : {1, 2, 3}) {
+    const auto all = run_seed(seed, {}, false);
+    const auto strict = run_seed(seed, paper, false);
+    found += all.expected - all.missed;
+    found_paper += strict.expected - strict.missed;
+  }
+  INFO("found " << found << " of the exposed faces of seeds 1-3, " << found_paper
+                << " with the paper's matching");
+  CHECK(found >= found_paper + 3);
+}
+
+TEST_CASE("stereo_quad: the plane checks drop quads whose pixels do not lie on their plane",
+          "[stereo_quad]") {
+  // a quad whose corners span a top face and a strip of its side (a fold), or a face and what
+  // covers it, triangulates to a plausible rectangle; its pixels say otherwise
+  perception::StereoQuadParams unchecked;
+  unchecked.min_plane_zncc = -1.0;
+  unchecked.max_plane_offset_px = 1e9;
+  int far_checked = 0, far_unchecked = 0, found_checked = 0, found_unchecked = 0;
+  for (std::uint64_t seed : {1, 2, 3}) {
+    const auto count = [](const sim::PerceptionScore& score, int* far, int* found) {
+      for (const auto& p : score.parcels) {
+        *far += p.detection >= 0 && p.center_error > 0.005;
+        *found += p.expected && p.detection >= 0 && p.center_error <= 0.005;
+      }
+    };
+    count(run_seed(seed, {}, false), &far_checked, &found_checked);
+    count(run_seed(seed, unchecked, false), &far_unchecked, &found_unchecked);
+  }
+  INFO("far off: " << far_checked << " checked, " << far_unchecked << " unchecked; found "
+                   << found_checked << ", " << found_unchecked);
+  CHECK(far_checked + 2 <= far_unchecked);
+  // and no good face is lost (seeds 1-3: 18 found within 5 mm either way, 2 far off against 4;
+  // the 2 left are tape pieces)
+  CHECK(found_checked >= found_unchecked);
+}
 
 TEST_CASE("stereo_quad: empty table, dark, blown-out and mismatched calibration give flags",
           "[stereo_quad]") {

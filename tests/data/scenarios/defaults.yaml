@@ -172,6 +172,11 @@ perception:
     min_height: 0.015
     subpixel: true
     paint_labels: true
+    guided_match: true
+    min_zncc: 0.7
+    corner_subsets: true
+    min_plane_zncc: 0.95
+    max_plane_offset_px: 0.75
   mono_plane:
     camera: "top"
     top_height: 0

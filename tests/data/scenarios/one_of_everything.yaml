@@ -120,7 +120,8 @@ perception:
                       extrinsic_translation: 0.001, hand_eye_rotation_deg: 0.1,
                       hand_eye_translation: 0.001, stereo_baseline: 0.0005}
   motion: {length: 0.08, frames: 5}
-  stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4}
+  stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4, guided_match: false,
+                min_zncc: 0.8, corner_subsets: false, min_plane_zncc: 0.9, max_plane_offset_px: 1.5}
   mono_plane: {binarization: adaptive, channel: gray, refine_top_face: false, split_touching: false,
                top_height: 0.06, roi_height: 0.02}
   motion_stereo: {matcher: sgbm, mode: monocular, pairs: consecutive, parallax: dense_median,
