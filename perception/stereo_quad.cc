@@ -760,6 +760,39 @@ PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadV
   return fit;
 }
 
+// Two faces' corners (each in order around its face, in the same sense) whose facing sides are
+// parallel (within ~11 deg), as long as each other (within 1 cm), and a gap of 1 cm to
+// `max_gap` m apart, equal at both ends (within 1 cm), the normals within 20 deg (a narrow
+// piece's normal is poor: the joined face's planarity is checked by the caller): the face they
+// make with the gap, a's far side then b's far side. Otherwise nothing.
+std::optional<std::array<Eigen::Vector3d, 4>> join_across_gap(const std::array<Eigen::Vector3d, 4>& a,
+                                                               const std::array<Eigen::Vector3d, 4>& b,
+                                                               const Eigen::Vector3d& na,
+                                                               const Eigen::Vector3d& nb, double max_gap) {
+  constexpr double kTol = 0.01;
+  if (na.dot(nb) < std::cos(20.0 * kPi / 180.0)) return std::nullopt;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) {
+      // a's side a0 -> a1 faces b's side b0 -> b1, which runs the other way (b1 across from a0)
+      const Eigen::Vector3d& a0 = a[i];
+      const Eigen::Vector3d& a1 = a[(i + 1) % 4];
+      const Eigen::Vector3d& b0 = b[j];
+      const Eigen::Vector3d& b1 = b[(j + 1) % 4];
+      const Eigen::Vector3d side = a1 - a0;
+      if (std::abs(side.norm() - (b0 - b1).norm()) > kTol) continue;
+      const Eigen::Vector3d g0 = b1 - a0, g1 = b0 - a1;
+      const double w0 = g0.norm(), w1 = g1.norm();
+      if (w0 < kTol || w1 < kTol || w0 > max_gap || w1 > max_gap || std::abs(w0 - w1) > kTol) continue;
+      const Eigen::Vector3d t = side.normalized();
+      if (std::abs(t.dot(g0 / w0)) > 0.2 || std::abs(t.dot(g1 / w1)) > 0.2) continue;  // not across
+      // b lies beyond the gap, away from a's far side
+      if ((a[(i + 2) % 4] - a0).dot(g0) > 0) continue;
+      return std::array<Eigen::Vector3d, 4>{a[(i + 2) % 4], a[(i + 3) % 4], b[(j + 2) % 4], b[(j + 3) % 4]};
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& params) {
@@ -831,9 +864,12 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
   // the detection of a face with these corners in W, if it is a plausible top face
   // (refit: a face whose corners disagree with its pixels is tried once more with the corners'
   // depths the pixels give)
-  std::function<std::optional<ParcelDetection>(const std::array<Eigen::Vector3d, 4>&, double, bool)> make;
-  make = [&](const std::array<Eigen::Vector3d, 4>& corners_W, double score,
-             bool refit) -> std::optional<ParcelDetection> {
+  // (check_pixels false: a face joined from two checked faces across their tape, whose glossy
+  // strip the two views see differently; used: the corners kept, in the order given)
+  using Corners = std::array<Eigen::Vector3d, 4>;
+  std::function<std::optional<ParcelDetection>(const Corners&, double, bool, bool, Corners*)> make;
+  make = [&](const Corners& corners_W, double score, bool refit, bool check_pixels,
+             Corners* used) -> std::optional<ParcelDetection> {
     // 3-D plausibility: side lengths, planarity, and a top face rather than a side
     for (int k = 0; k < 4; ++k) {
       const double side = (corners_W[(k + 1) % 4] - corners_W[k]).norm();
@@ -852,7 +888,7 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
     // a quad on the table plane is a shadow or a gap between parcels, not a parcel's top
     if (det.X_WP.translation().z() - input.table_z < params_.min_height) return std::nullopt;
     // the face's pixels must lie on its plane
-    {
+    if (check_pixels) {
       const PlaneFit fit = plane_fit(rig, vl, vr, corners_W, n, det.X_WP.translation());
       if (params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
       if (fit.offset_px > params_.max_plane_offset_px) {
@@ -867,7 +903,7 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
           if (d <= 0) return std::nullopt;
           moved[k] = triangulate_W(rig, uv, d);
         }
-        return make(moved, score, false);
+        return make(moved, score, false, true, used);
       }
     }
     det.camera = pair->left;
@@ -879,8 +915,10 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       if (project(left_cam->model, left_cam->X_WC, c, &uv)) det.outline_px.emplace_back(uv);
     }
     det.range = (left_cam->X_WC.inverse() * det.X_WP.translation()).z();
+    if (used) *used = corners_W;
     return det;
   };
+  std::vector<Corners> found_W;  // the kept faces' corners, in their left quads' order
   // triangulates a matched pair of quads; true if it is a plausible top face (then kept)
   const auto accept = [&](const std::array<cv::Point2d, 4>& l, const std::array<cv::Point2d, 4>& r,
                           double score) {
@@ -892,9 +930,11 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       const cv::Point2d uv(l[k].x, 0.5 * (l[k].y + r[k].y));
       corners_W[k] = triangulate_W(rig, uv, d);
     }
-    auto det = make(corners_W, score, true);
+    Corners kept;
+    auto det = make(corners_W, score, true, true, &kept);
     if (!det) return false;
     result.parcels.push_back(std::move(*det));
+    found_W.push_back(kept);
     found_left.push_back(l);
     found_right.push_back(r);
     return true;
@@ -951,6 +991,29 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
           accept(quads[i].corners, other, score);
         } else {
           accept(other, quads[i].corners, score);
+        }
+      }
+    }
+  }
+  // beyond the paper: packing tape across a face closes quads on both sides of it (its glossy
+  // strip, seen differently by the two views, is no face): two faces in one plane whose facing
+  // sides are as long as each other, parallel, and a tape's width apart at both ends are one
+  if (params_.join_across_tape) {
+    bool joined = true;
+    while (joined) {
+      joined = false;
+      for (std::size_t i = 0; i < found_W.size() && !joined; ++i) {
+        for (std::size_t j = i + 1; j < found_W.size() && !joined; ++j) {
+          const auto across = join_across_gap(found_W[i], found_W[j], result.parcels[i].X_WP.linear().col(2),
+                                              result.parcels[j].X_WP.linear().col(2), params_.max_tape_width);
+          if (!across) continue;
+          auto det = make(*across, std::max(result.parcels[i].score, result.parcels[j].score), false, false, nullptr);
+          if (!det) continue;
+          result.parcels[i] = std::move(*det);
+          found_W[i] = *across;
+          result.parcels.erase(result.parcels.begin() + static_cast<std::ptrdiff_t>(j));
+          found_W.erase(found_W.begin() + static_cast<std::ptrdiff_t>(j));
+          joined = true;
         }
       }
     }

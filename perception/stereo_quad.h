@@ -9,7 +9,8 @@
 // with their face's colour before the edges, the removal of quads nested in a face, a quad
 // closed in one view found in the other by correlation (guided_match), a 5- or 6-cornered region
 // reduced to the quad its pixels fill (corner_subsets), and every face checked against its own
-// pixels in both views (min_plane_zncc, max_plane_offset_px).
+// pixels in both views (min_plane_zncc, max_plane_offset_px), and the two pieces of a face that
+// packing tape cuts in two joined (join_across_tape).
 #pragma once
 
 #include <array>
@@ -60,6 +61,12 @@ struct StereoQuadParams {
   // corners that the right view placed a pixel off: a face off by at most 2 px is tried once
   // more with its corners' depths from the field, and kept if it then passes.
   double max_plane_offset_px = 0.75;
+  // packing tape across a face closes a quad on each side of it (the glossy strip itself fails
+  // the plane checks): two faces in one plane whose facing sides are as long as each other,
+  // parallel, and 1 cm to max_tape_width m apart at both ends are joined into one (off: each
+  // piece is a face)
+  bool join_across_tape = true;
+  double max_tape_width = 0.07;
   double min_zncc = 0.7;
 };
 

@@ -98,6 +98,38 @@ TEST_CASE("stereo_quad: faces closed in one view only, or joined to a sliver, ar
   CHECK(found >= found_paper + 3);
 }
 
+TEST_CASE("stereo_quad: a face cut in two by packing tape is found whole", "[stereo_quad]") {
+  // long parcels, apart and flat, each with its tape across and its label beside the tape: the
+  // tape's edges close a quad on each side of it, and its glossy strip is no face
+  sim::Scenario s = testing::small_scenario(3, 5, 1280, 720);
+  s.parcels.size.x = {0.22, 0.26};
+  s.parcels.size.y = {0.10, 0.14};
+  s.parcels.size.z = {0.05, 0.08};
+  s.parcels.drop.min_gap = 0.02;
+  s.parcels.drop.tilt_max_deg = 0.0;
+  s.parcels.drop.height = {0.01, 0.02};
+  auto rs = testing::render_scene(s);
+  sim::EvalOptions opt;
+  opt.cameras = perception::StereoQuadPipeline().cameras();
+  opt.exposed_only = true;
+  // faces found within 3 mm of their centre, and detections in all
+  const auto whole = [&](const perception::StereoQuadParams& params) {
+    const auto result = perception::StereoQuadPipeline(params).run(rs.input());
+    const auto score = sim::score_perception(result, rs.truth, rs.views, opt);
+    int n = 0;
+    for (const auto& p : score.parcels) n += p.expected && p.detection >= 0 && p.center_error <= 0.003;
+    return std::make_pair(n, score.detections);
+  };
+  const auto [found, detections] = whole({});
+  CHECK(found == 3);
+  CHECK(detections == 3);
+  perception::StereoQuadParams apart;
+  apart.join_across_tape = false;
+  const auto [found_apart, detections_apart] = whole(apart);
+  CHECK(found_apart == 0);
+  CHECK(detections_apart >= 5);
+}
+
 TEST_CASE("stereo_quad: the plane checks drop quads whose pixels do not lie on their plane",
           "[stereo_quad]") {
   // a quad whose corners span a top face and a strip of its side (a fold), or a face and what

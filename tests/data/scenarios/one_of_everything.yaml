@@ -121,7 +121,8 @@ perception:
                       hand_eye_translation: 0.001, stereo_baseline: 0.0005}
   motion: {length: 0.08, frames: 5}
   stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4, guided_match: false,
-                min_zncc: 0.8, corner_subsets: false, min_plane_zncc: 0.9, max_plane_offset_px: 1.5}
+                min_zncc: 0.8, corner_subsets: false, min_plane_zncc: 0.9, max_plane_offset_px: 1.5,
+                join_across_tape: false, max_tape_width: 0.05}
   mono_plane: {binarization: adaptive, channel: gray, refine_top_face: false, split_touching: false,
                top_height: 0.06, roi_height: 0.02}
   motion_stereo: {matcher: sgbm, mode: monocular, pairs: consecutive, parallax: dense_median,
