@@ -64,9 +64,8 @@ TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[ster
     CHECK(score.precision >= 0.75);
     CHECK(score.recall >= 0.55);
     CHECK(score.center_mm.median <= 2.0);
-    // at most two faces far off: seed 3 has two parcels whose tape cuts their face in two, and
-    // the larger piece of each is taken for the face, 30-35 mm from its centre (the pipeline
-    // does not join the pieces across the tape)
+    // at most two faces far off: seed 3 has two, both faces that another parcel partly covers
+    // (not counted as exposed), 5.6 and 11 mm off
     int far_off = 0;
     for (const auto& p : score.parcels) far_off += p.detection >= 0 && p.center_error > 0.005;
     CHECK(far_off <= 2);
@@ -152,7 +151,7 @@ TEST_CASE("stereo_quad: the plane checks drop quads whose pixels do not lie on t
                    << found_checked << ", " << found_unchecked);
   CHECK(far_checked + 2 <= far_unchecked);
   // and no good face is lost (seeds 1-3: 18 found within 5 mm either way, 2 far off against 4;
-  // the 2 left are tape pieces)
+  // the 2 left are partly covered faces of seed 3)
   CHECK(found_checked >= found_unchecked);
 }
 
