@@ -24,8 +24,8 @@ constexpr double kPi = 3.14159265358979323846;
 // px: a cell whose offset lies further than this (or 3 median residuals) from the first fitted
 // offset field is left out of the second fit
 constexpr double kCellOutlierPx = 0.5;
-// px: a face whose corners lie at most this far off the offset field fitted to its pixels is
-// tried again with the corners where the field puts them
+// px: a face whose corners lie at most this far off the offset field fitted to its pixels takes
+// its corners' depths from the field
 constexpr double kMaxRefitPx = 2.0;
 // m above the table: the highest face the guided match looks for
 constexpr double kMaxStackHeight = 0.6;
@@ -862,8 +862,8 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
   // the left image's quads of the detections so far (a guided match inside one is its label)
   std::vector<std::array<cv::Point2d, 4>> found_left, found_right;
   // the detection of a face with these corners in W, if it is a plausible top face
-  // (refit: a face whose corners disagree with its pixels is tried once more with the corners'
-  // depths the pixels give)
+  // (refit: a face whose corners lie within kMaxRefitPx of its pixels' offset field takes its
+  // corners' depths from the field, and is checked once more)
   // (check_pixels false: a face joined from two checked faces across their tape, whose glossy
   // strip the two views see differently; used: the corners kept, in the order given)
   using Corners = std::array<Eigen::Vector3d, 4>;
@@ -891,8 +891,7 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
     if (check_pixels) {
       const PlaneFit fit = plane_fit(rig, vl, vr, corners_W, n, det.X_WP.translation());
       if (params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
-      if (fit.offset_px > params_.max_plane_offset_px) {
-        if (!refit || fit.offset_px > kMaxRefitPx) return std::nullopt;
+      if (refit && fit.offset_px <= kMaxRefitPx) {
         const Eigen::Vector3d n_R = rig.X_WR.linear().transpose() * n;
         const double c = n.dot(det.X_WP.translation() - rig.X_WR.translation());
         std::array<Eigen::Vector3d, 4> moved;
@@ -905,6 +904,7 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
         }
         return make(moved, score, false, true, used);
       }
+      if (fit.offset_px > params_.max_plane_offset_px) return std::nullopt;
     }
     det.camera = pair->left;
     det.fully_exposed = true;  // a closed quadrilateral is a face nothing lies on

@@ -58,8 +58,9 @@ struct StereoQuadParams {
   // and each of 4 x 4 cells of it is matched on its own (the disparity offset from the plane that
   // correlates best); the affine offset field fitted to the cells may reach at most this at the
   // corners (px; a large value: not checked). A fold between faces tilts the field; so do
-  // corners that the right view placed a pixel off: a face off by at most 2 px is tried once
-  // more with its corners' depths from the field, and kept if it then passes.
+  // corners that the right view placed a pixel off: a face whose corners lie at most 2 px off
+  // the field takes its corners' depths from the field (16 cells of pixels against 4 corners)
+  // and is checked again.
   double max_plane_offset_px = 0.75;
   // packing tape across a face closes a quad on each side of it (the glossy strip itself fails
   // the plane checks): two faces in one plane whose facing sides are as long as each other,
