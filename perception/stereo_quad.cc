@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <functional>
 #include <memory>
 #include <optional>
 #include <opencv2/imgproc.hpp>
@@ -54,25 +53,16 @@ std::vector<cv::Point2f> harris_corners(const cv::Mat& gray, const StereoQuadPar
   return corners;
 }
 
-// bilinear sample of a CV_32F image
+// bilinear sample of a single-channel image of T (0 outside)
+template <class T>
 float sample(const cv::Mat& img, double x, double y) {
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
   if (x0 < 0 || y0 < 0 || x0 + 1 >= img.cols || y0 + 1 >= img.rows) return 0.0f;
   const double fx = x - x0, fy = y - y0;
-  const float* r0 = img.ptr<float>(y0);
-  const float* r1 = img.ptr<float>(y0 + 1);
+  const T* r0 = img.ptr<T>(y0);
+  const T* r1 = img.ptr<T>(y0 + 1);
   return static_cast<float>((1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
                             fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]));
-}
-
-// bilinear sample of a CV_8UC1 image (0 outside)
-float sample_u8(const cv::Mat& img, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= img.cols || y0 + 1 >= img.rows) return 0.0f;
-  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const unsigned char* r0 = img.ptr<unsigned char>(y0) + x0;
-  const unsigned char* r1 = img.ptr<unsigned char>(y0 + 1) + x0;
-  return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
 }
 
 // clockwise in the image (y down), starting at the top-most vertex
@@ -305,7 +295,7 @@ bool refine_quad(GradientTiles* tiles, std::array<cv::Point2d, 4>* quad) {
       float v[2 * kHalf + 1];
       float v_max = 0.0f;
       for (int k = -kHalf; k <= kHalf; ++k) {
-        v[k + kHalf] = sample(grad, p.x + n.x * k * 0.5, p.y + n.y * k * 0.5);
+        v[k + kHalf] = sample<float>(grad, p.x + n.x * k * 0.5, p.y + n.y * k * 0.5);
         v_max = std::max(v_max, v[k + kHalf]);
       }
       // the side's edge is the nearest strong local maximum (a neighbouring face or a shadow
@@ -341,11 +331,17 @@ bool refine_quad(GradientTiles* tiles, std::array<cv::Point2d, 4>* quad) {
   return true;
 }
 
+// p strictly inside the convex quad (corners in order, either turning sense)
 bool inside(const std::array<cv::Point2d, 4>& quad, const cv::Point2d& p) {
-  std::vector<cv::Point2f> poly;
-  for (const auto& c : quad) poly.emplace_back(static_cast<float>(c.x), static_cast<float>(c.y));
-  return cv::pointPolygonTest(poly, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)),
-                              false) > 0;
+  int sign = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double c = (quad[(k + 1) % 4] - quad[k]).cross(p - quad[k]);
+    if (c == 0.0) return false;
+    const int s = c > 0 ? 1 : -1;
+    if (sign != 0 && s != sign) return false;
+    sign = s;
+  }
+  return true;
 }
 
 cv::Point2d centroid(const std::array<cv::Point2d, 4>& q) {
@@ -359,11 +355,12 @@ struct QuadView {
   std::vector<cv::Mat> channels;  // of smooth
   cv::Mat luminance;              // CV_8UC1
   cv::Mat texture;                // CV_8UC1 luminance of the image as given (labels unpainted,
-                                  // lightly smoothed): the guided match's samples
+                                  // lightly smoothed): what the guided match and the plane
+                                  // checks sample (empty when neither runs)
   std::unique_ptr<GradientTiles> grad;
 };
 
-void prepare_view(const cv::Mat& image, const StereoQuadParams& p, QuadView* v) {
+void prepare_view(const cv::Mat& image, const StereoQuadParams& p, bool texture, QuadView* v) {
   CV_Assert(image.type() == CV_8UC1 || image.type() == CV_8UC3);
   // brown cardboard and a grey table have nearly the same grey level: the operators run on every
   // colour channel, and their answers are combined (edges OR-ed, responses and gradients max-ed)
@@ -381,7 +378,7 @@ void prepare_view(const cv::Mat& image, const StereoQuadParams& p, QuadView* v) 
   } else {
     v->luminance = v->smooth;
   }
-  {
+  if (texture) {
     cv::Mat grey;
     if (image.channels() == 3) {
       cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
@@ -441,9 +438,14 @@ std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
     cv::approxPolyDP(hull, poly, 0.03 * cv::arcLength(hull, true), true);
     if (!cv::isContourConvex(poly)) continue;
     // the candidate quadrilaterals, each with its fill (region area inside it / its area)
-    std::vector<std::pair<std::vector<cv::Point>, double>> candidates;
+    struct Candidate {
+      std::vector<cv::Point> corners;
+      double area, fill;
+    };
+    std::vector<Candidate> candidates;
     if (poly.size() == 4) {
-      candidates.emplace_back(poly, cv::contourArea(contour) / std::max(1.0, cv::contourArea(poly)));
+      const double quad_area = cv::contourArea(poly);
+      candidates.push_back({poly, quad_area, cv::contourArea(contour) / std::max(1.0, quad_area)});
     } else if (p.corner_subsets && (poly.size() == 5 || poly.size() == 6)) {
       // a face joined through a gap in its edges to a sliver of what lies beside it: the region
       // is a face plus a little more. Every 4 of the outline's corners, the largest first, whose
@@ -465,20 +467,19 @@ std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
           cv::fillConvexPoly(quad_mask, local, 255);
           const double in = cv::countNonZero(quad_mask & region);
           if (in < 0.6 * area) continue;
-          candidates.emplace_back(quad, in / quad_area);
+          candidates.push_back({quad, quad_area, in / quad_area});
         }
       }
-      std::sort(candidates.begin(), candidates.end(), [](const auto& x, const auto& y) {
-        return cv::contourArea(x.first) > cv::contourArea(y.first);
-      });
+      std::sort(candidates.begin(), candidates.end(),
+                [](const Candidate& x, const Candidate& y) { return x.area > y.area; });
     }
-    for (const auto& [candidate, fill] : candidates) {
-      if (fill < p.fill_ratio) continue;
+    for (const Candidate& candidate : candidates) {
+      if (candidate.fill < p.fill_ratio) continue;
       ImageQuad q;
-      q.corners = order_quad(candidate);
+      q.corners = order_quad(candidate.corners);
       if (!fit_sides(contour, &q.corners)) continue;
-      q.area = cv::contourArea(candidate);
-      q.fill = fill;
+      q.area = candidate.area;
+      q.fill = candidate.fill;
       for (const auto& v : q.corners) {
         for (const auto& c : corners) {
           if (std::hypot(c.x - v.x, c.y - v.y) <= p.corner_radius_px) {
@@ -515,22 +516,22 @@ std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
   return out;
 }
 
-// Disparity of a horizontal plane in a rectified pair. A point at height h (W) seen at left
-// rectified pixel (u, v) has disparity d = b g(u, v) / (h - t_z), with g = r3 . (u - cx, v - cy, f),
-// r3 the rectified frame's z row in W and t_z its height. Seen at right pixel (u_r, v), where
-// u = u_r + d, the same point has d = b g(u_r, v) / (h - t_z - b r3_x).
+// Disparity of a plane in a rectified pair. The plane n_W . X = n_W . p_W is n_R . X_R = c in the
+// rectified left frame (n_R = R^T n_W, c = n_W . (p_W - t), X_WR = (R, t)). A point of it seen at
+// left rectified pixel (u, v) has disparity d = b g(u, v) / c, with g = n_R . (u - cx, v - cy, f);
+// seen at right pixel (u_r, v), where u = u_r + d, it has d = b g(u_r, v) / (c - b n_R.x). The
+// "denominator" is c or c - b n_R.x; planes of one normal differ in it only.
 struct PlaneDisparity {
   const RectifiedStereo& rig;
-  Eigen::Vector3d r3;
-  double t_z;
-  explicit PlaneDisparity(const RectifiedStereo& r)
-      : rig(r), r3(r.X_WR.linear().row(2).transpose()), t_z(r.X_WR.translation().z()) {}
+  Eigen::Vector3d n_R;
+  explicit PlaneDisparity(const RectifiedStereo& r, const Eigen::Vector3d& n_W = Eigen::Vector3d::UnitZ())
+      : rig(r), n_R(r.X_WR.linear().transpose() * n_W) {}
   double g(const cv::Point2d& uv) const {
-    return r3.dot(Eigen::Vector3d(uv.x - rig.cx, uv.y - rig.cy, rig.f));
+    return n_R.dot(Eigen::Vector3d(uv.x - rig.cx, uv.y - rig.cy, rig.f));
   }
-  // the denominator above for height h, from a pixel of the left (or the right) view
-  double denominator(double h, bool left) const {
-    return h - t_z - (left ? 0.0 : rig.baseline * r3.x());
+  // the denominator of the plane through p_W, for a pixel of the left (or the right) view
+  double denominator(const Eigen::Vector3d& p_W, bool left) const {
+    return (rig.X_WR.linear() * n_R).dot(p_W - rig.X_WR.translation()) - (left ? 0.0 : rig.baseline * n_R.x());
   }
   double disparity(double denominator, const cv::Point2d& uv) const {
     return rig.baseline * g(uv) / denominator;
@@ -573,7 +574,7 @@ bool locate_in_other(const ImageQuad& q, bool from_left, const QuadView& self, Q
                      const PlaneDisparity& plane, double h_min, double h_max, double d_max,
                      double min_zncc, std::array<cv::Point2d, 4>* out) {
   const cv::Point2d c = centroid(q.corners);
-  const double d_lo = plane.disparity(plane.denominator(h_min, from_left), c);
+  const double d_lo = plane.disparity(plane.denominator(Eigen::Vector3d(0, 0, h_min), from_left), c);
   if (!(d_lo > 0.0) || d_max <= d_lo) return false;
   // samples: a grid over the quad shrunk toward its centre (clear of the edges), at most ~500
   std::array<cv::Point2d, 4> inner;
@@ -592,7 +593,7 @@ bool locate_in_other(const ImageQuad& q, bool from_left, const QuadView& self, Q
     for (double x = x0; x <= x1; x += step)
       if (inside(inner, cv::Point2d(x, y))) {
         pts.emplace_back(x, y);
-        a.push_back(sample_u8(self.texture, x, y));
+        a.push_back(sample<unsigned char>(self.texture, x, y));
       }
   if (pts.size() < 30) return false;
   const double sign = from_left ? -1.0 : 1.0;  // the other view's x = x + sign d
@@ -604,14 +605,15 @@ bool locate_in_other(const ImageQuad& q, bool from_left, const QuadView& self, Q
     sb.clear();
     for (std::size_t i = 0; i < pts.size(); i += stride) {
       sa.push_back(a[i]);
-      sb.push_back(sample_u8(other->texture, pts[i].x + sign * plane.disparity(den, pts[i]), pts[i].y));
+      sb.push_back(sample<unsigned char>(other->texture, pts[i].x + sign * plane.disparity(den, pts[i]), pts[i].y));
     }
     return zncc(sa, sb);
   };
   // the plane swept in one-pixel steps of the centre's disparity over a quarter of the samples,
   // then in half-pixel steps around the best with all of them; a peak at either end of the sweep
   // is no match (the face lies outside it: on the table, or at the view's near limit)
-  const double d_hi = std::min(d_max, plane.disparity(plane.denominator(h_max, from_left), c));
+  const double d_hi =
+      std::min(d_max, plane.disparity(plane.denominator(Eigen::Vector3d(0, 0, h_max), from_left), c));
   int coarse_best = -1, coarse_n = 0;
   double coarse_score = -2.0;
   for (double d = d_lo; d <= d_hi; d += 1.0, ++coarse_n) {
@@ -653,7 +655,7 @@ struct PlaneFit {
   double zncc = -1.0;
   double offset_px = 1e9;
   std::array<cv::Point2d, 4> corners_px;  // the corners in the rectified left view
-  std::array<double, 4> corner_offset_px{};  // the fitted field at each corner
+  std::array<double, 4> corner_disparity{};  // px, the plane's plus the fitted field's there
 };
 
 PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadView& right,
@@ -662,9 +664,9 @@ PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadV
   PlaneFit fit;
   const Eigen::Matrix3d R = rig.X_WR.linear();
   const Eigen::Vector3d t = rig.X_WR.translation();
-  const Eigen::Vector3d n_R = R.transpose() * n_W;
-  const double c = n_W.dot(p_W - t);
-  if (std::abs(c) < 1e-9) return fit;
+  const PlaneDisparity plane(rig, n_W);
+  const double den = plane.denominator(p_W, true);
+  if (std::abs(den) < 1e-9) return fit;
   std::array<cv::Point2d, 4> q;
   for (int k = 0; k < 4; ++k) {
     const Eigen::Vector3d x = R.transpose() * (corners_W[k] - t);
@@ -672,9 +674,7 @@ PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadV
     q[k] = cv::Point2d(rig.f * x.x() / x.z() + rig.cx, rig.f * x.y() / x.z() + rig.cy);
   }
   fit.corners_px = q;
-  const auto disparity = [&](double x, double y) {
-    return rig.baseline * n_R.dot(Eigen::Vector3d(x - rig.cx, y - rig.cy, rig.f)) / c;
-  };
+  for (int k = 0; k < 4; ++k) fit.corner_disparity[k] = plane.disparity(den, q[k]);
   constexpr int kCells = 4, kPerSide = 6;  // cells per side, samples per cell side
   constexpr double kInset = 0.15;
   std::vector<cv::Point2d> pts;
@@ -692,9 +692,9 @@ PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadV
   b.resize(pts.size());
   std::vector<double> d(pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i) {
-    a[i] = sample_u8(left.texture, pts[i].x, pts[i].y);
-    d[i] = disparity(pts[i].x, pts[i].y);
-    b[i] = sample_u8(right.texture, pts[i].x - d[i], pts[i].y);
+    a[i] = sample<unsigned char>(left.texture, pts[i].x, pts[i].y);
+    d[i] = plane.disparity(den, pts[i]);
+    b[i] = sample<unsigned char>(right.texture, pts[i].x - d[i], pts[i].y);
   }
   fit.zncc = zncc(a, b);
   // each cell's best offset from the plane, -3 .. 3 px in half pixels, parabola-refined
@@ -712,7 +712,7 @@ PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadV
       for (int i = 0; i < kPerCell; ++i) {
         const cv::Point2d& p = pts[first + i];
         ca[i] = a[first + i];
-        cb[i] = sample_u8(right.texture, p.x - d[first + i] - off, p.y);
+        cb[i] = sample<unsigned char>(right.texture, p.x - d[first + i] - off, p.y);
       }
       z[k] = zncc(ca, cb);
     }
@@ -754,8 +754,9 @@ PlaneFit plane_fit(const RectifiedStereo& rig, const QuadView& left, const QuadV
   if (std::count(use.begin(), use.end(), true) >= 6) g = solve(use);
   fit.offset_px = 0.0;
   for (int k = 0; k < 4; ++k) {
-    fit.corner_offset_px[k] = g(0) + g(1) * (q[k].x - m.x) + g(2) * (q[k].y - m.y);
-    fit.offset_px = std::max(fit.offset_px, std::abs(fit.corner_offset_px[k]));
+    const double offset = g(0) + g(1) * (q[k].x - m.x) + g(2) * (q[k].y - m.y);
+    fit.corner_disparity[k] += offset;
+    fit.offset_px = std::max(fit.offset_px, std::abs(offset));
   }
   return fit;
 }
@@ -797,7 +798,7 @@ std::optional<std::array<Eigen::Vector3d, 4>> join_across_gap(const std::array<E
 
 std::vector<ImageQuad> find_quads(const cv::Mat& image, const StereoQuadParams& params) {
   QuadView view;
-  prepare_view(image, params, &view);
+  prepare_view(image, params, false, &view);
   return find_quads(&view, params);
 }
 
@@ -845,9 +846,13 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
   result.timings_ms["rectify"] = ms_since(t0);
 
   t0 = Clock::now();
+  // the faces' pixels are read (against their planes, for their corners' depths) unless every
+  // use of them is off
+  const bool pixel_checks =
+      params_.min_plane_zncc > -1.0 || params_.max_plane_offset_px >= 0.0 || params_.depth_from_pixels;
   QuadView vl, vr;
-  prepare_view(rl, params_, &vl);
-  prepare_view(rr, params_, &vr);
+  prepare_view(rl, params_, params_.guided_match || pixel_checks, &vl);
+  prepare_view(rr, params_, params_.guided_match || pixel_checks, &vr);
   const std::vector<ImageQuad> ql = find_quads(&vl, params_);
   const std::vector<ImageQuad> qr = find_quads(&vr, params_);
   result.timings_ms["quads"] = ms_since(t0);
@@ -859,17 +864,16 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       disparity_range(rig, 0.25, z_far > 0.0 ? z_far + 0.05 : 10.0, 4);
   const Eigen::Vector3d p_W_camera = left_cam->X_WC.translation();
   const double cos_tilt = std::cos(params_.max_tilt_deg * kPi / 180.0);
-  // the left image's quads of the detections so far (a guided match inside one is its label)
-  std::vector<std::array<cv::Point2d, 4>> found_left, found_right;
-  // the detection of a face with these corners in W, if it is a plausible top face
-  // (refit: a face whose corners lie within kMaxRefitPx of its pixels' offset field takes its
-  // corners' depths from the field, and is checked once more)
-  // (check_pixels false: a face joined from two checked faces across their tape, whose glossy
-  // strip the two views see differently; used: the corners kept, in the order given)
+  // the faces kept so far: their quads in both views (a guided match inside one is its label)
+  // and their corners in W, in the quads' order
   using Corners = std::array<Eigen::Vector3d, 4>;
-  std::function<std::optional<ParcelDetection>(const Corners&, double, bool, bool, Corners*)> make;
-  make = [&](const Corners& corners_W, double score, bool refit, bool check_pixels,
-             Corners* used) -> std::optional<ParcelDetection> {
+  struct Kept {
+    std::array<cv::Point2d, 4> left, right;
+    Corners W;
+  };
+  std::vector<Kept> kept;
+  // the detection of a face with these corners in W, if it is a plausible top face
+  const auto plausible = [&](const Corners& corners_W, double score) -> std::optional<ParcelDetection> {
     // 3-D plausibility: side lengths, planarity, and a top face rather than a side
     for (int k = 0; k < 4; ++k) {
       const double side = (corners_W[(k + 1) % 4] - corners_W[k]).norm();
@@ -887,25 +891,6 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
     if (nonplanar > params_.max_nonplanarity || n.z() < cos_tilt) return std::nullopt;
     // a quad on the table plane is a shadow or a gap between parcels, not a parcel's top
     if (det.X_WP.translation().z() - input.table_z < params_.min_height) return std::nullopt;
-    // the face's pixels must lie on its plane
-    if (check_pixels) {
-      const PlaneFit fit = plane_fit(rig, vl, vr, corners_W, n, det.X_WP.translation());
-      if (params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
-      if (refit && fit.offset_px <= kMaxRefitPx) {
-        const Eigen::Vector3d n_R = rig.X_WR.linear().transpose() * n;
-        const double c = n.dot(det.X_WP.translation() - rig.X_WR.translation());
-        std::array<Eigen::Vector3d, 4> moved;
-        for (int k = 0; k < 4; ++k) {
-          const cv::Point2d& uv = fit.corners_px[k];
-          const double d = rig.baseline * n_R.dot(Eigen::Vector3d(uv.x - rig.cx, uv.y - rig.cy, rig.f)) / c +
-                           fit.corner_offset_px[k];
-          if (d <= 0) return std::nullopt;
-          moved[k] = triangulate_W(rig, uv, d);
-        }
-        return make(moved, score, false, true, used);
-      }
-      if (fit.offset_px > params_.max_plane_offset_px) return std::nullopt;
-    }
     det.camera = pair->left;
     det.fully_exposed = true;  // a closed quadrilateral is a face nothing lies on
     det.score = std::clamp(score, 0.0, 1.0);
@@ -915,14 +900,33 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       if (project(left_cam->model, left_cam->X_WC, c, &uv)) det.outline_px.emplace_back(uv);
     }
     det.range = (left_cam->X_WC.inverse() * det.X_WP.translation()).z();
-    if (used) *used = corners_W;
     return det;
   };
-  std::vector<Corners> found_W;  // the kept faces' corners, in their left quads' order
+  // the same, and its pixels checked against its plane: a face whose corners lie within
+  // kMaxRefitPx of its pixels' offset field first takes their depths from the field (the
+  // corners kept are written to *corners_W)
+  const auto checked = [&](Corners* corners_W, double score) -> std::optional<ParcelDetection> {
+    auto det = plausible(*corners_W, score);
+    if (!det || !pixel_checks) return det;
+    PlaneFit fit = plane_fit(rig, vl, vr, *corners_W, det->X_WP.linear().col(2), det->X_WP.translation());
+    if (params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
+    if (params_.depth_from_pixels && fit.offset_px <= kMaxRefitPx) {
+      for (int k = 0; k < 4; ++k) {
+        if (fit.corner_disparity[k] <= 0) return std::nullopt;
+        (*corners_W)[k] = triangulate_W(rig, fit.corners_px[k], fit.corner_disparity[k]);
+      }
+      det = plausible(*corners_W, score);
+      if (!det) return std::nullopt;
+      fit = plane_fit(rig, vl, vr, *corners_W, det->X_WP.linear().col(2), det->X_WP.translation());
+      if (params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
+    }
+    if (params_.max_plane_offset_px >= 0.0 && fit.offset_px > params_.max_plane_offset_px) return std::nullopt;
+    return det;
+  };
   // triangulates a matched pair of quads; true if it is a plausible top face (then kept)
   const auto accept = [&](const std::array<cv::Point2d, 4>& l, const std::array<cv::Point2d, 4>& r,
                           double score) {
-    std::array<Eigen::Vector3d, 4> corners_W;
+    Corners corners_W;
     for (int k = 0; k < 4; ++k) {
       const double d = l[k].x - r[k].x;
       if (d < d_min || d > d_max) return false;
@@ -930,13 +934,10 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       const cv::Point2d uv(l[k].x, 0.5 * (l[k].y + r[k].y));
       corners_W[k] = triangulate_W(rig, uv, d);
     }
-    Corners kept;
-    auto det = make(corners_W, score, true, true, &kept);
+    auto det = checked(&corners_W, score);
     if (!det) return false;
     result.parcels.push_back(std::move(*det));
-    found_W.push_back(kept);
-    found_left.push_back(l);
-    found_right.push_back(r);
+    kept.push_back({l, r, corners_W});
     return true;
   };
   // the paper's matching: a quad closed in both views, vertices on the same rows
@@ -970,9 +971,10 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
   if (params_.guided_match) {
     const PlaneDisparity plane(rig);
     const double h_min = input.table_z + params_.min_height;
-    const auto covered = [](const std::vector<std::array<cv::Point2d, 4>>& quads, const cv::Point2d& p) {
-      for (const auto& q : quads)
-        if (inside(q, p)) return true;
+    // p inside a kept face's quad in the left (or the right) view
+    const auto covered = [&kept](bool left, const cv::Point2d& p) {
+      for (const Kept& k : kept)
+        if (inside(left ? k.left : k.right, p)) return true;
       return false;
     };
     for (int side = 0; side < 2; ++side) {
@@ -980,12 +982,12 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       const auto& quads = from_left ? ql : qr;
       const auto& used = from_left ? used_l : used_r;
       for (std::size_t i = 0; i < quads.size(); ++i) {
-        if (used[i] || covered(from_left ? found_left : found_right, centroid(quads[i].corners))) continue;
+        if (used[i] || covered(from_left, centroid(quads[i].corners))) continue;
         std::array<cv::Point2d, 4> other;
         if (!locate_in_other(quads[i], from_left, from_left ? vl : vr, from_left ? &vr : &vl, plane,
                              h_min, h_min + kMaxStackHeight, d_max, params_.min_zncc, &other))
           continue;
-        if (covered(from_left ? found_right : found_left, centroid(other))) continue;
+        if (covered(!from_left, centroid(other))) continue;
         const double score = 0.5 * quads[i].fill;
         if (from_left) {
           accept(quads[i].corners, other, score);
@@ -1002,17 +1004,19 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
     bool joined = true;
     while (joined) {
       joined = false;
-      for (std::size_t i = 0; i < found_W.size() && !joined; ++i) {
-        for (std::size_t j = i + 1; j < found_W.size() && !joined; ++j) {
-          const auto across = join_across_gap(found_W[i], found_W[j], result.parcels[i].X_WP.linear().col(2),
+      for (std::size_t i = 0; i < kept.size() && !joined; ++i) {
+        for (std::size_t j = i + 1; j < kept.size() && !joined; ++j) {
+          const auto across = join_across_gap(kept[i].W, kept[j].W, result.parcels[i].X_WP.linear().col(2),
                                               result.parcels[j].X_WP.linear().col(2), params_.max_tape_width);
           if (!across) continue;
-          auto det = make(*across, std::max(result.parcels[i].score, result.parcels[j].score), false, false, nullptr);
+          // (both parts were checked against their pixels; the glossy strip between them would
+          // fail that check, so the joined face is not checked again)
+          auto det = plausible(*across, std::max(result.parcels[i].score, result.parcels[j].score));
           if (!det) continue;
           result.parcels[i] = std::move(*det);
-          found_W[i] = *across;
+          kept[i].W = *across;  // (its quads are no longer needed)
           result.parcels.erase(result.parcels.begin() + static_cast<std::ptrdiff_t>(j));
-          found_W.erase(found_W.begin() + static_cast<std::ptrdiff_t>(j));
+          kept.erase(kept.begin() + static_cast<std::ptrdiff_t>(j));
           joined = true;
         }
       }

@@ -9,8 +9,9 @@
 // with their face's colour before the edges, the removal of quads nested in a face, a quad
 // closed in one view found in the other by correlation (guided_match), a 5- or 6-cornered region
 // reduced to the quad its pixels fill (corner_subsets), and every face checked against its own
-// pixels in both views (min_plane_zncc, max_plane_offset_px), and the two pieces of a face that
-// packing tape cuts in two joined (join_across_tape).
+// pixels in both views (min_plane_zncc, max_plane_offset_px) and its corners' depths taken from
+// them (depth_from_pixels), and the two pieces of a face that packing tape cuts in two joined
+// (join_across_tape).
 #pragma once
 
 #include <array>
@@ -48,6 +49,7 @@ struct StereoQuadParams {
   // least min_zncc) along the epipolar rows over the disparities of horizontal planes, then its
   // sides refined there (off: the paper's match of quads closed in both views)
   bool guided_match = true;
+  double min_zncc = 0.7;
   // a region whose outline has 5 or 6 corners (a face joined through a gap in its edges to a
   // sliver of its neighbour) gives the quad of 4 of them that its pixels fill (off: 4 only)
   bool corner_subsets = true;
@@ -57,18 +59,18 @@ struct StereoQuadParams {
   double min_plane_zncc = 0.95;
   // and each of 4 x 4 cells of it is matched on its own (the disparity offset from the plane that
   // correlates best); the affine offset field fitted to the cells may reach at most this at the
-  // corners (px; a large value: not checked). A fold between faces tilts the field; so do
-  // corners that the right view placed a pixel off: a face whose corners lie at most 2 px off
-  // the field takes its corners' depths from the field (16 cells of pixels against 4 corners)
-  // and is checked again.
+  // corners (px; negative: not checked). A fold between faces tilts the field.
   double max_plane_offset_px = 0.75;
+  // a face whose corners lie at most 2 px off that field takes its corners' depths from it (16
+  // cells of pixels rather than 4 corner disparities: the right view places a corner a pixel off
+  // more often than a face's texture lies) before the checks above (off: the corners' own)
+  bool depth_from_pixels = true;
   // packing tape across a face closes a quad on each side of it (the glossy strip itself fails
   // the plane checks): two faces in one plane whose facing sides are as long as each other,
   // parallel, and 1 cm to max_tape_width m apart at both ends are joined into one (off: each
   // piece is a face)
   bool join_across_tape = true;
   double max_tape_width = 0.07;
-  double min_zncc = 0.7;
 };
 
 // A quadrilateral found in one rectified image (exposed for tests and overlays).

@@ -557,7 +557,8 @@ void visit(V& v, StereoQuadParams& p) {
   v.field("min_zncc", p.min_zncc, closed(-1.0, 1.0));
   v.field("corner_subsets", p.corner_subsets);
   v.field("min_plane_zncc", p.min_plane_zncc, closed(-1.0, 1.0));
-  v.field("max_plane_offset_px", p.max_plane_offset_px, closed(0.0, 1e9));
+  v.field("max_plane_offset_px", p.max_plane_offset_px, closed(-1.0, 100.0));
+  v.field("depth_from_pixels", p.depth_from_pixels);
   v.field("join_across_tape", p.join_across_tape);
   v.field("max_tape_width", p.max_tape_width, closed(0.0, 0.5));
 }

@@ -135,7 +135,7 @@ TEST_CASE("stereo_quad: the plane checks drop quads whose pixels do not lie on t
   // covers it, triangulates to a plausible rectangle; its pixels say otherwise
   perception::StereoQuadParams unchecked;
   unchecked.min_plane_zncc = -1.0;
-  unchecked.max_plane_offset_px = 1e9;
+  unchecked.max_plane_offset_px = -1.0;
   int far_checked = 0, far_unchecked = 0, found_checked = 0, found_unchecked = 0;
   for (std::uint64_t seed : {1, 2, 3}) {
     const auto count = [](const sim::PerceptionScore& score, int* far, int* found) {

@@ -177,6 +177,7 @@ perception:
     corner_subsets: true
     min_plane_zncc: 0.95
     max_plane_offset_px: 0.75
+    depth_from_pixels: true
     join_across_tape: true
     max_tape_width: 0.07
   mono_plane:

@@ -122,6 +122,7 @@ perception:
   motion: {length: 0.08, frames: 5}
   stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4, guided_match: false,
                 min_zncc: 0.8, corner_subsets: false, min_plane_zncc: 0.9, max_plane_offset_px: 1.5,
+                depth_from_pixels: false,
                 join_across_tape: false, max_tape_width: 0.05}
   mono_plane: {binarization: adaptive, channel: gray, refine_top_face: false, split_touching: false,
                top_height: 0.06, roi_height: 0.02}
