@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 #include <opencv2/wechat_qrcode.hpp>
+#include <optional>
 #include <regex>
 #include <stdexcept>
 
@@ -154,26 +155,23 @@ constexpr int kPaperGrey = 190;
 // about half of the probes)
 constexpr double kRefineFrom = 0.6;
 
-// Candidate label regions in full-resolution pixels, largest first.
-// Symbols located by their three finder patterns: in a locally binarized image, a dark square
-// ring around a dark square (a contour, its hole, the hole's island: areas about 49 : 25 : 9
-// modules), three of a similar size at the corners of a right isosceles triangle. Found where
-// the symbol's surroundings defeat the contrast blobs: a shadow edge across the label, a label
-// in shadow on a textured face, a neighbour's edge touching the paper.
-std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrParams& p) {
-  std::vector<cv::RotatedRect> out;
+// A finder pattern: its centre square's centroid and its outer ring's edge (7 modules), px.
+struct Finder {
+  cv::Point2f c;
+  double side;
+};
+
+// The finder patterns in `gray`, in its own pixels plus `offset`: in an image binarized
+// against the local mean over `block` px (about a finder's width), a dark square ring around
+// a dark square (a contour, its hole, the hole's island: areas about 49 : 25 : 9 modules),
+// at least `min_side` px across.
+std::vector<Finder> find_finders(const cv::Mat& gray, int block, double min_side, cv::Point2f offset = {}) {
+  std::vector<Finder> finders;
   cv::Mat bin;
-  // dark against a local mean over about a finder pattern's width
-  cv::adaptiveThreshold(gray, bin, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, 31, 12);
+  cv::adaptiveThreshold(gray, bin, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block | 1, 12);
   std::vector<std::vector<cv::Point>> contours;
   std::vector<cv::Vec4i> tree;  // next, previous, first child, parent
   cv::findContours(bin, contours, tree, cv::RETR_TREE, cv::CHAIN_APPROX_SIMPLE);
-  struct Finder {
-    cv::Point2f c;
-    double side;  // px, the outer ring's edge (7 modules)
-  };
-  std::vector<Finder> finders;
-  const double min_side = 7.0 * p.min_module_px;
   const auto squareish = [](const std::vector<cv::Point>& c, double* area) {
     *area = cv::contourArea(c);
     const cv::RotatedRect r = cv::minAreaRect(c);
@@ -195,12 +193,19 @@ std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrPara
     if (r_hole < 0.3 || r_hole > 0.75 || r_core < 0.08 || r_core > 0.35) continue;
     const cv::Moments m = cv::moments(contours[static_cast<std::size_t>(core)]);
     if (m.m00 <= 0) continue;
-    finders.push_back({cv::Point2f(static_cast<float>(m.m10 / m.m00), static_cast<float>(m.m01 / m.m00)),
+    finders.push_back({cv::Point2f(static_cast<float>(m.m10 / m.m00), static_cast<float>(m.m01 / m.m00)) + offset,
                        std::sqrt(a_outer)});
   }
+  return finders;
+}
+
+// Triples of finders that may be one symbol's: the corner finder A (the symbol's top left)
+// with B (top right) and C (bottom left), about equally far (the symbol seen up to ~50 deg off
+// axis), 14 modules apart or more, nearly perpendicular, and B and C ordered so that TL, TR,
+// BR, BL run clockwise on screen.
+std::vector<std::array<Finder, 3>> finder_triples(const std::vector<Finder>& finders) {
+  std::vector<std::array<Finder, 3>> out;
   if (finders.size() < 3 || finders.size() > 60) return out;
-  // triples: the corner finder A with B and C about equally far (the symbol seen up to ~50 deg
-  // off axis), at 14 modules apart or more, nearly perpendicular
   for (std::size_t a = 0; a < finders.size(); ++a) {
     for (std::size_t b = 0; b < finders.size(); ++b) {
       for (std::size_t c = b + 1; c < finders.size(); ++c) {
@@ -215,19 +220,48 @@ std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrPara
         if (std::max(lab, lac) > 25.0 * s) continue;
         const double cosang = (ab.x * ac.x + ab.y * ac.y) / (lab * lac);
         if (std::abs(cosang) > 0.5) continue;
-        // the symbol: the parallelogram on A, B, C, grown by half a finder each way
-        const cv::Point2f d = fb.c + fc.c - fa.c;
-        std::vector<cv::Point2f> pts;
-        for (const cv::Point2f& q : {fa.c, fb.c, fc.c, d}) {
-          const cv::Point2f centre = (fa.c + fb.c + fc.c + d) * 0.25f;
-          cv::Point2f v = q - centre;
-          const double lv = std::hypot(v.x, v.y);
-          if (lv > 0) v *= static_cast<float>((lv + 0.75 * s) / lv);
-          pts.push_back(centre + v);
+        // (y down: TL -> TR -> BL turns clockwise, a positive cross product)
+        if (ab.x * ac.y - ab.y * ac.x > 0) {
+          out.push_back({fa, fb, fc});
+        } else {
+          out.push_back({fa, fc, fb});
         }
-        out.push_back(cv::minAreaRect(pts));
       }
     }
+  }
+  return out;
+}
+
+// The corners (TL, TR, BR, BL) of an n-module symbol whose finder centres (at modules 3.5 from
+// its corners) are t[0] (TL), t[1] (TR), t[2] (BL), taken as an affine map of the module grid.
+std::array<cv::Point2f, 4> symbol_from_finders(const std::array<Finder, 3>& t, int n) {
+  const cv::Point2f u = (t[1].c - t[0].c) * (1.0f / static_cast<float>(n - 7));
+  const cv::Point2f v = (t[2].c - t[0].c) * (1.0f / static_cast<float>(n - 7));
+  const cv::Point2f tl = t[0].c - 3.5f * (u + v);
+  const float fn = static_cast<float>(n);
+  return {tl, tl + fn * u, tl + fn * (u + v), tl + fn * v};
+}
+
+// Candidate label regions in full-resolution pixels, largest first.
+// Symbols located by their three finder patterns (find_finders, finder_triples). Found where
+// the symbol's surroundings defeat the contrast blobs: a shadow edge across the label, a label
+// in shadow on a textured face, a neighbour's edge touching the paper.
+std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrParams& p) {
+  std::vector<cv::RotatedRect> out;
+  for (const auto& t : finder_triples(find_finders(gray, 31, 7.0 * p.min_module_px))) {
+    // the symbol: the parallelogram on A, B, C, grown by half a finder each way
+    const Finder &fa = t[0], &fb = t[1], &fc = t[2];
+    const double s = (fa.side + fb.side + fc.side) / 3.0;
+    const cv::Point2f d = fb.c + fc.c - fa.c;
+    std::vector<cv::Point2f> pts;
+    for (const cv::Point2f& q : {fa.c, fb.c, fc.c, d}) {
+      const cv::Point2f centre = (fa.c + fb.c + fc.c + d) * 0.25f;
+      cv::Point2f v = q - centre;
+      const double lv = std::hypot(v.x, v.y);
+      if (lv > 0) v *= static_cast<float>((lv + 0.75 * s) / lv);
+      pts.push_back(centre + v);
+    }
+    out.push_back(cv::minAreaRect(pts));
   }
   // (clutter can pair stray squares, and squares of two labels: the tightest few triples)
   std::sort(out.begin(), out.end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
@@ -393,6 +427,74 @@ bool inside(const std::array<cv::Point2f, 4>& quad, const cv::Point2f& q) {
   return cv::pointPolygonTest(std::vector<cv::Point2f>(quad.begin(), quad.end()), q, false) >= 0;
 }
 
+struct SymbolQuad {
+  std::array<cv::Point2f, 4> corners;
+  int modules = 0;
+  double score = 0.0;
+};
+
+cv::Point2f quad_centre(const std::array<cv::Point2f, 4>& q) { return 0.25f * (q[0] + q[1] + q[2] + q[3]); }
+
+// A decoded symbol located in `roi` by its finder patterns (where neither the corner locator
+// nor the label's paper place it): each triple of finders, or, where one is covered (by a
+// neighbour, a shadow's edge), each pair with the third on either side of the line through
+// them (the pair a side's ends, either one the corner, or the diagonal's), at each module
+// count, scored by structure_score (refined from kRefineFrom). Of the symbols that validate,
+// the one holding `center` (the candidate the decode came from) or, if the region shows but
+// one, that one; else none (two symbols: which one was read is not known).
+std::optional<SymbolQuad> locate_by_finders(const cv::Mat& gray, const cv::Rect& roi, double module_guess,
+                                            const std::vector<int>& module_counts, const QrParams& p,
+                                            const cv::Point2f& center) {
+  // binarized over about a finder's width at the guessed module size
+  const int block = std::max(15, static_cast<int>(std::lround(8.0 * module_guess)));
+  const std::vector<Finder> finders = find_finders(gray(roi), block, 7.0 * p.min_module_px,
+                                                   cv::Point2f(static_cast<float>(roi.x), static_cast<float>(roi.y)));
+  std::vector<SymbolQuad> symbols;  // distinct, each at its best score
+  const auto consider = [&](std::array<Finder, 3> t) {
+    // (clockwise on screen, as finder_triples orders them)
+    const cv::Point2f ab = t[1].c - t[0].c, ac = t[2].c - t[0].c;
+    if (ab.x * ac.y - ab.y * ac.x < 0) std::swap(t[1], t[2]);
+    SymbolQuad best;
+    for (int n : module_counts) {
+      std::array<cv::Point2f, 4> c = symbol_from_finders(t, n);
+      double sc = structure_score(gray, c, n);
+      if (sc >= kRefineFrom && sc < p.min_structure) sc = refine_corners(gray, c, n, sc);
+      if (sc > best.score) best = {c, n, sc};
+    }
+    if (best.score < p.min_structure) return;
+    for (auto& s : symbols) {
+      if (inside(s.corners, quad_centre(best.corners)) || inside(best.corners, quad_centre(s.corners))) {
+        if (best.score > s.score) s = best;
+        return;
+      }
+    }
+    symbols.push_back(best);
+  };
+  for (const auto& t : finder_triples(finders)) consider(t);
+  if (symbols.empty()) {
+    for (std::size_t i = 0; i < finders.size(); ++i) {
+      for (std::size_t j = i + 1; j < finders.size(); ++j) {
+        const Finder &f = finders[i], &g = finders[j];
+        if (std::max(f.side, g.side) > 1.6 * std::min(f.side, g.side)) continue;
+        const cv::Point2f d = g.c - f.c;
+        const double len = std::hypot(d.x, d.y), side = 0.5 * (f.side + g.side);
+        // (as finder_triples spaces them, along a side or the diagonal)
+        if (len < 1.8 * side || len > 25.0 * std::sqrt(2.0) * side) continue;
+        const cv::Point2f perp(-d.y, d.x);
+        for (const float sign : {1.0f, -1.0f}) {
+          consider({f, g, Finder{f.c + sign * perp, side}});
+          consider({g, f, Finder{g.c + sign * perp, side}});
+          consider({Finder{0.5f * (f.c + g.c) + 0.5f * sign * perp, side}, f, g});
+        }
+      }
+    }
+  }
+  if (symbols.size() == 1) return symbols.front();
+  for (const auto& s : symbols)
+    if (inside(s.corners, center)) return s;
+  return std::nullopt;
+}
+
 }  // namespace
 
 double refine_symbol_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, int modules) {
@@ -529,10 +631,9 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
         }
       }
     }
-    if (best < p.min_structure) {
+    if (best < p.min_structure && have_paper) {
       // the locator failed or disagrees with the symbol: the label's paper quad, in each of its
       // four rotations, at each module count
-      if (!have_paper) continue;
       for (int n : module_counts) {
         const auto sym = symbol_in_paper(paper, n, p.quiet_zone_modules);
         for (int rot = 0; rot < 4; ++rot) {
@@ -550,6 +651,15 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     // (a symbol that the structure almost confirms: its corners are a little off)
     if (modules > 0 && best < p.min_structure && best >= kRefineFrom) {
       best = refine_corners(gray, reading.corners_px, modules, best);
+    }
+    if (best < p.min_structure && p.finder_locate) {
+      // neither: a neighbour covering a corner of the paper, or the paper in shade beside lit
+      // cardboard. The symbol from its own three finder patterns in the region
+      if (const auto symbol = locate_by_finders(gray, roi, module_guess, module_counts, p, cand.center)) {
+        best = symbol->score;
+        reading.corners_px = symbol->corners;
+        modules = symbol->modules;
+      }
     }
     if (modules == 0 || best < p.min_structure) continue;
     // plausible geometry: convex, sides within 1:3 of each other, modules large enough

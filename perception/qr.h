@@ -3,8 +3,9 @@
 // WeChat neither localizes nor reads more than one code per call, and it fails slowly on large
 // cluttered regions), retried on the label's bright paper alone when clutter defeats it. The
 // symbol's corners come from cv::QRCodeDetector on the region or, when it fails, from the paper
-// quadrilateral; either is accepted only if the symbol's own structure (finder and timing
-// patterns at the payload's module count) shows where the corners say. Labels of a known
+// quadrilateral or, when that fails too, from the symbol's own finder patterns (three, or two
+// where a neighbour covers the third); each is accepted only if the symbol's own structure
+// (finder and timing patterns at the payload's module count) shows where the corners say. Labels of a known
 // printed size are placed in W with cv::solvePnP (SOLVEPNP_IPPE_SQUARE).
 #pragma once
 
@@ -33,6 +34,10 @@ struct QrParams {
   // also locate symbols by their three finder patterns (where the contrast blobs merge with a
   // shadow's edge or a neighbour's and no candidate stands for the label)
   bool finder_patterns = true;
+  // locate a decoded symbol by its own finder patterns where neither the corner locator nor
+  // the label's paper places it (a neighbour covering a corner of the paper, the paper in
+  // shade beside lit cardboard)
+  bool finder_locate = true;
   // also decode each candidate's paper warped face-on (where the decoder's detector misses a
   // symbol that a slant or a turn skews)
   bool rectify = true;

@@ -632,6 +632,7 @@ void visit(V& v, QrParams& p) {
   v.field("max_candidates", p.max_candidates, closed(1, 1000));
   v.field("scale_ladder", p.scale_ladder, closed(0, 1000));
   v.field("finder_patterns", p.finder_patterns);
+  v.field("finder_locate", p.finder_locate);
   v.field("rectify", p.rectify);
   v.field("min_structure", p.min_structure, closed(0.0, 1.0));
   v.field("max_reprojection_px", p.max_reprojection_px, closed(0.0, 100.0));

@@ -293,6 +293,81 @@ TEST_CASE("qr: symbol corners a module off are refined onto the symbol", "[qr]")
   CHECK(refine_symbol_corners(cv::Mat(), blank_c, 21) == 0.0);
 }
 
+TEST_CASE("qr: a label that a neighbour covers at a corner, or in shade beside lit cardboard, is located by its finders", "[qr]") {
+  // the default cell's label views (seed 2, picks 3 and 7): a decode the symbol's structure
+  // could not confirm where the corner locator and the label's paper put it
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  const double size = 5.0 / px_per_m * 25.0;
+  QrParams params;
+  params.label_size = size;
+  QrParams off = params;
+  off.finder_locate = false;
+  // the worst corner's distance from the drawn symbol's, px
+  const auto corner_error = [](const LabelReading& l, const View& v) {
+    double e = 0.0;
+    for (int i = 0; i < 4; ++i)
+      e = std::max(e, std::hypot(l.corners_px[i].x - v.symbol_px[i].x, l.corners_px[i].y - v.symbol_px[i].y));
+    return e;
+  };
+  int read = 0, read_off = 0;
+  SECTION("a neighbour's corner over the paper and the symbol's corner finder") {
+    for (const double yaw : {0.3, 1.9, -2.2}) {
+      const View v = draw("BIN:2;ID:P0009", size, label_pose(yaw, 0.1), 4);
+      cv::Mat img = v.frame.bgr.clone();
+      // a box nearer the camera, its edge across the paper's corner at the symbol's TL: it
+      // hides the corner triangle 4.4 modules along each side, the finder's outer ring there
+      const cv::Point2d tl = v.symbol_px[0], tr = v.symbol_px[1], bl = v.symbol_px[3];
+      const cv::Point2d u = (tr - tl) / 21.0, w = (bl - tl) / 21.0;  // a module along each side
+      const cv::Point2d tip = tl + 2.2 * (u + w), along = 30.0 * (u - w), away = -30.0 * (u + w);
+      const std::vector<cv::Point> box = {cv::Point(tip + along), cv::Point(tip + along + away),
+                                          cv::Point(tip - along + away), cv::Point(tip - along)};
+      cv::fillConvexPoly(img, box, cv::Scalar(30, 55, 85), cv::LINE_AA);
+      Frame f = v.frame;
+      f.bgr = img;
+      const auto labels = read_labels(f, params);
+      INFO("yaw " << yaw);
+      REQUIRE(labels.size() == 1);
+      CHECK(labels[0].payload == "BIN:2;ID:P0009");
+      CHECK(corner_error(labels[0], v) < 3.0);
+      ++read;
+      read_off += static_cast<int>(read_labels(f, off).size());
+    }
+    CHECK(read_off < read);
+  }
+  SECTION("the label in shade, lit cardboard along one side") {
+    for (const double yaw : {0.4, 1.2, -0.6}) {
+      const View v = draw("BIN:1;ID:P0013", size, label_pose(yaw, 0.1), 4);
+      cv::Mat img = v.frame.bgr.clone();
+      cv::Mat grey;
+      cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+      // paper 105, ink 20, the face around at 66; past a line along the paper's right edge
+      // the cardboard is lit, brighter than the shaded paper (and a sliver of the paper with it)
+      img.setTo(cv::Scalar(35, 60, 90));
+      img.setTo(cv::Scalar(105, 105, 105), grey == 255);
+      img.setTo(cv::Scalar(20, 20, 20), grey == 0);
+      const cv::Point2d a = v.symbol_px[1] + 0.35 * (v.symbol_px[1] - v.symbol_px[0]) / 21.0 * 2.0;
+      const cv::Point2d b = v.symbol_px[2] + 0.35 * (v.symbol_px[2] - v.symbol_px[3]) / 21.0 * 2.0;
+      const cv::Point2d out = (v.symbol_px[1] - v.symbol_px[0]) * (12.0 / 21.0);
+      std::vector<cv::Point> lit = {cv::Point(a - (b - a)), cv::Point(b + (b - a)), cv::Point(b + (b - a) + out),
+                                    cv::Point(a - (b - a) + out)};
+      cv::Mat lit_mask(img.size(), CV_8UC1, cv::Scalar(0));
+      cv::fillConvexPoly(lit_mask, lit, cv::Scalar(255));
+      cv::Mat bright = img * 2.4;
+      bright.copyTo(img, lit_mask);
+      Frame f = v.frame;
+      f.bgr = img;
+      const auto labels = read_labels(f, params);
+      INFO("yaw " << yaw);
+      REQUIRE(labels.size() == 1);
+      CHECK(labels[0].payload == "BIN:1;ID:P0013");
+      CHECK(corner_error(labels[0], v) < 3.0);
+      ++read;
+      read_off += static_cast<int>(read_labels(f, off).size());
+    }
+    CHECK(read_off < read);
+  }
+}
+
 TEST_CASE("qr: payloads outside the regex and damaged symbols are not reported", "[qr]") {
   QrParams params;
   params.payload_regex = "BIN:[0-9]+;ID:P[0-9]{4}";

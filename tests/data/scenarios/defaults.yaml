@@ -232,6 +232,7 @@ perception:
     max_candidates: 40
     scale_ladder: 4
     finder_patterns: true
+    finder_locate: true
     rectify: true
     min_structure: 0.8
     max_reprojection_px: 3
