@@ -393,6 +393,22 @@ std::array<cv::Point2f, 4> symbol_in_paper(const std::array<cv::Point2f, 4>& pap
   return out;
 }
 
+// The label's paper around a symbol's corners (TL, TR, BR, BL): the symbol grid 0..n grown by
+// q modules each way.
+std::array<cv::Point2f, 4> paper_around_symbol(const std::array<cv::Point2f, 4>& symbol, int n, int q) {
+  const float fn = static_cast<float>(n);
+  const std::vector<cv::Point2f> grid = {{0.f, 0.f}, {fn, 0.f}, {fn, fn}, {0.f, fn}};
+  const cv::Matx33d H(cv::getPerspectiveTransform(grid, std::vector<cv::Point2f>(symbol.begin(), symbol.end())));
+  std::array<cv::Point2f, 4> out;
+  const float lo = static_cast<float>(-q), hi = static_cast<float>(n + q);
+  const cv::Point2f at[4] = {{lo, lo}, {hi, lo}, {hi, hi}, {lo, hi}};
+  for (int i = 0; i < 4; ++i) {
+    const cv::Vec3d v = H * cv::Vec3d(at[i].x, at[i].y, 1.0);
+    out[i] = cv::Point2f(static_cast<float>(v[0] / v[2]), static_cast<float>(v[1] / v[2]));
+  }
+  return out;
+}
+
 // The label's paper warped face-on: a square of `side` px inside a margin of paper grey, the
 // corner paper[0] at the top left. The decoder's own detector (without its CNN models) misses
 // symbols that a slant or a turn skews, even crisp ones of 5-7 px per module, and reads them
@@ -676,6 +692,23 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     if (side_max > 3.0 * side_min) continue;
     reading.module_px = side_sum / 4.0 / modules;
     if (reading.module_px < p.min_module_px) continue;
+    // the symbol placed is the one read? A region holding two labels can decode one and place
+    // the other (the default cell, seed 9: a neighbour's payload placed on the target's
+    // symbol). The placed symbol, seen square, decoded again: another payload is that
+    // symbol's own (the first one's symbol is met again by its own candidate)
+    {
+      const auto again =
+          decode(rectified_paper(gray, paper_around_symbol(reading.corners_px, modules, p.quiet_zone_modules), 125));
+      if (again.size() == 1 && !again[0].empty() && again[0] != reading.payload) {
+        const std::vector<int> counts = candidate_modules(again[0]);
+        if (!std::regex_match(again[0], pattern) || std::find(counts.begin(), counts.end(), modules) == counts.end())
+          continue;
+        reading.payload = again[0];
+      }
+    }
+    // (a symbol already read, placed again from another candidate)
+    const cv::Point2f placed = quad_centre(reading.corners_px);
+    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, placed); })) continue;
     reading.center_px = 0.25f * (reading.corners_px[0] + reading.corners_px[1] +
                                  reading.corners_px[2] + reading.corners_px[3]);
     // pose of the symbol (x toward TR, y toward TL from BL, z toward the camera)

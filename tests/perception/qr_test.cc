@@ -368,6 +368,42 @@ TEST_CASE("qr: a label that a neighbour covers at a corner, or in shade beside l
   }
 }
 
+TEST_CASE("qr: labels side by side are each reported once, at their own symbol", "[qr]") {
+  // two parcels' labels a few cm apart in the wrist camera's view: a candidate region holding
+  // both can decode one and place the other (the default cell, seed 9, pick 7: the
+  // neighbour's payload placed on the target's symbol, and the parcel sorted to its bin)
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  const double size = 5.0 / px_per_m * 25.0;
+  QrParams params;
+  params.label_size = size;
+  int views = 0;
+  for (const double gap : {0.3, 0.5, 0.8}) {
+    for (const double yaw : {0.0, 0.5, 2.2}) {
+      const Eigen::Isometry3d X_a = label_pose(yaw, 0.05);
+      Eigen::Isometry3d X_b = X_a;
+      X_b.translation() += X_a.linear().col(0) * size * (1.0 + gap) + X_a.linear().col(1) * size * 0.3;
+      const View a = draw("BIN:2;ID:P0006", size, X_a, 4), b = draw("BIN:1;ID:P0007", size, X_b, 4);
+      Frame f = a.frame;
+      cv::Mat mask;
+      cv::inRange(b.frame.bgr, cv::Scalar(80, 120, 160), cv::Scalar(80, 120, 160), mask);
+      b.frame.bgr.copyTo(f.bgr, mask == 0);
+      const auto labels = read_labels(f, params);
+      INFO("gap " << gap << " label widths, yaw " << yaw);
+      for (const auto& l : labels) {
+        const View& own = l.payload == "BIN:2;ID:P0006" ? a : b;
+        cv::Point2d c(0, 0);
+        for (const auto& q : own.symbol_px) c += q / 4.0;
+        INFO(l.payload << " at " << l.center_px << ", its symbol at " << c);
+        CHECK(std::hypot(l.center_px.x - c.x, l.center_px.y - c.y) < 3.0);
+      }
+      CHECK(std::count_if(labels.begin(), labels.end(), [](const LabelReading& l) { return l.payload == "BIN:2;ID:P0006"; }) <= 1);
+      CHECK(std::count_if(labels.begin(), labels.end(), [](const LabelReading& l) { return l.payload == "BIN:1;ID:P0007"; }) <= 1);
+      views += labels.size() == 2;
+    }
+  }
+  CHECK(views >= 7);
+}
+
 TEST_CASE("qr: payloads outside the regex and damaged symbols are not reported", "[qr]") {
   QrParams params;
   params.payload_regex = "BIN:[0-9]+;ID:P[0-9]{4}";
