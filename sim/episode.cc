@@ -378,6 +378,8 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.transfer_margin = ep.transfer_margin;
   cc.label_distance = ep.label_distance;
   cc.label_margin = ep.label_margin;
+  cc.label_follow = ep.label_follow;
+  cc.split_merged_faces = ep.split_merged_faces;
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;
   cc.release_time = ep.release_time;

@@ -98,10 +98,18 @@ std::optional<std::string> label_on_face(const perception::ParcelDetection& face
                                          const std::vector<perception::LabelReading>& labels,
                                          const perception::Frame& frame, double label_margin,
                                          const std::vector<perception::ParcelDetection>& others) {
+  const std::vector<LabelOnFace> on = labels_on_face(face, labels, frame, label_margin, others);
+  if (on.empty()) return std::nullopt;
+  return on.front().payload;
+}
+
+std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
+                                        const std::vector<perception::LabelReading>& labels,
+                                        const perception::Frame& frame, double label_margin,
+                                        const std::vector<perception::ParcelDetection>& others) {
+  std::vector<LabelOnFace> out;
   const Vector3d n = face.grasp.normal_W.normalized();
   const double max_tilt_cos = std::cos(25.0 * M_PI / 180.0);
-  std::optional<std::string> best;
-  double best_d = std::numeric_limits<double>::infinity();
   for (const auto& l : labels) {
     Vector3d p;
     if (l.X_WL) {
@@ -128,13 +136,13 @@ std::optional<std::string> label_on_face(const perception::ParcelDetection& face
       }
       if (on_other) continue;
     }
-    const double dist = (p - face.grasp.p_WO).norm();
-    if (dist < best_d) {
-      best_d = dist;
-      best = l.payload;
-    }
+    // (on its plane)
+    out.push_back({l.payload, p - n * (p - face.grasp.p_WO).dot(n), in_face(face, p, kLabelOnOutline)});
   }
-  return best;
+  std::stable_sort(out.begin(), out.end(), [&](const LabelOnFace& a, const LabelOnFace& b) {
+    return (a.p_W - face.grasp.p_WO).norm() < (b.p_W - face.grasp.p_WO).norm();
+  });
+  return out;
 }
 
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config) {
@@ -376,8 +384,15 @@ struct Cell::Impl {
   double now() { return clock.now() - t0; }
 
   void event(const std::string& kind, double t_start, int pick, const std::string& detail) {
-    CellEvent e{t_start, now() - t_start, kind, pick, detail};
-    result.events.push_back(e);
+    log(CellEvent{t_start, now() - t_start, kind, pick, detail});
+  }
+
+  // an event, in time order among those logged (a step logged once it is done starts before
+  // the label reads and plans made during it)
+  void log(const CellEvent& e) {
+    auto at = std::upper_bound(result.events.begin(), result.events.end(), e.t,
+                               [](double t, const CellEvent& x) { return t < x.t; });
+    result.events.insert(at, e);
     if (observer) observer->on_event(e);
   }
 
@@ -525,6 +540,23 @@ struct Cell::Impl {
       if ((pl.p_W - p).norm() < config.same_place) return &pl;
     return nullptr;
   }
+  // the nearest place within label_follow of p whose failed grasp read a label, and where
+  // nothing of `seen` lies any more: a touch that did not seal can push or tip its parcel
+  // (out of same_place), and then the parcel nearby without a label of its own is that one
+  Place* label_left_behind(const Vector3d& p, const std::vector<perception::ParcelDetection>& seen) {
+    Place* best = nullptr;
+    for (Place& pl : places) {
+      if (!pl.label) continue;
+      const double d = (pl.p_W - p).norm();
+      if (d < config.same_place || d > config.label_follow) continue;
+      if (best && d >= (best->p_W - p).norm()) continue;
+      const bool occupied = std::any_of(seen.begin(), seen.end(), [&](const perception::ParcelDetection& s) {
+        return (s.grasp.p_WO - pl.p_W).norm() < config.same_place;
+      });
+      if (!occupied) best = &pl;
+    }
+    return best;
+  }
   Place& place_for(const Vector3d& p) {
     if (Place* pl = place_at(p)) return *pl;
     places.push_back({p, 0, false, false, "", std::nullopt, 0});
@@ -544,6 +576,40 @@ struct Cell::Impl {
       any = true;
     }
     return any;
+  }
+
+  // the guarded touch's line: slow, and a gentle ramp (the arm's own inertia must not look like
+  // a push to the effort monitor)
+  control::CartesianOptions touch_options() const {
+    control::CartesianOptions slow = cart;
+    slow.max_speed = config.touch_speed;
+    slow.max_acceleration = config.touch_speed / 0.15;
+    return slow;
+  }
+
+  // A face whose label view read two labels inside its outline is two parcels seen as one (side
+  // by side, at one height): a cup at its centre would land between them and lift both, or
+  // neither. From the standoff over the centre, the cup moves over the label the cell sorts by
+  // (`label`, on the face's plane: a label lies whole on its parcel, so its centre is on that
+  // parcel's face, the cup's width inside it) and the touch is planned again from there.
+  // False (the plan as it was) if either line fails or would fold the arm.
+  bool onto_label(PickPlan& plan, const LabelOnFace& label, const control::ToolCommand& open) {
+    Isometry3d X_WE = plan.X_WE_grasp;
+    X_WE.translation() = label.p_W;
+    Isometry3d X_WE_standoff = X_WE, X_WE_contact = X_WE;
+    X_WE_standoff.translation() -= X_WE.linear().col(2) * config.standoff;
+    X_WE_contact.translation() += X_WE.linear().col(2) * config.press_depth;
+    const control::CartesianResult over = planner->line(arm.read().q, X_BW * X_WE_standoff, smooth_limits, cart);
+    if (!over.ok()) return false;
+    const control::CartesianResult touch =
+        planner->line(over.trajectory.end(), X_BW * X_WE_contact, smooth_limits, touch_options());
+    if (!touch.ok() || !self_collision(over.trajectory).empty() || !self_collision(touch.trajectory).empty())
+      return false;
+    play(over.trajectory, open, config.settle_time);
+    plan.X_WE_grasp = X_WE;
+    plan.touch = touch.trajectory;
+    plan.q_contact = touch.trajectory.end();
+    return true;
   }
 
   // IK for the tool pose X_WE, nearest `seed`; false with the reason
@@ -714,11 +780,8 @@ struct Cell::Impl {
     }
     Isometry3d X_WE_contact = plan.X_WE_grasp;
     X_WE_contact.translation() += plan.X_WE_grasp.linear().col(2) * config.press_depth;
-    control::CartesianOptions slow = cart;
-    slow.max_speed = config.touch_speed;
-    // a gentle ramp: the arm's own inertia must not look like a push to the effort monitor
-    slow.max_acceleration = config.touch_speed / 0.15;
-    const control::CartesianResult touch = planner->line(down.trajectory.end(), X_BW * X_WE_contact, smooth_limits, slow);
+    const control::CartesianResult touch =
+        planner->line(down.trajectory.end(), X_BW * X_WE_contact, smooth_limits, touch_options());
     if (!touch.ok()) {
       why = "touch: " + touch.message;
       return false;
@@ -1024,9 +1087,10 @@ struct Cell::Impl {
   // the pending label's result, waiting (on the clock) for what of its latency is left; its
   // read_label event is placed at the capture (overlapping what the arm did meanwhile, if it
   // went on)
+  // (on_face: every label counted for the face, nearest its centre first)
   std::optional<std::string> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
                                                const std::vector<perception::ParcelDetection>& others, int pick,
-                                               double* waited) {
+                                               double* waited, std::vector<LabelOnFace>* on_face) {
     perception::PerceptionResult r = pending.result.get();
     result.perception_wall_ms += pending.wall_ms;
     ++result.perception_calls;
@@ -1035,17 +1099,14 @@ struct Cell::Impl {
     clock.sleep_until(t0 + pending.t_captured + config.perception_latency);
     *waited = now() - t_wait;
     const perception::Frame& f = pending.input->frames.front();
-    const std::optional<std::string> best = label_on_face(d, r.labels, f, config.label_margin, others);
+    *on_face = labels_on_face(d, r.labels, f, config.label_margin, others);
+    const std::optional<std::string> best =
+        on_face->empty() ? std::nullopt : std::optional<std::string>(on_face->front().payload);
     if (observer) observer->on_label(f, r, pick);
     // (its charged latency, whether the arm waited for it or went on meanwhile)
-    CellEvent e{pending.t_captured, config.perception_latency, "read_label", pick,
-                (best ? *best : "no label read on the target (" + std::to_string(r.labels.size()) + " seen)") +
-                    (went_on ? "; decoded while the arm went on" : "")};
-    // in time order among the events already logged
-    auto at = std::upper_bound(result.events.begin(), result.events.end(), e.t,
-                               [](double t, const CellEvent& x) { return t < x.t; });
-    result.events.insert(at, e);
-    if (observer) observer->on_event(e);
+    log(CellEvent{pending.t_captured, config.perception_latency, "read_label", pick,
+                  (best ? *best : "no label read on the target (" + std::to_string(r.labels.size()) + " seen)") +
+                      (went_on ? "; decoded while the arm went on" : "")});
     return best;
   }
 
@@ -1225,12 +1286,13 @@ struct Cell::Impl {
       // view, another light), what a failed grasp here read before; and the bin it names
       const BinPlace* bin = nullptr;
       bool settled = false;
+      std::vector<LabelOnFace> target_labels;  // what the label view read on the target
       const auto settle_label = [&] {
         if (settled) return;
         settled = true;
         if (pending) {
           double waited = 0.0;
-          rec.label = finish_label_read(*pending, target, seen.parcels, pick, &waited);
+          rec.label = finish_label_read(*pending, target, seen.parcels, pick, &waited, &target_labels);
           rec.perception_s += waited;
           pending.reset();
         }
@@ -1238,6 +1300,15 @@ struct Cell::Impl {
         if (here && here->label) {
           rec.label = here->label;
           event("read_label", now(), pick, "remembered from the last attempt here: " + *rec.label);
+        } else if (!rec.label) {
+          if (Place* left = label_left_behind(target.grasp.p_WO, seen.parcels)) {
+            // (used once: the parcel now has its own place and memory)
+            rec.label = left->label;
+            left->label.reset();
+            event("read_label", now(), pick,
+                  "remembered from a failed grasp " + mm((left->p_W - target.grasp.p_WO).norm()) +
+                      " mm away, whose parcel has left that place: " + *rec.label);
+          }
         }
         bin = bin_for(rec.label);
         if (bin) rec.bin = bin->id;
@@ -1272,6 +1343,22 @@ struct Cell::Impl {
         // the approach ends at rest; let the servos settle so their effort is a clean baseline
         play(plan.approach, open, config.settle_time);
         if (faulted) return;
+        // two labels on the target: two parcels seen as one; the cup goes onto the one it sorts
+        if (!jaw && config.split_merged_faces && pending) {
+          settle_label();
+          const long inside = std::count_if(target_labels.begin(), target_labels.end(),
+                                            [](const LabelOnFace& l) { return l.inside; });
+          if (rec.label && inside >= 2 && target_labels.front().inside) {
+            const double t_split = now();
+            const bool moved = onto_label(plan, target_labels.front(), open);
+            if (faulted) return;
+            event("plan", t_split, pick,
+                  std::to_string(inside) + " labels on the target (parcels seen as one face): " +
+                      (moved ? "onto " + *rec.label + "'s, " + mm((target_labels.front().p_W - target.grasp.p_WO).norm()) +
+                                   " mm from its centre"
+                             : "no way onto " + *rec.label + "'s; at its centre"));
+          }
+        }
         const control::JointState start = arm.read();
         touch_force = 0.0;
         if (jaw) {
@@ -1471,6 +1558,10 @@ struct Cell::Impl {
         if (lost) rec.reason = "the tool lost its hold during the transfer";
         if (!lost) add_to_pile(*bin, target);
       }
+      // a label gone to a bin is no longer on the table for another parcel to inherit
+      if (rec.label)
+        for (Place& pl : places)
+          if (pl.label == rec.label) pl.label.reset();
       rec.motion_s = t_motion;
       rec.t_end = now();
       result.picks.push_back(rec);

@@ -127,6 +127,10 @@ struct CellConfig {
   int max_picks = 50;               // grasp attempts in the episode
   double time_budget = 600.0;       // s on the Clock
   double same_place = 0.03;         // m: detections this close are the same parcel
+  // m: a label read by a grasp that did not hold stays with its parcel this far away, once
+  // nothing is seen at the grasp's place any more (the touch pushed or tipped it) and the
+  // parcel there reads no label of its own; 0 = the same place only
+  double label_follow = 0.1;
   double min_face = 0.05;           // m: a face's short side must be this long for the tool
                                     // (suction: the cup diameter and a margin)
   double max_face_height = 0.45;    // m above the table: anything higher is not a parcel
@@ -146,6 +150,10 @@ struct CellConfig {
   double scan_settle = 0.05;  // s held still at each stop before its frame
   std::string label_camera = "wrist";  // reads labels on the way to the grasp ("" = never)
   double label_distance = 0.25;        // m from the label camera to the face it reads
+  // a suction target whose label view reads two labels inside its outline is two parcels seen
+  // as one: the cup goes onto the label it sorts by instead of the face's centre (with a reject
+  // bin, where the label is decoded during the approach)
+  bool split_merged_faces = true;
   // m outside the target's outline a label's centre may lie and count for it (beyond 1 cm, only
   // where it lies on no other face seen): a face the cloud cut short of its label
   double label_margin = 0.03;
@@ -270,6 +278,20 @@ std::optional<std::string> label_on_face(const perception::ParcelDetection& face
                                          const std::vector<perception::LabelReading>& labels,
                                          const perception::Frame& frame, double label_margin = 0.01,
                                          const std::vector<perception::ParcelDetection>& others = {});
+
+// A label that label_on_face counts for a face: its payload, its centre on the face's plane
+// (W), and whether it lies within the outline's own 1 cm (not only within label_margin).
+struct LabelOnFace {
+  std::string payload;
+  Eigen::Vector3d p_W;
+  bool inside = false;
+};
+// Every label label_on_face counts for the face, nearest the face's centre first (label_on_face
+// is the first one's payload). Two inside it: the face is two parcels seen as one.
+std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
+                                        const std::vector<perception::LabelReading>& labels,
+                                        const perception::Frame& frame, double label_margin = 0.01,
+                                        const std::vector<perception::ParcelDetection>& others = {});
 
 // The tool pose E at a detection's grasp point, origin at O: z along the approach (into the
 // face). Suction: x as close as possible to `x_hint_W` (projected onto the face). Jaw: y along

@@ -326,6 +326,191 @@ TEST_CASE("cell: a label read at the pick decides the bin, and with a reject bin
   CHECK(overlapped.picks[0].t_released <= waited.picks[0].t_released - latency + 0.01);
 }
 
+// the label camera's frame shows the label only for its first capture (the parcel then tips
+// it away)
+class OnceLabelRig : public LabelRig {
+ public:
+  using LabelRig::LabelRig;
+  cv::Mat capture(const std::string& camera) override {
+    if (camera == "label" && labelled_++ > 0) return cv::Mat(960, 1280, CV_8UC3, cv::Scalar(70, 110, 150));
+    return LabelRig::capture(camera);
+  }
+
+ private:
+  int labelled_ = 0;
+};
+
+TEST_CASE("cell: a label read by a grasp that did not hold follows its parcel when the touch pushed it", "[cell]") {
+  // the first grasp reads the label and does not seal; the parcel is then seen 6 cm away (2 cm lower),
+  // its label facing away
+  perception::RigCalibration cal = top_camera();
+  perception::CalibratedCamera label_cam = cal.cameras[0];
+  label_cam.name = "label";
+  label_cam.model.size = {1280, 960};
+  label_cam.model.K = cv::Matx33d(2000, 0, 639.5, 0, 2000, 479.5, 0, 0, 1);
+  cal.cameras.push_back(label_cam);
+  const auto run = [&](const std::function<std::vector<perception::ParcelDetection>(int)>& script, double follow) {
+    ScriptedPipeline pipeline(script);
+    CellConfig cfg = config();
+    cfg.label_camera = "label";
+    cfg.label_follow = follow;
+    const control::Chain chain(ur5e(), "tool0");
+    control::ManualClock clock;
+    control::IdealArm::Options opt;
+    opt.object_at_tool = false;
+    control::IdealArm arm(chain, cfg.q_home, clock, opt);
+    perception::QrParams qp;
+    qp.cameras = {"label"};
+    qp.label_size = 0.07;
+    const perception::QrPipeline qr(qp);
+    OnceLabelRig rig(label_cam, "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
+    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    struct Seal : CellObserver {
+      control::IdealArm* arm = nullptr;
+      void on_event(const CellEvent& e) override {
+        if (e.kind == "retry") arm->set_object_at_tool(true);
+      }
+    } seal;
+    seal.arm = &arm;
+    cell.set_observer(&seal);
+    return cell.run();
+  };
+  SECTION("the parcel has left its place: the one nearby takes its label") {
+    const auto moved = [](int call) {
+      if (call == 0) return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.12)};
+      if (call == 1) return std::vector<perception::ParcelDetection>{face(0.64, 0.14, 0.1)};
+      return std::vector<perception::ParcelDetection>{};
+    };
+    for (const double follow : {0.1, 0.0}) {
+      const CellResult r = run(moved, follow);
+      INFO("label_follow " << follow << ": " << r.message);
+      REQUIRE(r.picks.size() == 2);
+      CHECK(r.picks[0].outcome == "grasp_failed");
+      CHECK(r.picks[0].label == "BIN:2;ID:P0002");
+      CHECK(r.picks[1].outcome == "sorted");
+      if (follow > 0) {
+        CHECK(r.picks[1].label == "BIN:2;ID:P0002");
+        CHECK(r.picks[1].bin == 2);
+        bool remembered = false;
+        for (const auto& e : r.events)
+          remembered = remembered || (e.kind == "read_label" && e.detail.find("failed grasp 60 mm away, whose parcel has left") != std::string::npos);
+        CHECK(remembered);
+      } else {
+        CHECK_FALSE(r.picks[1].label);
+        CHECK(r.picks[1].bin == 4);
+      }
+    }
+  }
+  SECTION("the parcel is still where it was: a neighbour does not take its label") {
+    const auto stayed = [](int call) {
+      // a larger neighbour 8 cm away (picked first), and the parcel itself at its place
+      if (call == 1) return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.12), face(0.6, -0.01, 0.12, 0.18, 0.12)};
+      if (call == 0) return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.12)};
+      if (call == 2) return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.12)};
+      return std::vector<perception::ParcelDetection>{};
+    };
+    const CellResult r = run(stayed, 0.1);
+    INFO(r.message);
+    REQUIRE(r.picks.size() == 3);
+    CHECK(r.picks[1].p_W_target.y() == Approx(-0.01));
+    CHECK_FALSE(r.picks[1].label);
+    CHECK(r.picks[1].bin == 4);
+    CHECK(r.picks[2].label == "BIN:2;ID:P0002");
+    CHECK(r.picks[2].bin == 2);
+  }
+}
+
+// the label camera's frame of two labels, one on each of two parcels that the pipeline saw as
+// one face
+class TwoLabelRig : public CameraRig {
+ public:
+  TwoLabelRig(const perception::CalibratedCamera& cam, const std::vector<std::pair<std::string, Vector3d>>& labels)
+      : cam_(cam) {
+    img_ = cv::Mat(cam.model.size, CV_8UC3, cv::Scalar(70, 110, 150));
+    for (const auto& [payload, p_W] : labels) {
+      LabelRig one(cam, payload, p_W);
+      const cv::Mat drawn = one.capture(cam.name);
+      cv::Mat mask;
+      cv::inRange(drawn, cv::Scalar(70, 110, 150), cv::Scalar(70, 110, 150), mask);
+      drawn.copyTo(img_, mask == 0);
+    }
+  }
+  cv::Mat capture(const std::string& camera) override {
+    if (camera == cam_.name) return img_.clone();
+    return cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  }
+
+ private:
+  perception::CalibratedCamera cam_;
+  cv::Mat img_;
+};
+
+TEST_CASE("cell: a face that holds two labels is two parcels: the cup goes onto the label it sorts by", "[cell]") {
+  // a 26 x 10 cm "face" at (0.6, 0.1), 12 cm up: two parcels side by side, their labels 4 cm
+  // and 8 cm from its centre along its length
+  const perception::ParcelDetection merged = face(0.6, 0.1, 0.12, 0.26, 0.1);
+  perception::RigCalibration cal = top_camera();
+  perception::CalibratedCamera label_cam = cal.cameras[0];
+  label_cam.name = "label";
+  label_cam.model.size = {1280, 960};
+  label_cam.model.K = cv::Matx33d(2000, 0, 639.5, 0, 2000, 479.5, 0, 0, 1);
+  cal.cameras.push_back(label_cam);
+  const Vector3d near_label(0.56, 0.1, 0.12), far_label(0.68, 0.1, 0.12);
+  const auto run = [&](bool split, Vector3d* p_W_cup) {
+    ScriptedPipeline pipeline([&](int call) {
+      return call == 0 ? std::vector<perception::ParcelDetection>{merged} : std::vector<perception::ParcelDetection>{};
+    });
+    CellConfig cfg = config();
+    cfg.label_camera = "label";
+    cfg.split_merged_faces = split;
+    const control::Chain chain(ur5e(), "tool0");
+    control::ManualClock clock;
+    control::IdealArm arm(chain, cfg.q_home, clock, control::IdealArm::Options{});
+    perception::QrParams qp;
+    qp.cameras = {"label"};
+    qp.label_size = 0.07;  // (as LabelRig draws them)
+    const perception::QrPipeline qr(qp);
+    TwoLabelRig rig(label_cam, {{"BIN:2;ID:P0002", near_label}, {"BIN:1;ID:P0003", far_label}});
+    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    struct Cup : CellObserver {
+      const control::Chain* chain = nullptr;
+      control::IdealArm* arm = nullptr;
+      Eigen::Isometry3d X_TE = Eigen::Isometry3d::Identity();
+      Vector3d* at = nullptr;
+      void on_grasped(const PickRecord&) override {
+        control::ChainData data(*chain);
+        *at = (control::tip_pose(*chain, arm->read().q, data) * X_TE).translation();
+      }
+    } cup;
+    cup.chain = &chain;
+    cup.arm = &arm;
+    cup.X_TE = cfg.X_TE;
+    cup.at = p_W_cup;
+    cell.set_observer(&cup);
+    return cell.run();
+  };
+  Vector3d cup_split = Vector3d::Zero(), cup_centre = Vector3d::Zero();
+  const CellResult on = run(true, &cup_split), off = run(false, &cup_centre);
+  for (const CellResult* r : {&on, &off}) {
+    INFO(r->message);
+    REQUIRE(r->picks.size() == 1);
+    CHECK(r->picks[0].outcome == "sorted");
+    // the label nearer the face's centre, either way
+    CHECK(r->picks[0].label == "BIN:2;ID:P0002");
+    for (std::size_t i = 1; i < r->events.size(); ++i) CHECK(r->events[i].t >= r->events[i - 1].t - 1e-9);
+  }
+  // split: the cup on that label (to the label's placement from its pose, a few mm); not: on
+  // the face's centre, between the two parcels
+  INFO("cup " << cup_split.transpose() << " / " << cup_centre.transpose());
+  CHECK((cup_split - near_label).head<2>().norm() < 0.008);
+  CHECK((cup_centre - merged.grasp.p_WO).head<2>().norm() < 0.003);
+  bool planned = false;
+  for (const auto& e : on.events)
+    planned = planned || (e.kind == "plan" && e.detail.find("2 labels on the target") != std::string::npos &&
+                          e.detail.find("onto BIN:2;ID:P0002's") != std::string::npos);
+  CHECK(planned);
+}
+
 TEST_CASE("cell: a grasp that never holds is retried, its place skipped, and retried once more", "[cell]") {
   ScriptedPipeline pipeline([](int) { return std::vector<perception::ParcelDetection>{face(0.55, 0.0, 0.07)}; });
   control::IdealArm::Options opt;

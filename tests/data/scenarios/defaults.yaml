@@ -296,6 +296,8 @@ episode:
   transfer_margin: 0.03
   label_distance: 0.25
   label_margin: 0.03
+  label_follow: 0.1
+  split_merged_faces: true
   drop_height: 0.03
   seal_timeout: 0.4
   release_time: 0.2
