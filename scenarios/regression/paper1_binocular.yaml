@@ -9,13 +9,14 @@ parcels:
 perception:
   pipeline: stereo_quad
   fallback: ""
-# Today all 8 are picked and 7 sorted (median centre error 1.5 mm). The eighth, P0005, leans on
-# P0004 with its label on a side face (ground truth: label "up": false); the wrist view reads no
-# label on its top face, so it goes to the reject bin, which the evaluator counts as mis-sorted.
-# Before stereo_quad took its faces' corner depths from their pixels, that parcel was never seen
-# as pickable and was left (6 sorted at 3.5 mm before the plane checks, 7 at 2.3 mm with them).
+# Today all 8 are picked and sorted (median centre error 1.7 mm). P0005 leans on P0004 with its
+# label on a side face (ground truth: label "up": false); until the QR reader placed decoded
+# symbols by their finder patterns (session 13) the wrist view read no label on it, and it went
+# to the reject bin, which the evaluator counts as mis-sorted. Before stereo_quad took its faces'
+# corner depths from their pixels, that parcel was never seen as pickable and was left (6 sorted
+# at 3.5 mm before the plane checks, 7 at 2.3 mm with them). One parcel of slack on sorting.
 expect:
   min_sorted: 7
-  max_mis_sorted: 1  # P0005: its label faces sideways (above)
+  max_mis_sorted: 0
   max_dropped: 0
   max_centre_error_mm: 4
