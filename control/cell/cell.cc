@@ -540,9 +540,10 @@ struct Cell::Impl {
       if ((pl.p_W - p).norm() < config.same_place) return &pl;
     return nullptr;
   }
-  // the nearest place within label_follow of p whose failed grasp read a label, and where
-  // nothing of `seen` lies any more: a touch that did not seal can push or tip its parcel
-  // (out of same_place), and then the parcel nearby without a label of its own is that one
+  // the nearest place within label_follow of p whose failed grasp read a label, where nothing
+  // of `seen` lies any more and p is the detection nearest it: a touch that did not seal can
+  // push or tip its parcel (out of same_place), and then the parcel nearest its old place,
+  // reading no label of its own, is that one (another one farther away, however near p, is not)
   Place* label_left_behind(const Vector3d& p, const std::vector<perception::ParcelDetection>& seen) {
     Place* best = nullptr;
     for (Place& pl : places) {
@@ -550,10 +551,11 @@ struct Cell::Impl {
       const double d = (pl.p_W - p).norm();
       if (d < config.same_place || d > config.label_follow) continue;
       if (best && d >= (best->p_W - p).norm()) continue;
-      const bool occupied = std::any_of(seen.begin(), seen.end(), [&](const perception::ParcelDetection& s) {
-        return (s.grasp.p_WO - pl.p_W).norm() < config.same_place;
+      const bool nearer = std::any_of(seen.begin(), seen.end(), [&](const perception::ParcelDetection& s) {
+        const double ds = (s.grasp.p_WO - pl.p_W).norm();
+        return ds < config.same_place || ds < d - 1e-9;
       });
-      if (!occupied) best = &pl;
+      if (!nearer) best = &pl;
     }
     return best;
   }

@@ -401,6 +401,22 @@ TEST_CASE("cell: a label read by a grasp that did not hold follows its parcel wh
       }
     }
   }
+  SECTION("the parcel moved, and another one lies nearer its old place: that one is not taken for it") {
+    const auto two = [](int call) {
+      // (the failed parcel 4 cm off its place, and a larger one 9 cm off, picked first)
+      if (call == 1) return std::vector<perception::ParcelDetection>{face(0.6, 0.14, 0.12), face(0.6, 0.01, 0.12, 0.18, 0.12)};
+      if (call == 0) return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.12)};
+      if (call == 2) return std::vector<perception::ParcelDetection>{face(0.6, 0.14, 0.12)};
+      return std::vector<perception::ParcelDetection>{};
+    };
+    const CellResult r = run(two, 0.1);
+    INFO(r.message);
+    REQUIRE(r.picks.size() == 3);
+    CHECK(r.picks[1].p_W_target.y() == Approx(0.01));
+    CHECK_FALSE(r.picks[1].label);
+    CHECK(r.picks[2].p_W_target.y() == Approx(0.14));
+    CHECK(r.picks[2].label == "BIN:2;ID:P0002");
+  }
   SECTION("the parcel is still where it was: a neighbour does not take its label") {
     const auto stayed = [](int call) {
       // a larger neighbour 8 cm away (picked first), and the parcel itself at its place
