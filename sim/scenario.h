@@ -330,7 +330,7 @@ struct Episode {
   double transfer_margin = 0.03;    // m a hanging parcel keeps above faces higher than its own
   double label_distance = 0.25;     // m from the wrist camera to the face whose label it reads
   double label_margin = 0.03;       // m outside the target's outline its label may lie
-  double label_follow = 0.1;        // m a failed grasp's label follows its parcel (see CellConfig)
+  double label_follow = 0.07;       // m a failed grasp's label follows its parcel (see CellConfig)
   bool split_merged_faces = true;   // a face holding two labels: the cup onto the one it sorts by
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal

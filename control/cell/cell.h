@@ -130,7 +130,7 @@ struct CellConfig {
   // m: a label read by a grasp that did not hold stays with its parcel this far away, once
   // nothing is seen at the grasp's place any more (the touch pushed or tipped it) and the
   // parcel there reads no label of its own; 0 = the same place only
-  double label_follow = 0.1;
+  double label_follow = 0.07;
   double min_face = 0.05;           // m: a face's short side must be this long for the tool
                                     // (suction: the cup diameter and a margin)
   double max_face_height = 0.45;    // m above the table: anything higher is not a parcel

@@ -296,7 +296,7 @@ episode:
   transfer_margin: 0.03
   label_distance: 0.25
   label_margin: 0.03
-  label_follow: 0.1
+  label_follow: 0.07
   split_merged_faces: true
   drop_height: 0.03
   seal_timeout: 0.4
