@@ -199,6 +199,14 @@ std::vector<Finder> find_finders(const cv::Mat& gray, int block, double min_side
   return finders;
 }
 
+// A triple (corner finder, and the two beside it) ordered so that TL, TR, BR, BL run
+// clockwise on screen (y down: TL -> TR -> BL turns clockwise, a positive cross product).
+std::array<Finder, 3> clockwise(std::array<Finder, 3> t) {
+  const cv::Point2f ab = t[1].c - t[0].c, ac = t[2].c - t[0].c;
+  if (ab.x * ac.y - ab.y * ac.x < 0) std::swap(t[1], t[2]);
+  return t;
+}
+
 // Triples of finders that may be one symbol's: the corner finder A (the symbol's top left)
 // with B (top right) and C (bottom left), about equally far (the symbol seen up to ~50 deg off
 // axis), 14 modules apart or more, nearly perpendicular, and B and C ordered so that TL, TR,
@@ -220,12 +228,7 @@ std::vector<std::array<Finder, 3>> finder_triples(const std::vector<Finder>& fin
         if (std::max(lab, lac) > 25.0 * s) continue;
         const double cosang = (ab.x * ac.x + ab.y * ac.y) / (lab * lac);
         if (std::abs(cosang) > 0.5) continue;
-        // (y down: TL -> TR -> BL turns clockwise, a positive cross product)
-        if (ab.x * ac.y - ab.y * ac.x > 0) {
-          out.push_back({fa, fb, fc});
-        } else {
-          out.push_back({fa, fc, fb});
-        }
+        out.push_back(clockwise({fa, fb, fc}));
       }
     }
   }
@@ -378,35 +381,28 @@ bool paper_quad(const cv::Mat& gray, const cv::Rect& roi, const cv::Point2f& cen
   return false;
 }
 
-// Symbol corners inside a label's paper quad (label grid 0..n+2q, symbol q..n+q).
-std::array<cv::Point2f, 4> symbol_in_paper(const std::array<cv::Point2f, 4>& paper, int n, int q) {
-  const float m = static_cast<float>(n + 2 * q);
-  const std::vector<cv::Point2f> grid = {{0.f, 0.f}, {m, 0.f}, {m, m}, {0.f, m}};
-  const cv::Matx33d H(cv::getPerspectiveTransform(grid, std::vector<cv::Point2f>(paper.begin(), paper.end())));
+// The square [lo, hi]^2 of a grid whose square [0, size]^2 the quad `q` (TL, TR, BR, BL)
+// shows, in the image: its corners in the same order.
+std::array<cv::Point2f, 4> grid_square(const std::array<cv::Point2f, 4>& q, float size, float lo, float hi) {
+  const std::vector<cv::Point2f> grid = {{0.f, 0.f}, {size, 0.f}, {size, size}, {0.f, size}};
+  const cv::Matx33d H(cv::getPerspectiveTransform(grid, std::vector<cv::Point2f>(q.begin(), q.end())));
   std::array<cv::Point2f, 4> out;
-  const float lo = static_cast<float>(q), hi = static_cast<float>(n + q);
-  const cv::Point2f sym[4] = {{lo, lo}, {hi, lo}, {hi, hi}, {lo, hi}};
-  for (int i = 0; i < 4; ++i) {
-    const cv::Vec3d v = H * cv::Vec3d(sym[i].x, sym[i].y, 1.0);
-    out[i] = cv::Point2f(static_cast<float>(v[0] / v[2]), static_cast<float>(v[1] / v[2]));
-  }
-  return out;
-}
-
-// The label's paper around a symbol's corners (TL, TR, BR, BL): the symbol grid 0..n grown by
-// q modules each way.
-std::array<cv::Point2f, 4> paper_around_symbol(const std::array<cv::Point2f, 4>& symbol, int n, int q) {
-  const float fn = static_cast<float>(n);
-  const std::vector<cv::Point2f> grid = {{0.f, 0.f}, {fn, 0.f}, {fn, fn}, {0.f, fn}};
-  const cv::Matx33d H(cv::getPerspectiveTransform(grid, std::vector<cv::Point2f>(symbol.begin(), symbol.end())));
-  std::array<cv::Point2f, 4> out;
-  const float lo = static_cast<float>(-q), hi = static_cast<float>(n + q);
   const cv::Point2f at[4] = {{lo, lo}, {hi, lo}, {hi, hi}, {lo, hi}};
   for (int i = 0; i < 4; ++i) {
     const cv::Vec3d v = H * cv::Vec3d(at[i].x, at[i].y, 1.0);
     out[i] = cv::Point2f(static_cast<float>(v[0] / v[2]), static_cast<float>(v[1] / v[2]));
   }
   return out;
+}
+
+// Symbol corners inside a label's paper quad (label grid 0..n+2q, symbol q..n+q).
+std::array<cv::Point2f, 4> symbol_in_paper(const std::array<cv::Point2f, 4>& paper, int n, int q) {
+  return grid_square(paper, static_cast<float>(n + 2 * q), static_cast<float>(q), static_cast<float>(n + q));
+}
+
+// The label's paper around a symbol's corners: the symbol grid 0..n grown by q modules each way.
+std::array<cv::Point2f, 4> paper_around_symbol(const std::array<cv::Point2f, 4>& symbol, int n, int q) {
+  return grid_square(symbol, static_cast<float>(n), static_cast<float>(-q), static_cast<float>(n + q));
 }
 
 // The label's paper warped face-on: a square of `side` px inside a margin of paper grey, the
@@ -466,10 +462,8 @@ std::optional<SymbolQuad> locate_by_finders(const cv::Mat& gray, const cv::Rect&
   const std::vector<Finder> finders = find_finders(gray(roi), block, 7.0 * p.min_module_px,
                                                    cv::Point2f(static_cast<float>(roi.x), static_cast<float>(roi.y)));
   std::vector<SymbolQuad> symbols;  // distinct, each at its best score
-  const auto consider = [&](std::array<Finder, 3> t) {
-    // (clockwise on screen, as finder_triples orders them)
-    const cv::Point2f ab = t[1].c - t[0].c, ac = t[2].c - t[0].c;
-    if (ab.x * ac.y - ab.y * ac.x < 0) std::swap(t[1], t[2]);
+  const auto consider = [&](const std::array<Finder, 3>& guess) {
+    const std::array<Finder, 3> t = clockwise(guess);
     SymbolQuad best;
     for (int n : module_counts) {
       std::array<cv::Point2f, 4> c = symbol_from_finders(t, n);
@@ -582,6 +576,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     const bool have_paper = paper_quad(gray, roi, cand.center, module_guess, &paper);
     std::vector<std::string> texts;
     if (have_paper && p.rectify) texts = decode(rectified_paper(gray, paper, 125));
+    const bool read_on_paper = !texts.empty();  // (the payload is the paper's own symbol's)
     if (texts.empty()) texts = decode(crop);
     // clutter around the label (box edges, shadows) can defeat the decoder's binarizer: retry
     // on the label's paper alone
@@ -634,6 +629,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     const std::vector<int> module_counts = candidate_modules(payload);
     int modules = 0;
     double best = 0.0;
+    bool placed_on_paper = false;  // the corners from the paper quad
     if (located) {
       for (int i = 0; i < 4; ++i) {
         reading.corners_px[i] = cv::Point2f(static_cast<float>((quad[i].x + 0.5) / scale - 0.5 + roi.x),
@@ -660,6 +656,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
             best = sc;
             modules = n;
             reading.corners_px = c;
+            placed_on_paper = true;
           }
         }
       }
@@ -675,6 +672,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
         best = symbol->score;
         reading.corners_px = symbol->corners;
         modules = symbol->modules;
+        placed_on_paper = false;
       }
     }
     if (modules == 0 || best < p.min_structure) continue;
@@ -695,8 +693,10 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
     // the symbol placed is the one read? A region holding two labels can decode one and place
     // the other (the default cell, seed 9: a neighbour's payload placed on the target's
     // symbol). The placed symbol, seen square, decoded again: another payload is that
-    // symbol's own (the first one's symbol is met again by its own candidate)
-    {
+    // symbol's own (the first one's symbol is met again by its own candidate). Not where the
+    // payload came from the paper seen square and the corners from that paper: that decode was
+    // this one
+    if (!(read_on_paper && placed_on_paper)) {
       const auto again =
           decode(rectified_paper(gray, paper_around_symbol(reading.corners_px, modules, p.quiet_zone_modules), 125));
       if (again.size() == 1 && !again[0].empty() && again[0] != reading.payload) {
@@ -706,11 +706,10 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
         reading.payload = again[0];
       }
     }
+    reading.center_px = quad_centre(reading.corners_px);
     // (a symbol already read, placed again from another candidate)
-    const cv::Point2f placed = quad_centre(reading.corners_px);
-    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, placed); })) continue;
-    reading.center_px = 0.25f * (reading.corners_px[0] + reading.corners_px[1] +
-                                 reading.corners_px[2] + reading.corners_px[3]);
+    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, reading.center_px); }))
+      continue;
     // pose of the symbol (x toward TR, y toward TL from BL, z toward the camera)
     if (p.label_size > 0.0) {
       const double s = p.label_size * modules / (modules + 2.0 * p.quiet_zone_modules);

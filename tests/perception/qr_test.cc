@@ -310,6 +310,17 @@ TEST_CASE("qr: a label that a neighbour covers at a corner, or in shade beside l
     return e;
   };
   int read = 0, read_off = 0;
+  // the view with its image replaced: read once with finder_locate, once without
+  const auto read_view = [&](const View& v, const cv::Mat& img, const std::string& payload) {
+    Frame f = v.frame;
+    f.bgr = img;
+    const auto labels = read_labels(f, params);
+    REQUIRE(labels.size() == 1);
+    CHECK(labels[0].payload == payload);
+    CHECK(corner_error(labels[0], v) < 3.0);
+    ++read;
+    read_off += static_cast<int>(read_labels(f, off).size());
+  };
   SECTION("a neighbour's corner over the paper and the symbol's corner finder") {
     for (const double yaw : {0.3, 1.9, -2.2}) {
       const View v = draw("BIN:2;ID:P0009", size, label_pose(yaw, 0.1), 4);
@@ -322,15 +333,8 @@ TEST_CASE("qr: a label that a neighbour covers at a corner, or in shade beside l
       const std::vector<cv::Point> box = {cv::Point(tip + along), cv::Point(tip + along + away),
                                           cv::Point(tip - along + away), cv::Point(tip - along)};
       cv::fillConvexPoly(img, box, cv::Scalar(30, 55, 85), cv::LINE_AA);
-      Frame f = v.frame;
-      f.bgr = img;
-      const auto labels = read_labels(f, params);
       INFO("yaw " << yaw);
-      REQUIRE(labels.size() == 1);
-      CHECK(labels[0].payload == "BIN:2;ID:P0009");
-      CHECK(corner_error(labels[0], v) < 3.0);
-      ++read;
-      read_off += static_cast<int>(read_labels(f, off).size());
+      read_view(v, img, "BIN:2;ID:P0009");
     }
     CHECK(read_off < read);
   }
@@ -354,15 +358,8 @@ TEST_CASE("qr: a label that a neighbour covers at a corner, or in shade beside l
       cv::fillConvexPoly(lit_mask, lit, cv::Scalar(255));
       cv::Mat bright = img * 2.4;
       bright.copyTo(img, lit_mask);
-      Frame f = v.frame;
-      f.bgr = img;
-      const auto labels = read_labels(f, params);
       INFO("yaw " << yaw);
-      REQUIRE(labels.size() == 1);
-      CHECK(labels[0].payload == "BIN:1;ID:P0013");
-      CHECK(corner_error(labels[0], v) < 3.0);
-      ++read;
-      read_off += static_cast<int>(read_labels(f, off).size());
+      read_view(v, img, "BIN:1;ID:P0013");
     }
     CHECK(read_off < read);
   }
