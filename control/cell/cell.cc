@@ -94,15 +94,6 @@ bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eig
 
 }  // namespace
 
-std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
-                                         const std::vector<perception::LabelReading>& labels,
-                                         const perception::Frame& frame, double label_margin,
-                                         const std::vector<perception::ParcelDetection>& others) {
-  const std::vector<LabelOnFace> on = labels_on_face(face, labels, frame, label_margin, others);
-  if (on.empty()) return std::nullopt;
-  return on.front().payload;
-}
-
 std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
                                         const std::vector<perception::LabelReading>& labels,
                                         const perception::Frame& frame, double label_margin,
@@ -552,8 +543,7 @@ struct Cell::Impl {
       if (d < config.same_place || d > config.label_follow) continue;
       if (best && d >= (best->p_W - p).norm()) continue;
       const bool nearer = std::any_of(seen.begin(), seen.end(), [&](const perception::ParcelDetection& s) {
-        const double ds = (s.grasp.p_WO - pl.p_W).norm();
-        return ds < config.same_place || ds < d - 1e-9;
+        return (s.grasp.p_WO - pl.p_W).norm() < d - 1e-9;  // (d >= same_place: also one still there)
       });
       if (!nearer) best = &pl;
     }
@@ -1089,10 +1079,10 @@ struct Cell::Impl {
   // the pending label's result, waiting (on the clock) for what of its latency is left; its
   // read_label event is placed at the capture (overlapping what the arm did meanwhile, if it
   // went on)
-  // (on_face: every label counted for the face, nearest its centre first)
-  std::optional<std::string> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
-                                               const std::vector<perception::ParcelDetection>& others, int pick,
-                                               double* waited, std::vector<LabelOnFace>* on_face) {
+  // (the labels on the face, nearest its centre first: labels_on_face)
+  std::vector<LabelOnFace> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
+                                             const std::vector<perception::ParcelDetection>& others, int pick,
+                                             double* waited) {
     perception::PerceptionResult r = pending.result.get();
     result.perception_wall_ms += pending.wall_ms;
     ++result.perception_calls;
@@ -1101,15 +1091,14 @@ struct Cell::Impl {
     clock.sleep_until(t0 + pending.t_captured + config.perception_latency);
     *waited = now() - t_wait;
     const perception::Frame& f = pending.input->frames.front();
-    *on_face = labels_on_face(d, r.labels, f, config.label_margin, others);
-    const std::optional<std::string> best =
-        on_face->empty() ? std::nullopt : std::optional<std::string>(on_face->front().payload);
+    std::vector<LabelOnFace> on_face = labels_on_face(d, r.labels, f, config.label_margin, others);
     if (observer) observer->on_label(f, r, pick);
     // (its charged latency, whether the arm waited for it or went on meanwhile)
     log(CellEvent{pending.t_captured, config.perception_latency, "read_label", pick,
-                  (best ? *best : "no label read on the target (" + std::to_string(r.labels.size()) + " seen)") +
+                  (!on_face.empty() ? on_face.front().payload
+                                    : "no label read on the target (" + std::to_string(r.labels.size()) + " seen)") +
                       (went_on ? "; decoded while the arm went on" : "")});
-    return best;
+    return on_face;
   }
 
   const BinPlace* bin_for(const std::optional<std::string>& label) {
@@ -1294,7 +1283,8 @@ struct Cell::Impl {
         settled = true;
         if (pending) {
           double waited = 0.0;
-          rec.label = finish_label_read(*pending, target, seen.parcels, pick, &waited, &target_labels);
+          target_labels = finish_label_read(*pending, target, seen.parcels, pick, &waited);
+          if (!target_labels.empty()) rec.label = target_labels.front().payload;
           rec.perception_s += waited;
           pending.reset();
         }

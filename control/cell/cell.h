@@ -128,8 +128,8 @@ struct CellConfig {
   double time_budget = 600.0;       // s on the Clock
   double same_place = 0.03;         // m: detections this close are the same parcel
   // m: a label read by a grasp that did not hold stays with its parcel this far away, once
-  // nothing is seen at the grasp's place any more (the touch pushed or tipped it) and the
-  // parcel there reads no label of its own; 0 = the same place only
+  // nothing is seen at the grasp's place any more (the touch pushed or tipped it), for the
+  // detection nearest that place if it reads no label of its own; 0 = the same place only
   double label_follow = 0.07;
   double min_face = 0.05;           // m: a face's short side must be this long for the tool
                                     // (suction: the cup diameter and a margin)
@@ -267,27 +267,21 @@ class Cell {
 // bands), then the larger face. Indices into result.parcels.
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config);
 
-// The label read on a detection's face from one frame: among `labels` read in `frame`, those
-// whose centre lies on the face (within label_margin m outside its outline, and beyond 1 cm of
-// it only where it lies on none of the `others` seen (1 cm margin); and within 20 mm of
-// its plane; a label the reader could not place in W is placed where its centre's ray meets the
-// face's plane), and whose normal, when placed, is within 25 deg of the face's; the one nearest
-// the face's centre. A label beside the face is a neighbour's, even when the face's own label is
-// not in view (it may face down): nothing then.
-std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
-                                         const std::vector<perception::LabelReading>& labels,
-                                         const perception::Frame& frame, double label_margin = 0.01,
-                                         const std::vector<perception::ParcelDetection>& others = {});
-
-// A label that label_on_face counts for a face: its payload, its centre on the face's plane
-// (W), and whether it lies within the outline's own 1 cm (not only within label_margin).
+// A label read on a detection's face: its payload, its centre on the face's plane (W), and
+// whether it lies within the outline's own 1 cm (not only within label_margin).
 struct LabelOnFace {
   std::string payload;
   Eigen::Vector3d p_W;
   bool inside = false;
 };
-// Every label label_on_face counts for the face, nearest the face's centre first (label_on_face
-// is the first one's payload). Two inside it: the face is two parcels seen as one.
+// The labels read on a detection's face from one frame, nearest the face's centre first (the
+// first is the one the cell sorts by): among `labels` read in `frame`, those whose centre lies
+// on the face (within label_margin m outside its outline, and beyond 1 cm of it only where it
+// lies on none of the `others` seen (1 cm margin); and within 20 mm of its plane; a label the
+// reader could not place in W is placed where its centre's ray meets the face's plane), and
+// whose normal, when placed, is within 25 deg of the face's. A label beside the face is a
+// neighbour's, even when the face's own label is not in view (it may face down): none then. Two
+// inside it: the face is two parcels seen as one.
 std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
                                         const std::vector<perception::LabelReading>& labels,
                                         const perception::Frame& frame, double label_margin = 0.01,

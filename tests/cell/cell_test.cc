@@ -273,31 +273,46 @@ class LabelRig : public CameraRig {
   cv::Mat img_;
 };
 
+// The cell on an IdealArm with the top camera and a fixed label camera "label" (1280 x 960,
+// f 2000 px, where the top camera is) reading 7 cm labels, as LabelRig draws them
+struct LabelCell {
+  control::Chain chain{ur5e(), "tool0"};
+  control::ManualClock clock;
+  control::IdealArm arm;
+  perception::RigCalibration cal = top_camera();
+  explicit LabelCell(const CellConfig& cfg, control::IdealArm::Options options = {})
+      : arm(chain, cfg.q_home, clock, options) {
+    perception::CalibratedCamera cam = cal.cameras[0];
+    cam.name = "label";
+    cam.model.size = {1280, 960};
+    cam.model.K = cv::Matx33d(2000, 0, 639.5, 0, 2000, 479.5, 0, 0, 1);
+    cal.cameras.push_back(cam);
+  }
+  const perception::CalibratedCamera& label_camera() const { return cal.cameras.back(); }
+  // cfg with the label camera "label"
+  CellResult run(CellConfig cfg, ScriptedPipeline& pipeline, CameraRig& rig, CellObserver* observer = nullptr) {
+    cfg.label_camera = "label";
+    perception::QrParams qp;
+    qp.cameras = {"label"};
+    qp.label_size = 0.07;
+    const perception::QrPipeline qr(qp);
+    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    if (observer) cell.set_observer(observer);
+    return cell.run();
+  }
+};
+
 TEST_CASE("cell: a label read at the pick decides the bin, and with a reject bin it decodes during the grasp", "[cell]") {
   const perception::ParcelDetection target = face(0.6, 0.1, 0.12);
-  perception::RigCalibration cal = top_camera();
-  perception::CalibratedCamera label_cam = cal.cameras[0];
-  label_cam.name = "label";
-  label_cam.model.size = {1280, 960};
-  label_cam.model.K = cv::Matx33d(2000, 0, 639.5, 0, 2000, 479.5, 0, 0, 1);
-  cal.cameras.push_back(label_cam);
   const auto run = [&](bool reject_bin) {
     ScriptedPipeline pipeline([&](int call) {
       return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
     });
     CellConfig cfg = config();
-    cfg.label_camera = "label";
     if (!reject_bin) cfg.bins.pop_back();
-    const control::Chain chain(ur5e(), "tool0");
-    control::ManualClock clock;
-    control::IdealArm arm(chain, cfg.q_home, clock, control::IdealArm::Options{});
-    perception::QrParams qp;
-    qp.cameras = {"label"};
-    qp.label_size = 0.07;
-    const perception::QrPipeline qr(qp);
-    LabelRig rig(label_cam, "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
-    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
-    return cell.run();
+    LabelCell cell(cfg);
+    LabelRig rig(cell.label_camera(), "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
+    return cell.run(cfg, pipeline, rig);
   };
   const CellResult overlapped = run(true), waited = run(false);
   for (const CellResult* r : {&overlapped, &waited}) {
@@ -343,37 +358,23 @@ class OnceLabelRig : public LabelRig {
 TEST_CASE("cell: a label read by a grasp that did not hold follows its parcel when the touch pushed it", "[cell]") {
   // the first grasp reads the label and does not seal; the parcel is then seen 6 cm away (2 cm lower),
   // its label facing away
-  perception::RigCalibration cal = top_camera();
-  perception::CalibratedCamera label_cam = cal.cameras[0];
-  label_cam.name = "label";
-  label_cam.model.size = {1280, 960};
-  label_cam.model.K = cv::Matx33d(2000, 0, 639.5, 0, 2000, 479.5, 0, 0, 1);
-  cal.cameras.push_back(label_cam);
   const auto run = [&](const std::function<std::vector<perception::ParcelDetection>(int)>& script, double follow) {
     ScriptedPipeline pipeline(script);
     CellConfig cfg = config();
-    cfg.label_camera = "label";
     cfg.label_follow = follow;
-    const control::Chain chain(ur5e(), "tool0");
-    control::ManualClock clock;
     control::IdealArm::Options opt;
     opt.object_at_tool = false;
-    control::IdealArm arm(chain, cfg.q_home, clock, opt);
-    perception::QrParams qp;
-    qp.cameras = {"label"};
-    qp.label_size = 0.07;
-    const perception::QrPipeline qr(qp);
-    OnceLabelRig rig(label_cam, "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
-    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    LabelCell cell(cfg, opt);
+    OnceLabelRig rig(cell.label_camera(), "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
+    // (the grasps after the first one seal)
     struct Seal : CellObserver {
       control::IdealArm* arm = nullptr;
       void on_event(const CellEvent& e) override {
         if (e.kind == "retry") arm->set_object_at_tool(true);
       }
     } seal;
-    seal.arm = &arm;
-    cell.set_observer(&seal);
-    return cell.run();
+    seal.arm = &cell.arm;
+    return cell.run(cfg, pipeline, rig, &seal);
   };
   SECTION("the parcel has left its place: the one nearby takes its label") {
     const auto moved = [](int call) {
@@ -465,45 +466,29 @@ TEST_CASE("cell: a face that holds two labels is two parcels: the cup goes onto 
   // a 26 x 10 cm "face" at (0.6, 0.1), 12 cm up: two parcels side by side, their labels 4 cm
   // and 8 cm from its centre along its length
   const perception::ParcelDetection merged = face(0.6, 0.1, 0.12, 0.26, 0.1);
-  perception::RigCalibration cal = top_camera();
-  perception::CalibratedCamera label_cam = cal.cameras[0];
-  label_cam.name = "label";
-  label_cam.model.size = {1280, 960};
-  label_cam.model.K = cv::Matx33d(2000, 0, 639.5, 0, 2000, 479.5, 0, 0, 1);
-  cal.cameras.push_back(label_cam);
   const Vector3d near_label(0.56, 0.1, 0.12), far_label(0.68, 0.1, 0.12);
   const auto run = [&](bool split, Vector3d* p_W_cup) {
     ScriptedPipeline pipeline([&](int call) {
       return call == 0 ? std::vector<perception::ParcelDetection>{merged} : std::vector<perception::ParcelDetection>{};
     });
     CellConfig cfg = config();
-    cfg.label_camera = "label";
     cfg.split_merged_faces = split;
-    const control::Chain chain(ur5e(), "tool0");
-    control::ManualClock clock;
-    control::IdealArm arm(chain, cfg.q_home, clock, control::IdealArm::Options{});
-    perception::QrParams qp;
-    qp.cameras = {"label"};
-    qp.label_size = 0.07;  // (as LabelRig draws them)
-    const perception::QrPipeline qr(qp);
-    TwoLabelRig rig(label_cam, {{"BIN:2;ID:P0002", near_label}, {"BIN:1;ID:P0003", far_label}});
-    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    LabelCell cell(cfg);
+    TwoLabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", near_label}, {"BIN:1;ID:P0003", far_label}});
+    // where the cup is when the tool reports its hold
     struct Cup : CellObserver {
-      const control::Chain* chain = nullptr;
-      control::IdealArm* arm = nullptr;
+      LabelCell* cell = nullptr;
       Eigen::Isometry3d X_TE = Eigen::Isometry3d::Identity();
       Vector3d* at = nullptr;
       void on_grasped(const PickRecord&) override {
-        control::ChainData data(*chain);
-        *at = (control::tip_pose(*chain, arm->read().q, data) * X_TE).translation();
+        control::ChainData data(cell->chain);
+        *at = (control::tip_pose(cell->chain, cell->arm.read().q, data) * X_TE).translation();
       }
     } cup;
-    cup.chain = &chain;
-    cup.arm = &arm;
+    cup.cell = &cell;
     cup.X_TE = cfg.X_TE;
     cup.at = p_W_cup;
-    cell.set_observer(&cup);
-    return cell.run();
+    return cell.run(cfg, pipeline, rig, &cup);
   };
   Vector3d cup_split = Vector3d::Zero(), cup_centre = Vector3d::Zero();
   const CellResult on = run(true, &cup_split), off = run(false, &cup_centre);
@@ -604,6 +589,16 @@ TEST_CASE("cell: the fallback pipeline picks what the pipeline cannot, and keeps
   bool kept = false;
   for (const auto& e : r.result.events) kept = kept || (e.kind == "perceive" && e.detail.find("kept scripted's") != std::string::npos);
   CHECK(kept);
+}
+
+// the label the cell sorts a face by: the first of labels_on_face
+std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
+                                         const std::vector<perception::LabelReading>& labels,
+                                         const perception::Frame& frame, double label_margin = 0.01,
+                                         const std::vector<perception::ParcelDetection>& others = {}) {
+  const std::vector<LabelOnFace> on = labels_on_face(face, labels, frame, label_margin, others);
+  if (on.empty()) return std::nullopt;
+  return on.front().payload;
 }
 
 TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's", "[cell]") {
