@@ -13,6 +13,7 @@
 #include <type_traits>
 
 #include "control/cartesian_path.h"
+#include "control/cell/bin_fill.h"
 #include "control/control_loop.h"
 #include "control/ik.h"
 #include "control/ur_ik.h"
@@ -31,6 +32,11 @@ constexpr double kLabelOnOutline = 0.01;
 
 // m a dropped parcel's outline (whatever its yaw) keeps from a bin's walls
 constexpr double kDropWallGap = 0.007;
+
+// m a dropped parcel's footprint keeps free around it in its bin (perception's size error and
+// where on the face the cup holds it), and how many of the fill's places the arm tries
+constexpr double kDropMargin = 0.01;
+constexpr std::size_t kDropPlaces = 4;
 
 double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -864,12 +870,18 @@ struct Cell::Impl {
     return control::axial_push(chain, q, config.X_TE, config.X_TE.linear().col(2), d_tau, kin);
   }
 
+  // m: the parcel's height, as it lies in a bin (its face up): measured, or the face's height
+  // over the table
+  static double height_of(const perception::ParcelDetection& d, double table_z) {
+    return d.size.z() > 0 ? d.size.z() : std::max(0.02, d.grasp.p_WO.z() - table_z);
+  }
+
   // how far a picked parcel may hang below the tool point: its face's height above the table
   // (what lies under the face), and more for a face tilted by t (a box resting on the table
   // below a face tilted by t reaches at most height / cos t along the face's normal, which
   // points down once the tool turns the face level for the transfer)
   static double hang_of(const perception::ParcelDetection& d, double table_z) {
-    const double h = d.size.z() > 0 ? d.size.z() : std::max(0.02, d.grasp.p_WO.z() - table_z);
+    const double h = height_of(d, table_z);
     const Vector3d n = d.grasp.normal_W.normalized();
     return h / std::max(0.5, std::abs(n.z()));
   }
@@ -899,6 +911,111 @@ struct Cell::Impl {
       top = std::max({top, it->second.tallest, it->second.volume / (config.pile_fill * floor)});
     }
     return b.p_W.z() + top;
+  }
+
+  // where the cell put what it dropped into each bin (made on a bin's first drop)
+  std::map<int, BinFill> fills;
+
+  BinFill& fill_of(const BinPlace& b) {
+    auto it = fills.find(b.id);
+    if (it == fills.end()) {
+      const Eigen::Vector2d inner = (b.size.head<2>() - Eigen::Vector2d::Constant(2 * b.wall)).cwiseMax(1e-3);
+      it = fills.emplace(b.id, BinFill(b.p_W, inner, kDropWallGap, config.X_WB.translation().head<2>())).first;
+    }
+    return it->second;
+  }
+
+  // a drop over a bin: the posture at the release, the seed its IK started from (the lift
+  // posture turned about the base toward the bin), and where the parcel goes in the bin's fill
+  struct Drop {
+    VectorXd q, seed;
+    BinFill::Place place;
+    double length = 0.0, width = 0.0;  // m, the parcel's footprint as the fill records it
+  };
+
+  // "" or, where the fill has no place for the parcel below the bin's rim, what says so (the
+  // heights are the faces' over the table, so a parcel picked off another stands less high)
+  std::string full_note(const BinPlace& bin, const Drop& drop, const perception::ParcelDetection& target) const {
+    const double above = drop.place.base + height_of(target, config.table_z) - bin.size.z();
+    if (above <= 0) return "";
+    return "; bin " + std::to_string(bin.id) + " is full: the parcel may stand up to " + mm(above) +
+           " mm above its rim (empty it, or give the cell a larger bin)";
+  }
+
+  // the drop for the parcel the tool holds, at the transfer height: over the place the bin's
+  // fill has for it (its long side along a side of the bin: the tool turns about its axis to
+  // lie it so), the lowest the arm reaches; where it reaches none of those (or the face's size
+  // is unknown), over the bin's middle with the tool's yaw as at the lift (turned with the
+  // base, then about its axis in 45 degree steps until the arm reaches it). false (with why)
+  // where the arm reaches no drop over the bin.
+  bool plan_drop(const BinPlace& bin, const PickPlan& plan, const perception::ParcelDetection& target,
+                 const VectorXd& q_lift, Drop& drop, std::string& why) {
+    const Isometry3d X_WE_lift = config.X_WB * control::tip_pose(chain, q_lift, kin) * config.X_TE;
+    const Vector3d b = config.X_WB.translation();
+    // the tool pointing down at p_W (xy) with its x axis at W yaw psi, and the seed for it
+    auto tool_at = [&](const Eigen::Vector2d& p_W, double psi, VectorXd& seed) {
+      Isometry3d X = Isometry3d::Identity();
+      X.linear() = (Eigen::AngleAxisd(psi, Vector3d::UnitZ()) * Eigen::AngleAxisd(M_PI, Vector3d::UnitX()))
+                       .toRotationMatrix();
+      X.translation() = Vector3d(p_W.x(), p_W.y(), plan.z_transfer);
+      const double from = std::atan2(X_WE_lift.translation().y() - b.y(), X_WE_lift.translation().x() - b.x());
+      const double to = std::atan2(p_W.y() - b.y(), p_W.x() - b.x());
+      seed = q_lift;
+      seed[0] += std::remainder(to - from, 2 * M_PI);
+      return X;
+    };
+    // the tool's yaw kept from the lift (the parcel hangs under it), turned with the base
+    Vector3d x = X_WE_lift.linear().col(0);
+    const double psi_lift = std::hypot(x.x(), x.y()) > 1e-6 ? std::atan2(x.y(), x.x()) : 0.0;
+    auto kept_yaw = [&](const Eigen::Vector2d& p_W) {
+      const double from = std::atan2(X_WE_lift.translation().y() - b.y(), X_WE_lift.translation().x() - b.x());
+      const double to = std::atan2(p_W.y() - b.y(), p_W.x() - b.x());
+      return psi_lift + std::remainder(to - from, 2 * M_PI);
+    };
+    // the face under the tool once it is level: its long side at theta in E's xy, its centre
+    // at c_E; with the tool pointing down at yaw psi, the long side lies at W yaw psi - theta
+    // and the centre at the tool point + Rz(psi) (c_E.x, -c_E.y)
+    const Isometry3d X_EP = plan.X_WE_grasp.inverse() * target.X_WP;
+    const double theta = std::atan2(X_EP.linear()(1, 0), X_EP.linear()(0, 0));
+    const Eigen::Vector2d c_E = X_EP.translation().head<2>();
+    auto centre_offset = [&](double psi) {
+      return Eigen::Rotation2Dd(psi) * Eigen::Vector2d(c_E.x(), -c_E.y());
+    };
+    BinFill& fill = fill_of(bin);
+    drop.length = target.size.x();
+    drop.width = target.size.y();
+    if (drop.length > 0 && drop.width > 0) {
+      const std::vector<BinFill::Place> places = fill.places(
+          drop.length + 2 * kDropMargin, drop.width + 2 * kDropMargin, kept_yaw(bin.p_W.head<2>()) - theta);
+      for (std::size_t i = 0; i < places.size() && i < kDropPlaces; ++i) {
+        const BinFill::Place& pl = places[i];
+        // of the two tool yaws that lie the parcel so, the nearer the kept one first
+        const double psi_kept = kept_yaw(pl.p_W);
+        const double psi0 = pl.yaw + theta;
+        const double psi = psi0 + M_PI * std::round((psi_kept - psi0) / M_PI);
+        for (double p : {psi, psi + (std::remainder(psi_kept - psi, 2 * M_PI) > 0 ? M_PI : -M_PI)}) {
+          const Isometry3d X = tool_at(pl.p_W - centre_offset(p), p, drop.seed);
+          if (solve(X, drop.seed, drop.q, why)) {
+            drop.place = pl;
+            return true;
+          }
+        }
+      }
+    }
+    // over the middle, the yaw kept
+    const Eigen::Vector2d mid = bin.p_W.head<2>();
+    for (int r = 0; r < 8; ++r) {
+      const double psi = kept_yaw(mid) + M_PI / 4 * r;
+      const Isometry3d X = tool_at(mid, psi, drop.seed);
+      if (solve(X, drop.seed, drop.q, why)) {
+        drop.place.p_W = mid + centre_offset(psi);
+        drop.place.yaw = psi - theta;
+        // it lands on whatever is there
+        drop.place.base = fill.rest_height(drop.place.p_W, drop.place.yaw, drop.length, drop.width);
+        return true;
+      }
+    }
+    return false;
   }
 
   // the height (W z of the tool point) a transfer of `target` keeps: the clearance, and above
@@ -1138,7 +1255,6 @@ struct Cell::Impl {
         event("home", t_start, -1, "to the home pose");
       }
     }
-    std::map<int, int> drops_per_bin;
     int distrusted = 0;  // flagged perceptions in a row
     // a perception taken ahead (during a release) and its input
     std::optional<std::pair<perception::PerceptionInput, perception::PerceptionResult>> ahead;
@@ -1442,61 +1558,19 @@ struct Cell::Impl {
         ++pick;
         continue;
       }
-      // transfer: above the bin, spread over four drop points
-      const int k = drops_per_bin[bin->id]++;
-      // (no farther out than keeps the parcel, whatever its yaw, clear of the walls: a parcel
-      // dropped half over a wall, or half onto the last one, tips out of a small bin)
-      const double half_diag = 0.5 * std::hypot(target.size.x(), target.size.y());
-      auto spread = [&](double side) {
-        return std::clamp(side / 2 - bin->wall - half_diag - kDropWallGap, 0.0, side / 8);
-      };
-      Vector3d p_drop = bin->p_W + Vector3d((k & 1 ? 1 : -1) * spread(bin->size.x()),
-                                            (k & 2 ? 1 : -1) * spread(bin->size.y()), 0);
-      // at the transfer height: the transfer stays level, so the parcel never sweeps through a
-      // bin wall on the way in
-      p_drop.z() = plan.z_transfer;
-      Isometry3d X_WE_drop = Isometry3d::Identity();
-      X_WE_drop.linear() = Eigen::AngleAxisd(M_PI, Vector3d::UnitX()).toRotationMatrix();
-      // keep the tool's yaw as it is (the parcel hangs under it)
-      const Isometry3d X_WE_lift = config.X_WB * control::tip_pose(chain, arm.read().q, kin) * config.X_TE;
-      Vector3d x = X_WE_lift.linear().col(0);
-      x.z() = 0;
-      if (x.norm() > 1e-6) {
-        x.normalize();
-        X_WE_drop.linear().col(0) = x;
-        X_WE_drop.linear().col(1) = Vector3d(0, 0, -1).cross(x);
-        X_WE_drop.linear().col(2) = Vector3d(0, 0, -1);
-      }
-      X_WE_drop.translation() = p_drop;
-      VectorXd q_drop;
-      std::string why;
+      // transfer: to the bin's place for it
       const VectorXd q_lift = arm.read().q;
-      // seed: the lift posture turned about the base toward the bin (keeps the arm's branch:
-      // the nearest solution to q_lift itself may flip the shoulder over the top)
-      VectorXd seed = q_lift;
-      {
-        const Vector3d b = config.X_WB.translation();
-        const double from = std::atan2(X_WE_lift.translation().y() - b.y(), X_WE_lift.translation().x() - b.x());
-        const double to = std::atan2(p_drop.y() - b.y(), p_drop.x() - b.x());
-        seed[0] += std::remainder(to - from, 2 * M_PI);
-        // keep the tool's yaw relative to the arm
-        const double turn = std::remainder(to - from, 2 * M_PI);
-        X_WE_drop.linear() = Eigen::AngleAxisd(turn, Vector3d::UnitZ()).toRotationMatrix() * X_WE_drop.linear();
+      const Isometry3d X_WE_lift = config.X_WB * control::tip_pose(chain, arm.read().q, kin) * config.X_TE;
+      const double half_diag = 0.5 * std::hypot(target.size.x(), target.size.y());
+      Drop drop;
+      std::string why;
+      if (!plan_drop(*bin, plan, target, q_lift, drop, why)) {
+        rec.outcome = "unreachable";
+        rec.reason = "bin " + std::to_string(bin->id) + " unreachable: " + why;
       }
+      const VectorXd& q_drop = drop.q;
+      const VectorXd& seed = drop.seed;
       bool lost = false;
-      if (!solve(X_WE_drop, seed, q_drop, why)) {
-        // rotate the tool about its axis until the bin is reachable
-        bool ok = false;
-        for (int r = 1; r < 8 && !ok; ++r) {
-          Isometry3d X = X_WE_drop;
-          X.linear() = X.linear() * Eigen::AngleAxisd(M_PI / 4 * r, Vector3d::UnitZ()).toRotationMatrix();
-          ok = solve(X, seed, q_drop, why);
-        }
-        if (!ok) {
-          rec.outcome = "unreachable";
-          rec.reason = "bin " + std::to_string(bin->id) + " unreachable: " + why;
-        }
-      }
       if (rec.outcome.empty()) {
         // through the lift posture turned toward the bin (only the base moves there, so the
         // tool keeps its height), without stopping: one spline through the postures
@@ -1526,7 +1600,7 @@ struct Cell::Impl {
         transfer.append(path, control::fastest_scaling(path, limits));
         timed("transfer", [&] {
           play(transfer, on, 0.0, {}, [&](const control::ToolState& s) { lost = lost || !s.holding(); });
-        }, "to bin " + std::to_string(bin->id));
+        }, "to bin " + std::to_string(bin->id) + full_note(*bin, drop, target));
         if (faulted) break;
       }
       timed("release", [&] {
@@ -1548,7 +1622,10 @@ struct Cell::Impl {
       if (rec.outcome.empty()) {
         rec.outcome = lost ? "dropped" : "sorted";
         if (lost) rec.reason = "the tool lost its hold during the transfer";
-        if (!lost) add_to_pile(*bin, target);
+        if (!lost) {
+          add_to_pile(*bin, target);
+          fill_of(*bin).add(drop.place, drop.length, drop.width, height_of(target, config.table_z));
+        }
       }
       // a label gone to a bin is no longer on the table for another parcel to inherit
       if (rec.label)

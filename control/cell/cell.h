@@ -109,8 +109,9 @@ struct CellConfig {
   // pass over the bins, or what is sorted in them, at a transfer height that clears only the
   // rims). 0: straight round at the pick's radius
   double transfer_radius = 0.0;
-  // the fill at which parcels dropped at random pile up in a bin (no camera sees the bins: the
-  // cell counts what it dropped there); transfers clear that pile, or only the rims at 0
+  // the fill at which the parcels in a bin pile up (no camera sees the bins: the cell counts
+  // what it dropped there, and where: control/cell/bin_fill.h); transfers clear that pile, or
+  // only the rims at 0
   double pile_fill = 0.35;
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's signal

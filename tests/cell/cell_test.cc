@@ -719,34 +719,81 @@ TEST_CASE("cell: a jaw grasp straddles the parcel's side, opened only as wide as
   CHECK(jaw_on_approach == Approx(1.2 * (0.056 - 0.001) / 0.077).margin(1e-3));
 }
 
-TEST_CASE("cell: drops spread over a bin only as far as keeps the parcel clear of its walls", "[cell]") {
+TEST_CASE("cell: parcels go into a bin side by side, square to its walls, from the corner nearest the robot", "[cell]") {
   const control::Chain chain(ur5e(), "tool0");
   control::ChainData kin(chain);
-  auto releases = [&](const CellConfig& cfg) {
-    // two 16 x 10 cm parcels (labels unread: both to the reject bin 4)
-    ScriptedPipeline pipeline([](int call) {
-      if (call == 0) return std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.1), face(0.6, -0.15, 0.08)};
+  struct Release {
+    Vector3d p_W;       // the face's centre under the tool
+    double yaw = 0.0;   // rad, W: the parcel's long side (along W x on the table)
+    std::string to;     // the transfer's detail
+  };
+  // off: where along its long side the cup holds the first parcel (m from the face's centre)
+  auto releases = [&](const CellConfig& cfg, double off = 0.0) {
+    // two 16 x 10 cm parcels, 10 and 8 cm tall (labels unread: both to the reject bin 4)
+    ScriptedPipeline pipeline([off](int call) {
+      perception::ParcelDetection first = face(0.6, 0.1, 0.1);
+      first.grasp.p_WO.x() += off;
+      if (call == 0) return std::vector<perception::ParcelDetection>{first, face(0.6, -0.15, 0.08)};
       if (call == 1) return std::vector<perception::ParcelDetection>{face(0.6, -0.15, 0.08)};
       return std::vector<perception::ParcelDetection>{};
     });
-    std::vector<Vector3d> at;
+    std::vector<Release> at;
+    double yaw_grasp = 0.0;
+    Vector3d p_EP = Vector3d::Zero();  // the face's centre in E, as held
+    std::string to;
     run_cell(cfg, pipeline, {}, [&](control::IdealArm& arm, const CellEvent& e) {
-      if (e.kind == "release") at.push_back((cfg.X_WB * control::tip_pose(chain, arm.read().q, kin) * cfg.X_TE).translation());
+      const Eigen::Isometry3d X_WE = cfg.X_WB * control::tip_pose(chain, arm.read().q, kin) * cfg.X_TE;
+      const double yaw = std::atan2(X_WE.linear()(1, 0), X_WE.linear()(0, 0));
+      if (e.kind == "grasp") {
+        yaw_grasp = yaw;
+        const Vector3d centre = at.empty() ? Vector3d(0.6, 0.1, 0.1) : Vector3d(0.6, -0.15, 0.08);
+        p_EP = X_WE.inverse() * centre;
+        p_EP.z() = 0;
+      }
+      if (e.kind == "transfer") to = e.detail;
+      // the tool turned the parcel (long side along x at the grasp) by as much as it turned
+      if (e.kind == "release") at.push_back({X_WE * p_EP, yaw - yaw_grasp, to});
     });
     return at;
   };
+  // the reject bin: 40 x 35 cm at (-0.45, -0.4), walls 8 mm: inner x [-0.642, -0.258], y [-0.567, -0.233]
   CellConfig cfg = config();
-  const Vector3d bin = cfg.bins[2].p_W;
-  // a 40 x 35 cm bin: the drops a quarter of it apart (size / 8 either side of its centre)
-  const std::vector<Vector3d> wide = releases(cfg);
-  REQUIRE(wide.size() == 2);
-  CHECK(std::abs(wide[0].x() - bin.x()) == Approx(0.05).margin(2e-3));
-  CHECK((wide[0] - wide[1]).head<2>().norm() > 0.04);
-  // a 22 x 22 cm bin leaves a parcel 9.4 cm in half-diagonal no room to spread: both over its centre
+  const std::vector<Release> two = releases(cfg);
+  REQUIRE(two.size() == 2);
+  // each footprint (with its 1 cm margin) 7 mm inside the walls, long side along x or y
+  std::vector<Eigen::Vector2d> half;
+  for (const Release& r : two) {
+    INFO("released at " << r.p_W.transpose() << ", parcel yaw " << r.yaw);
+    const double along = std::abs(std::cos(r.yaw)), across = std::abs(std::sin(r.yaw));
+    CHECK(std::min(along, across) < 1e-3);
+    half.push_back(along > across ? Eigen::Vector2d(0.09, 0.06) : Eigen::Vector2d(0.06, 0.09));
+    CHECK(r.p_W.x() - half.back().x() >= -0.642 + 0.007 - 1e-3);
+    CHECK(r.p_W.x() + half.back().x() <= -0.258 - 0.007 + 1e-3);
+    CHECK(r.p_W.y() - half.back().y() >= -0.567 + 0.007 - 1e-3);
+    CHECK(r.p_W.y() + half.back().y() <= -0.233 - 0.007 + 1e-3);
+    CHECK_THAT(r.to, !Contains("full"));
+  }
+  // the first snug in the corner nearest the robot (-0.258, -0.233); the second beside it
+  CHECK(two[0].p_W.x() + half[0].x() == Approx(-0.258 - 0.007).margin(1e-3));
+  CHECK(two[0].p_W.y() + half[0].y() == Approx(-0.233 - 0.007).margin(1e-3));
+  const Eigen::Vector2d apart = (two[0].p_W - two[1].p_W).head<2>().cwiseAbs();
+  CHECK((apart.x() >= half[0].x() + half[1].x() - 0.02 - 1e-3 || apart.y() >= half[0].y() + half[1].y() - 0.02 - 1e-3));
+  // held 3 cm off its centre, the first still lies snug in the corner
+  const std::vector<Release> held_off = releases(cfg, 0.03);
+  REQUIRE(held_off.size() == 2);
+  {
+    const double along = std::abs(std::cos(held_off[0].yaw)), across = std::abs(std::sin(held_off[0].yaw));
+    const Eigen::Vector2d h = along > across ? Eigen::Vector2d(0.09, 0.06) : Eigen::Vector2d(0.06, 0.09);
+    CHECK(held_off[0].p_W.x() + h.x() == Approx(-0.258 - 0.007).margin(1e-3));
+    CHECK(held_off[0].p_W.y() + h.y() == Approx(-0.233 - 0.007).margin(1e-3));
+  }
+  // a 22 x 22 cm bin holds one on its floor: the second goes on it, and the transfer says the
+  // bin is full (10 + 8 cm over 15 cm walls)
   cfg.bins[2].size = Vector3d(0.22, 0.22, 0.15);
-  const std::vector<Vector3d> small = releases(cfg);
+  const std::vector<Release> small = releases(cfg);
   REQUIRE(small.size() == 2);
-  for (const auto& p : small) CHECK((p - bin).head<2>().norm() < 2e-3);
+  CHECK_THAT(small[0].to, !Contains("full"));
+  CHECK_THAT(small[1].to, Contains("bin 4 is full: the parcel may stand up to 30 mm above its rim"));
 }
 
 TEST_CASE("cell: episode transfer_radius turns the transfer inside the ring of bins", "[cell]") {
@@ -754,6 +801,9 @@ TEST_CASE("cell: episode transfer_radius turns the transfer inside the ring of b
   auto closest_in_transfer = [](double transfer_radius) {
     CellConfig cfg = config();
     cfg.transfer_radius = transfer_radius;
+    // the reject bin moved out so that its corner nearest the robot, where the parcel goes, is
+    // 60 cm out too
+    cfg.bins[2].p_W = Vector3d(-0.6, -0.45, 0);
     ScriptedPipeline pipeline([](int call) {
       return call == 0 ? std::vector<perception::ParcelDetection>{face(0.6, 0.1, 0.1)}
                        : std::vector<perception::ParcelDetection>{};
