@@ -366,6 +366,8 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   }
   // the cup must fit on the face, with 5 mm to spare
   cc.min_face = scenario.robot.tool == ToolKind::kSuction ? scenario.robot.suction.cup_diameter + 0.005 : 0.0;
+  // (the cup's rim and its pad's corners, for pushes)
+  if (scenario.robot.tool == ToolKind::kSuction) cc.tool_radius = scenario.robot.suction.cup_diameter / 2 + 0.005;
   cc.velocity_scale = ep.velocity_scale;
   cc.acceleration_scale = ep.acceleration_scale;
   cc.time_profile = ep.time_profile;
@@ -380,6 +382,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.label_margin = ep.label_margin;
   cc.label_follow = ep.label_follow;
   cc.split_merged_faces = ep.split_merged_faces;
+  cc.topple_narrow = ep.topple_narrow;
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;
   cc.release_time = ep.release_time;

@@ -37,7 +37,7 @@ constexpr std::array<Swatch, 4> kOutcomes = {{{"sorted", "sorted", "#1a9850"},
                                               {"dropped", "dropped", "#d73027"},
                                               {"left", "left", "#7b8794"}}};
 // event kinds in the order of one pick (docs/episode_report.md), then the exceptional ones
-constexpr std::array<Swatch, 13> kKinds = {{{"perceive", "perceive", "#4e79a7"},
+constexpr std::array<Swatch, 14> kKinds = {{{"perceive", "perceive", "#4e79a7"},
                                             {"plan", "plan", "#76b7b2"},
                                             {"approach", "approach", "#59a14f"},
                                             {"read_label", "read label", "#d4a800"},
@@ -48,6 +48,7 @@ constexpr std::array<Swatch, 13> kKinds = {{{"perceive", "perceive", "#4e79a7"},
                                             {"retreat", "retreat", "#8cd17d"},
                                             {"retry", "retry", "#e15759"},
                                             {"skip", "skip", "#79706e"},
+                                            {"topple", "push over", "#ff9da7"},
                                             {"fault", "fault", "#b10026"},
                                             {"home", "home", "#a5acb5"}}};
 // the cycle split (the perceive and plan colours of the timeline, motion orange)
@@ -747,7 +748,7 @@ std::string timeline_section(const json& report) {
   std::string rows;
   for (const auto& e : items(report, "events")) {
     const std::string kind = text(at(e, "kind"));
-    if (kind != "retry" && kind != "skip" && kind != "fault") continue;
+    if (kind != "retry" && kind != "skip" && kind != "topple" && kind != "fault") continue;
     rows += "<tr><td class=\"num\">" + show(at(e, "t"), 2, " s") +
             "</td><td><span class=\"kind\" style=\"background:" + find_kind(kind)->colour + "\">" +
             kind + "</span></td><td>" + esc(text(at(e, "parcel"))) + "</td><td>" +

@@ -775,6 +775,7 @@ void visit(V& v, Episode& e) {
   v.field("label_margin", e.label_margin, closed(0.0, 0.2));
   v.field("label_follow", e.label_follow, closed(0.0, 0.5));
   v.field("split_merged_faces", e.split_merged_faces);
+  v.field("topple_narrow", e.topple_narrow);
   v.field("drop_height", e.drop_height, closed(0.0, 0.5));
   v.field("seal_timeout", e.seal_timeout, open_closed(0.0, 5.0));
   v.field("release_time", e.release_time, open_closed(0.0, 5.0));

@@ -332,6 +332,7 @@ struct Episode {
   double label_margin = 0.03;       // m outside the target's outline its label may lie
   double label_follow = 0.07;       // m a failed grasp's label follows its parcel (see CellConfig)
   bool split_merged_faces = true;   // a face holding two labels: the cup onto the one it sorts by
+  bool topple_narrow = true;        // a face too narrow for the cup: the parcel is pushed over
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal
   double release_time = 0.2;        // s with the tool off over the bin
@@ -352,6 +353,7 @@ struct Episode {
            transfer_radius == o.transfer_radius && pile_fill == o.pile_fill && transfer_margin == o.transfer_margin &&
            label_distance == o.label_distance && label_margin == o.label_margin &&
            label_follow == o.label_follow && split_merged_faces == o.split_merged_faces &&
+           topple_narrow == o.topple_narrow &&
            drop_height == o.drop_height && seal_timeout == o.seal_timeout &&
            release_time == o.release_time && max_attempts_per_parcel == o.max_attempts_per_parcel &&
            max_picks == o.max_picks && time_budget == o.time_budget &&

@@ -38,6 +38,9 @@ constexpr double kDropWallGap = 0.007;
 constexpr double kDropMargin = 0.01;
 constexpr std::size_t kDropPlaces = 4;
 
+// m from the tool's edge to a parcel's side where the tool comes down to push it over
+constexpr double kToppleGap = 0.015;
+
 double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -209,6 +212,7 @@ struct Cell::Impl {
     // rounds this place was given back while hemmed in by its neighbours (a jaw's fingers
     // would land on them): it only gets a round when another parcel was sorted, or twice
     int blocked_rounds = 0;
+    int topples = 0;  // pushes over of a face too narrow for the cup here
   };
   // a planned pick (before it moves)
   struct PickPlan {
@@ -557,7 +561,7 @@ struct Cell::Impl {
   }
   Place& place_for(const Vector3d& p) {
     if (Place* pl = place_at(p)) return *pl;
-    places.push_back({p, 0, false, false, "", std::nullopt, 0});
+    places.push_back({p, 0, false, false, "", std::nullopt, 0, 0});
     return places.back();
   }
   // the places skipped for failed grasps get another round (the table has changed, or nothing
@@ -608,6 +612,231 @@ struct Cell::Impl {
     plan.touch = touch.trajectory;
     plan.q_contact = touch.trajectory.end();
     return true;
+  }
+
+  // A push over: the tool, off and pointing down, comes down beside a face too narrow for the
+  // cup and pushes the parcel across the face's short side at three quarters of its height,
+  // until its centre of mass has passed the edge it turns about (half again, and 1 cm more),
+  // so that it falls onto its side, a wider face.
+  struct TopplePlan {
+    control::JointTrajectory to_above, down, near, push;  // near: the last 2 cm down, slowly
+    Vector3d u_W = Vector3d::Zero();  // the push's direction (horizontal)
+    double distance = 0.0;            // m the tool moves along u_W
+    double z_above = 0.0;             // m, W: the tool point's height above the parcel
+  };
+
+  // plans a push over of `d` (a face narrower than min_face) from q_now: toward the robot where
+  // the parcel would fall onto the table and onto no other face seen, or else away from it;
+  // false with why where neither way has room, the face is tilted, the parcel is not taller
+  // than the face is wide (it would land on a face no wider), or the arm cannot make the moves
+  bool plan_topple(const perception::ParcelDetection& d, const std::vector<perception::ParcelDetection>& seen,
+                   const VectorXd& q_now, TopplePlan& plan, std::string& why) {
+    const Vector3d n = d.grasp.normal_W.normalized();
+    if (std::abs(n.z()) < std::cos(25.0 * M_PI / 180)) {
+      why = "its face is tilted " + std::to_string(static_cast<int>(std::lround(std::acos(std::abs(n.z())) * 180 / M_PI))) +
+            " deg";
+      return false;
+    }
+    const double length = d.size.x(), width = d.size.y();
+    const double height = height_of(d, config.table_z);
+    if (!(width > 0 && length > 0) || height <= width + 0.005 || std::min(height, length) < config.min_face) {
+      why = "on its side it would show no face the cup fits (" + mm(length) + " x " + mm(height) + " mm)";
+      return false;
+    }
+    Vector3d x = d.X_WP.linear().col(0), y = d.X_WP.linear().col(1);
+    x.z() = 0;
+    y.z() = 0;
+    if (x.norm() < 1e-6 || y.norm() < 1e-6) {
+      why = "its face has no direction in the table's plane";
+      return false;
+    }
+    x.normalize();
+    y.normalize();
+    const Vector3d c = d.X_WP.translation();
+    const double r = config.tool_radius;
+    const double gap = kToppleGap;
+    const double h_push = std::clamp(0.75 * height, 0.015, height - 0.01);
+    // the parcel turns about its far bottom edge: the pushed point has moved this far when its
+    // centre of mass is over that edge
+    const double tip = std::atan2(width, height);
+    const double travel = width * (1 - std::cos(tip)) + h_push * std::sin(tip);
+    plan.distance = gap + 1.5 * travel + 0.01;
+    // the outlines (W xy) that must be free: where it lands, where the tool comes down and the
+    // strip it pushes through; every face seen but the parcel's own, grown by 1 cm
+    auto rect = [&](const Vector3d& centre, const Vector3d& along, double half_along, const Vector3d& across,
+                    double half_across) {
+      std::vector<Eigen::Vector2d> v;
+      for (const auto& [a, b] : {std::pair(-1, -1), std::pair(1, -1), std::pair(1, 1), std::pair(-1, 1)})
+        v.push_back((centre + a * half_along * along + b * half_across * across).head<2>());
+      return v;
+    };
+    const Eigen::Vector2d table_lo = config.table_center - config.table_size / 2;
+    const Eigen::Vector2d table_hi = config.table_center + config.table_size / 2;
+    auto on_table = [&](const std::vector<Eigen::Vector2d>& poly) {
+      return std::all_of(poly.begin(), poly.end(), [&](const Eigen::Vector2d& p) {
+        return (p.array() >= table_lo.array() + 0.01).all() && (p.array() <= table_hi.array() - 0.01).all();
+      });
+    };
+    auto hits = [&](const std::vector<Eigen::Vector2d>& poly) -> const perception::ParcelDetection* {
+      for (const auto& o : seen) {
+        if (&o == &d || (o.grasp.p_WO - d.grasp.p_WO).norm() < 1e-6) continue;
+        std::vector<Eigen::Vector2d> face;
+        const Vector3d oc = o.X_WP.translation();
+        for (const Vector3d& k : o.corners_W) {
+          Vector3d g = k - oc;
+          g.z() = 0;
+          face.push_back((k + 0.01 * g.normalized()).head<2>());
+        }
+        if (convex_overlap(poly, face)) return &o;
+      }
+      return nullptr;
+    };
+    // toward the base first
+    Vector3d u = y;
+    const Vector3d to_base = config.X_WB.translation() - c;
+    if (u.dot(to_base) < 0) u = -u;
+    std::string last = "no room";
+    for (int side = 0; side < 2; ++side, u = -u) {
+      const std::vector<Eigen::Vector2d> lands =
+          rect(c + u * (width / 2 + height / 2 + 0.005), u, height / 2 + 0.005, x, length / 2 + 0.01);
+      const Vector3d start = c - u * (width / 2 + r + gap);
+      const std::vector<Eigen::Vector2d> strip =
+          rect(start + u * (plan.distance / 2), u, plan.distance / 2 + r + 0.01, x, r + 0.01);
+      const char* way = side == 0 ? "toward the robot" : "away from the robot";
+      if (!on_table(lands)) {
+        last = std::string("pushed ") + way + " it would fall off the table";
+        continue;
+      }
+      if (const auto* o = hits(lands)) {
+        last = std::string("pushed ") + way + " it would fall onto the parcel at " + where(o->grasp.p_WO);
+        continue;
+      }
+      if (const auto* o = hits(strip)) {
+        last = std::string("the tool, to push it ") + way + ", would come down on the parcel at " + where(o->grasp.p_WO);
+        continue;
+      }
+      // the tool pointing down, its yaw the one whose posture above lies nearest home
+      const Vector3d radial = Vector3d(start.x() - config.X_WB.translation().x(), start.y() - config.X_WB.translation().y(), 0);
+      const Vector3d hint0 = radial.norm() > 1e-6 ? radial.normalized() : Vector3d::UnitX();
+      plan.z_above = d.grasp.p_WO.z() + 0.05;
+      double best = std::numeric_limits<double>::infinity();
+      Isometry3d X_best;
+      VectorXd q_above;
+      for (int k = 0; k < 4; ++k) {
+        const Vector3d h = Eigen::AngleAxisd(M_PI / 2 * k, Vector3d::UnitZ()) * hint0;
+        Isometry3d X = Isometry3d::Identity();
+        X.linear().col(0) = h;
+        X.linear().col(2) = -Vector3d::UnitZ();
+        X.linear().col(1) = X.linear().col(2).cross(h);
+        X.translation() = Vector3d(start.x(), start.y(), plan.z_above);
+        VectorXd q;
+        if (!solve(X, config.q_home, q, last) || !self_collision(q).empty()) continue;
+        const double cost = (q - config.q_home).cwiseAbs().maxCoeff();
+        if (cost < best) {
+          best = cost;
+          X_best = X;
+          q_above = q;
+        }
+      }
+      if (!std::isfinite(best)) {
+        last = std::string("no posture above it to push it ") + way + ": " + last;
+        continue;
+      }
+      Isometry3d X_near = X_best, X_down = X_best, X_end = X_best;
+      X_down.translation().z() = config.table_z + h_push;
+      X_near.translation().z() = std::min(plan.z_above, X_down.translation().z() + 0.02);
+      X_end.translation() = X_down.translation() + u * plan.distance;
+      const control::CartesianResult down = planner->line(q_above, X_BW * X_near, smooth_limits, cart);
+      const control::CartesianResult near =
+          down.ok() ? planner->line(down.trajectory.end(), X_BW * X_down, smooth_limits, touch_options()) : down;
+      if (!near.ok()) {
+        last = "down beside it: " + near.message;
+        continue;
+      }
+      const control::CartesianResult push = planner->line(near.trajectory.end(), X_BW * X_end, smooth_limits, touch_options());
+      if (!push.ok()) {
+        last = "the push: " + push.message;
+        continue;
+      }
+      // (smooth: the descent takes the servos' effort at its start as its baseline)
+      plan.to_above = control::plan_joint_move(q_now, q_above, smooth_limits);
+      if (const std::string hit = self_collision(plan.to_above) + self_collision(down.trajectory) +
+                                  self_collision(near.trajectory) + self_collision(push.trajectory);
+          !hit.empty()) {
+        last = "the arm would meet itself (" + hit + ")";
+        continue;
+      }
+      plan.down = down.trajectory;
+      plan.near = near.trajectory;
+      plan.push = push.trajectory;
+      plan.u_W = u;
+      why.clear();
+      return true;
+    }
+    why = last;
+    return false;
+  }
+
+  // pushes over the first narrow face on the table (nearest the robot first) that it can, once
+  // per place: true once it has moved (the table must be perceived again); each face it cannot
+  // push over gets a skip event with the reason
+  bool topple_one(const perception::PerceptionResult& seen, int pick) {
+    if (!config.topple_narrow || jaw || config.min_face <= 0 || topples >= config.max_picks) return false;
+    const control::ToolCommand off = control::ToolCommand::hold(false);
+    std::vector<const perception::ParcelDetection*> narrow;
+    for (const auto& d : seen.parcels) {
+      const double short_side = std::min(d.size.x(), d.size.y());
+      if (!over_table(d, config) || short_side <= 0 || short_side >= config.min_face) continue;
+      if (const Place* pl = place_at(d.grasp.p_WO); pl && pl->topples > 0) continue;
+      narrow.push_back(&d);
+    }
+    const Vector3d b = config.X_WB.translation();
+    std::stable_sort(narrow.begin(), narrow.end(), [&](const perception::ParcelDetection* l, const perception::ParcelDetection* r) {
+      return (l->grasp.p_WO - b).head<2>().norm() < (r->grasp.p_WO - b).head<2>().norm();
+    });
+    for (const perception::ParcelDetection* d : narrow) {
+      const std::string what = "parcel at " + where(d->grasp.p_WO) + ": its face is " +
+                               mm(std::min(d->size.x(), d->size.y())) + " mm wide, too narrow for the cup";
+      place_for(d->grasp.p_WO).topples++;
+      TopplePlan tp;
+      std::string why;
+      if (!plan_topple(*d, seen.parcels, arm.read().q, tp, why)) {
+        event("skip", now(), pick, what + ", and it cannot be pushed over: " + why);
+        continue;
+      }
+      ++topples;
+      const double t_start = now();
+      play(tp.to_above, off, 0.0);
+      if (faulted) return true;
+      play(tp.down, off, config.settle_time);
+      if (faulted) return true;
+      // the last of the way down beside it, stopped by anything it meets there (the servos
+      // feel the push)
+      const control::JointState start = arm.read();
+      bool blocked = false;
+      play(tp.near, off, 0.0, [&](const control::JointState& js, const control::ToolState&) {
+        if (start.effort.size() != js.effort.size() || js.effort.size() == 0) return false;
+        blocked = std::abs(push_force(js.q, js.effort - start.effort)) > config.touch_force;
+        return blocked;
+      });
+      if (!blocked && !faulted) play(tp.push, off, 0.0);
+      if (faulted) return true;
+      // back up above it
+      const VectorXd q = arm.read().q;
+      const double z = (config.X_WB * control::tip_pose(chain, q, kin) * config.X_TE).translation().z();
+      const control::CartesianResult up =
+          planner->move_by(q, X_BW.linear() * Vector3d(0, 0, std::max(0.0, tp.z_above - z)), limits, cart);
+      play(up.ok() ? up.trajectory : control::plan_joint_move(q, config.q_home, limits), off, 0.0);
+      // a parcel that slid instead of turning over is not pushed again where it went
+      if (!blocked) place_for(d->grasp.p_WO + tp.u_W * (tp.distance - kToppleGap)).topples++;
+      const bool toward = tp.u_W.dot(b - d->grasp.p_WO) > 0;
+      event("topple", t_start, pick,
+            what + (blocked ? ": the tool met something on its way down beside it; left as it was"
+                            : ": pushed over " + std::string(toward ? "toward" : "away from") + " the robot (" +
+                                  mm(tp.distance) + " mm)"));
+      return true;
+    }
+    return false;
   }
 
   // IK for the tool pose X_WE, nearest `seed`; false with the reason
@@ -1305,6 +1534,11 @@ struct Cell::Impl {
                                            return f.rfind("empty_scene", 0) != 0 && f.rfind("self_filter", 0) != 0;
                                          });
         if (flagged && ++distrusted <= 1) continue;
+        // parcels on their side, too narrow for the cup, are pushed over first
+        if (!flagged && topple_one(seen, pick)) {
+          if (faulted) break;
+          continue;
+        }
         result.stop_reason = flagged ? "perception_failed" : "table_clear";
         result.message = flagged ? "perception: " + seen.flags.front()
                          : seen.parcels.empty() ? "the cameras see no parcel"
@@ -1350,6 +1584,10 @@ struct Cell::Impl {
       if (chosen < 0) {
         // before giving up: the places skipped for failed grasps get their second round
         if (another_round(false)) continue;
+        if (topple_one(seen, pick)) {
+          if (faulted) break;
+          continue;
+        }
         result.stop_reason = "nothing_pickable";
         result.message = "every parcel the cameras see was skipped";
         break;
@@ -1682,6 +1920,7 @@ struct Cell::Impl {
   double t0 = 0.0;
   bool faulted = false;
   double touch_force = 0.0;  // N, the last guarded move's push when it ended
+  int topples = 0;           // pushes over made in the episode
   std::deque<Place> places;  // references stay valid as places are added
   CellResult result;
 };

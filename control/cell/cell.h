@@ -134,6 +134,12 @@ struct CellConfig {
   double label_follow = 0.07;
   double min_face = 0.05;           // m: a face's short side must be this long for the tool
                                     // (suction: the cup diameter and a margin)
+  // a face narrower than min_face (a parcel on its side or end, taller than that face is
+  // wide) is pushed over across its short side once nothing else is pickable, once per place:
+  // the tool, off, comes down beside it and pushes at three quarters of its height, toward the
+  // robot where it has room to fall (on the table, onto no other face seen), else away
+  bool topple_narrow = true;
+  double tool_radius = 0.025;       // m: the tool's footprint around its axis (pushes)
   double max_face_height = 0.45;    // m above the table: anything higher is not a parcel
   double self_filter = 0.08;        // m: detections this close to the arm's links are the arm
 
@@ -168,7 +174,7 @@ struct CellEvent {
   double t = 0.0;         // s on the Clock, from the episode start
   double duration = 0.0;  // s
   // perceive | plan | approach | read_label | grasp | lift | transfer | release | retry | skip
-  // | fault | home (a perceive with a scan includes its motion)
+  // | topple | fault | home (a perceive with a scan includes its motion)
   std::string kind;
   int pick = -1;  // the pick it belongs to (-1: none)
   std::string detail;

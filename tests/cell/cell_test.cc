@@ -846,6 +846,109 @@ TEST_CASE("cell: a transfer keeps the hanging parcel above the bins' rims", "[ce
   CHECK(lowest_over_a_bin > 0.15 + 0.01);
 }
 
+TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over and then picked", "[cell]") {
+  // A: 16 x 4 cm face, 9 cm over the table (on its side), at y = 0.1; its short side along y
+  const perception::ParcelDetection a = face(0.6, 0.1, 0.09, 0.16, 0.04);
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  struct Seen {
+    std::vector<std::string> topples, skips;
+    double lowest = 1e9;                   // m, the tool point's lowest z before the first pick
+    std::vector<Vector3d> low;             // the tool point while it was below A's face
+    Run run;
+  };
+  auto run = [&](const CellConfig& cfg, std::vector<perception::ParcelDetection> first,
+                 std::vector<perception::ParcelDetection> then) {
+    ScriptedPipeline pipeline([=](int call) {
+      if (call == 0) return first;
+      if (call == 1) return then;
+      return std::vector<perception::ParcelDetection>{};
+    });
+    Seen seen;
+    bool picking = false;
+    seen.run = run_cell(
+        cfg, pipeline, {},
+        [&](control::IdealArm&, const CellEvent& e) {
+          if (e.kind == "topple") seen.topples.push_back(e.detail);
+          if (e.kind == "skip") seen.skips.push_back(e.detail);
+          if (e.kind == "plan") picking = true;
+        },
+        [&](const control::ArmCommand& c) {
+          if (picking) return;
+          const Vector3d p = (cfg.X_WB * control::tip_pose(chain, c.q, kin) * cfg.X_TE).translation();
+          seen.lowest = std::min(seen.lowest, p.z());
+          if (p.z() < 0.09) seen.low.push_back(p);
+        });
+    return seen;
+  };
+
+  SECTION("toward the robot, where it has room: down beside it, pushed at 3/4 of its height") {
+    // after the push it lies on its 16 x 9 cm side, 4 cm high, nearer the robot
+    const Seen s = run(config(), {a}, {face(0.6, 0.04, 0.04, 0.16, 0.09)});
+    REQUIRE(s.topples.size() == 1);
+    CHECK_THAT(s.topples[0], Contains("40 mm wide, too narrow for the cup") && Contains("pushed over toward the robot"));
+    CHECK(s.lowest == Approx(0.0675).margin(1e-3));
+    REQUIRE_FALSE(s.low.empty());
+    // it comes down on the far side of the face from the robot: 2 cm + the tool's 2.5 cm +
+    // 1.5 cm out from the face's centre, and never over the face; then it pushes toward y = 0
+    // (the push: the tool at its lowest)
+    double first_y = 1e9, last_y = 1e9;
+    bool pushed = false;
+    for (const Vector3d& p : s.low) {
+      CHECK(std::abs(p.x() - 0.6) < 1e-3);
+      const bool at_push = p.z() < 0.0675 + 1e-3;
+      if (at_push && !pushed) first_y = p.y();
+      if (at_push) last_y = p.y();
+      pushed = pushed || at_push;
+      if (!pushed) CHECK(p.y() >= 0.1 + 0.02 + 0.025 - 1e-3);
+    }
+    CHECK(first_y == Approx(0.1 + 0.06).margin(1e-3));
+    // the centre of mass passes the far edge when the pushed point has moved 31 mm: it goes
+    // 1.5 cm + 1.5 x that + 1 cm
+    CHECK(first_y - last_y == Approx(0.015 + 1.5 * 0.0309 + 0.01).margin(1e-3));
+    // then the face it shows is picked
+    REQUIRE(s.run.result.picks.size() == 1);
+    CHECK(s.run.result.picks[0].outcome == "sorted");
+    CHECK(s.run.result.stop_reason == "table_clear");
+  }
+
+  SECTION("away from the robot where it would fall onto another parcel; one too flat to show a wider side is left") {
+    // B: 16 x 4 cm, only 3 cm high (on its side it would be no wider), between A and the robot
+    const perception::ParcelDetection b = face(0.6, -0.03, 0.03, 0.16, 0.04);
+    const Seen s = run(config(), {a, b}, {b});
+    REQUIRE(s.skips.size() == 1);
+    CHECK_THAT(s.skips[0], Contains("(600, -30, 30) mm") && Contains("cannot be pushed over") &&
+                               Contains("on its side it would show no face the cup fits"));
+    REQUIRE(s.topples.size() == 1);
+    CHECK_THAT(s.topples[0], Contains("(600, 100, 90) mm") && Contains("pushed over away from the robot"));
+    REQUIRE_FALSE(s.low.empty());
+    CHECK(s.low.front().y() == Approx(0.1 - 0.06).margin(1e-3));
+    CHECK(s.low.back().y() > s.low.front().y());
+    // both places had their one push: nothing more to do
+    CHECK(s.run.result.picks.empty());
+    CHECK(s.run.result.stop_reason == "table_clear");
+  }
+
+  SECTION("one that slid instead of turning over is not pushed again where it went") {
+    // the push (7.1 cm toward the robot, 1.5 cm of it before the tool meets the parcel) slid it
+    // 5.6 cm along -y, still on its side
+    const Seen s = run(config(), {a}, {face(0.6, 0.1 - 0.056, 0.09, 0.16, 0.04)});
+    CHECK(s.topples.size() == 1);
+    CHECK(s.run.perceptions == 2);
+    CHECK(s.run.result.stop_reason == "table_clear");
+  }
+
+  SECTION("off: such a parcel is left on the table") {
+    CellConfig cfg = config();
+    cfg.topple_narrow = false;
+    const Seen s = run(cfg, {a}, {});
+    CHECK(s.topples.empty());
+    CHECK(s.run.perceptions == 1);
+    CHECK(s.lowest > 0.09);
+    CHECK(s.run.result.stop_reason == "table_clear");
+  }
+}
+
 TEST_CASE("cell: transfers rise over a bin as its pile may rise over the rim", "[cell]") {
   // six parcels 16 x 10 x 12 cm, all to bin 1 (15 cm walls, 0.13 m^2 of floor): from the
   // fifth on, their volume at a third's fill piles higher than the rim

@@ -298,6 +298,7 @@ episode:
   label_margin: 0.03
   label_follow: 0.07
   split_merged_faces: true
+  topple_narrow: true
   drop_height: 0.03
   seal_timeout: 0.4
   release_time: 0.2
