@@ -639,6 +639,14 @@ TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's
     CHECK_FALSE(label_on_face(target, {placed("side", Vector3d(0.6, 0.1, 0.12), 1.2)}, frame));
     CHECK_FALSE(label_on_face(target, {}, frame));
   }
+  SECTION("a label on the face whose pose came out tilted (the mirror solution of a small label) is its label") {
+    // the default cell, seed 17, pick 4: P0006's label 33 deg off its flat face, on its plane
+    CHECK(label_on_face(target, {placed("mirror", Vector3d(0.56, 0.1, 0.118), 0.58)}, frame) == "mirror");
+    // but not past 50 deg, nor 1.5 cm off the plane, nor outside the outline
+    CHECK_FALSE(label_on_face(target, {placed("steep", Vector3d(0.56, 0.1, 0.118), 0.9)}, frame));
+    CHECK_FALSE(label_on_face(target, {placed("off", Vector3d(0.56, 0.1, 0.105), 0.58)}, frame));
+    CHECK_FALSE(label_on_face(target, {placed("edge", Vector3d(0.6, 0.155, 0.12), 0.58)}, frame));
+  }
   SECTION("a wider margin takes a label the outline fell short of, unless it lies on another face") {
     // 3 cm past the +y side: within a 4 cm margin
     const perception::LabelReading beside = placed("beside", Vector3d(0.6, 0.18, 0.12));
