@@ -251,7 +251,9 @@ std::array<cv::Point2f, 4> symbol_from_finders(const std::array<Finder, 3>& t, i
 // in shadow on a textured face, a neighbour's edge touching the paper.
 std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrParams& p) {
   std::vector<cv::RotatedRect> out;
-  for (const auto& t : finder_triples(find_finders(gray, 31, 7.0 * p.min_module_px))) {
+  const std::vector<Finder> finders = find_finders(gray, 31, 7.0 * p.min_module_px);
+  const std::vector<std::array<Finder, 3>> triples = finder_triples(finders);
+  for (const auto& t : triples) {
     // the symbol: the parallelogram on A, B, C, grown by half a finder each way
     const Finder &fa = t[0], &fb = t[1], &fc = t[2];
     const double s = (fa.side + fb.side + fc.side) / 3.0;
@@ -271,6 +273,56 @@ std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrPara
     return a.size.area() < b.size.area();
   });
   if (out.size() > 8) out.resize(8);
+  // two finders of no triple, the third lost in a shadow's edge or under a neighbour: the
+  // symbol on either side of the line through them (a side of it), or on it (its diagonal),
+  // after the triples
+  const auto in_triple = [&triples](const Finder& f) {
+    for (const auto& t : triples)
+      for (const Finder& g : t)
+        if (g.c == f.c) return true;
+    return false;
+  };
+  std::vector<cv::RotatedRect> pairs;
+  for (std::size_t a = 0; a < finders.size() && finders.size() <= 30; ++a) {
+    for (std::size_t b = a + 1; b < finders.size(); ++b) {
+      const Finder &fa = finders[a], &fb = finders[b];
+      if (in_triple(fa) || in_triple(fb)) continue;
+      const double s = 0.5 * (fa.side + fb.side);
+      if (std::max(fa.side, fb.side) > 1.6 * std::min(fa.side, fb.side)) continue;
+      const cv::Point2f ab = fb.c - fa.c;
+      const double d = std::hypot(ab.x, ab.y);
+      // centres (n - 7) modules apart on a side, sqrt(2) x that across, for 21-41 modules
+      if (d < 1.8 * s || d > 5.0 * s * std::sqrt(2.0)) continue;
+      const cv::Point2f perp(-ab.y, ab.x);
+      const auto square = [&](const std::array<cv::Point2f, 4>& centres) {
+        // the finder centres' square grown by half a finder each way
+        const cv::Point2f centre = (centres[0] + centres[1] + centres[2] + centres[3]) * 0.25f;
+        std::vector<cv::Point2f> pts;
+        for (const cv::Point2f& q : centres) {
+          cv::Point2f v = q - centre;
+          const double lv = std::hypot(v.x, v.y);
+          if (lv > 0) v *= static_cast<float>((lv + 0.75 * s) / lv);
+          pts.push_back(centre + v);
+        }
+        pairs.push_back(cv::minAreaRect(pts));
+      };
+      if (d <= 5.0 * s) {
+        for (const float side : {1.0f, -1.0f})
+          square({fa.c, fb.c, fb.c + side * perp, fa.c + side * perp});
+      }
+      if (d >= 1.8 * s * std::sqrt(2.0)) {
+        const cv::Point2f mid = (fa.c + fb.c) * 0.5f;
+        square({fa.c, mid + 0.5f * perp, fb.c, mid - 0.5f * perp});
+      }
+    }
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
+    return a.size.area() < b.size.area();
+  });
+  for (const auto& r : pairs) {
+    if (out.size() >= 8) break;
+    out.push_back(r);
+  }
   return out;
 }
 

@@ -31,8 +31,9 @@ struct QrParams {
   // candidates per frame (largest first, modules under 6 px) that do not read at their own
   // scale and are tried again at 1.5x, 2x and 3x; 0 = none (faster where no small label is)
   int scale_ladder = 4;
-  // also locate symbols by their three finder patterns (where the contrast blobs merge with a
-  // shadow's edge or a neighbour's and no candidate stands for the label)
+  // also locate symbols by their three finder patterns, or two where the third is lost (where
+  // the contrast blobs merge with a shadow's edge or a neighbour's and no candidate stands for
+  // the label)
   bool finder_patterns = true;
   // locate a decoded symbol by its own finder patterns where neither the corner locator nor
   // the label's paper places it (a neighbour covering a corner of the paper, the paper in
