@@ -1,5 +1,6 @@
 #include "sim/suction.h"
 
+#include <algorithm>
 #include <limits>
 
 #include <cmath>
@@ -13,7 +14,11 @@ namespace {
 constexpr double kSealDistance = 0.001;  // m
 constexpr double kSealCosine = 0.9659;   // cos(15 deg)
 constexpr int kSealContacts = 3;
-constexpr int kOverloadSteps = 3;
+// s an overload must last before the seal breaks: air leaks in past the lip over time, not at
+// once. At the instant of sealing on a parcel pressed onto the table, the weld reads 10-40 ms of
+// peel moment (heavy_parcels: 5-7 N m against a 3.6 N m limit, gone once the parcel is free of
+// the table); at 3 steps (6 ms) half of those seals broke before the lift
+constexpr double kOverloadTime = 0.05;
 
 }  // namespace
 
@@ -101,7 +106,7 @@ void SuctionTool::update() {
                                              : std::max(0.0, max_force_ - tension) * (max_moment_ / max_force_);
     const bool overloaded = tension > max_force_ || shear > max_force_ || moment > peel_limit;
     overload_steps_ = overloaded ? overload_steps_ + 1 : 0;
-    if (overload_steps_ >= kOverloadSteps) {
+    if (overload_steps_ >= std::max(1, static_cast<int>(std::lround(kOverloadTime / m->opt.timestep)))) {
       broken_from_ = held_;
       release();
       ++breaks_;

@@ -14,3 +14,7 @@ expect:
   min_sorted: 5  # 6 today
   max_mis_sorted: 0
   max_dropped: 1
+  # 6 of 6 held at the first grasp, 4.6 s per parcel; before the seal rode out its own
+  # 10-40 ms transient (sim/suction.cc), half broke before the lift and the mean was 9.6 s
+  min_first_try_rate: 0.8
+  max_mean_cycle_s: 6
