@@ -245,37 +245,42 @@ std::array<cv::Point2f, 4> symbol_from_finders(const std::array<Finder, 3>& t, i
   return {tl, tl + fn * u, tl + fn * (u + v), tl + fn * v};
 }
 
-// Candidate label regions in full-resolution pixels, largest first.
-// Symbols located by their three finder patterns (find_finders, finder_triples). Found where
-// the symbol's surroundings defeat the contrast blobs: a shadow edge across the label, a label
-// in shadow on a textured face, a neighbour's edge touching the paper.
+// The region of a symbol whose four finder-pattern-centre corners (a parallelogram, the fourth
+// where no finder is) are `centres`: their quad grown by 0.75 of a finder's side `s` each way.
+cv::RotatedRect finder_square(const std::array<cv::Point2f, 4>& centres, double s) {
+  const cv::Point2f centre = (centres[0] + centres[1] + centres[2] + centres[3]) * 0.25f;
+  std::vector<cv::Point2f> pts;
+  for (const cv::Point2f& q : centres) {
+    cv::Point2f v = q - centre;
+    const double lv = std::hypot(v.x, v.y);
+    if (lv > 0) v *= static_cast<float>((lv + 0.75 * s) / lv);
+    pts.push_back(centre + v);
+  }
+  return cv::minAreaRect(pts);
+}
+
+// Symbols located by their finder patterns (find_finders): the triples' first (finder_triples),
+// then two finders of no triple, the third lost in a shadow's edge or under a neighbour (the
+// symbol on either side of the line through them, a side of it, or on it, its diagonal); the
+// tightest first, 8 at most. Found where the symbol's surroundings defeat the contrast blobs:
+// a shadow edge across the label, a label in shadow on a textured face, a neighbour's edge
+// touching the paper.
 std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrParams& p) {
+  const auto tightest_first = [](std::vector<cv::RotatedRect>* v) {
+    std::sort(v->begin(), v->end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
+      return a.size.area() < b.size.area();
+    });
+  };
   std::vector<cv::RotatedRect> out;
   const std::vector<Finder> finders = find_finders(gray, 31, 7.0 * p.min_module_px);
   const std::vector<std::array<Finder, 3>> triples = finder_triples(finders);
-  for (const auto& t : triples) {
-    // the symbol: the parallelogram on A, B, C, grown by half a finder each way
-    const Finder &fa = t[0], &fb = t[1], &fc = t[2];
-    const double s = (fa.side + fb.side + fc.side) / 3.0;
-    const cv::Point2f d = fb.c + fc.c - fa.c;
-    std::vector<cv::Point2f> pts;
-    for (const cv::Point2f& q : {fa.c, fb.c, fc.c, d}) {
-      const cv::Point2f centre = (fa.c + fb.c + fc.c + d) * 0.25f;
-      cv::Point2f v = q - centre;
-      const double lv = std::hypot(v.x, v.y);
-      if (lv > 0) v *= static_cast<float>((lv + 0.75 * s) / lv);
-      pts.push_back(centre + v);
-    }
-    out.push_back(cv::minAreaRect(pts));
-  }
-  // (clutter can pair stray squares, and squares of two labels: the tightest few triples)
-  std::sort(out.begin(), out.end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
-    return a.size.area() < b.size.area();
-  });
+  for (const auto& t : triples)
+    out.push_back(finder_square({t[0].c, t[1].c, t[1].c + t[2].c - t[0].c, t[2].c},
+                                (t[0].side + t[1].side + t[2].side) / 3.0));
+  // (clutter can pair stray squares, and squares of two labels: the tightest few)
+  tightest_first(&out);
   if (out.size() > 8) out.resize(8);
-  // two finders of no triple, the third lost in a shadow's edge or under a neighbour: the
-  // symbol on either side of the line through them (a side of it), or on it (its diagonal),
-  // after the triples
+  if (out.size() == 8 || finders.size() > 30) return out;
   const auto in_triple = [&triples](const Finder& f) {
     for (const auto& t : triples)
       for (const Finder& g : t)
@@ -283,7 +288,7 @@ std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrPara
     return false;
   };
   std::vector<cv::RotatedRect> pairs;
-  for (std::size_t a = 0; a < finders.size() && finders.size() <= 30; ++a) {
+  for (std::size_t a = 0; a < finders.size(); ++a) {
     for (std::size_t b = a + 1; b < finders.size(); ++b) {
       const Finder &fa = finders[a], &fb = finders[b];
       if (in_triple(fa) || in_triple(fb)) continue;
@@ -294,38 +299,22 @@ std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrPara
       // centres (n - 7) modules apart on a side, sqrt(2) x that across, for 21-41 modules
       if (d < 1.8 * s || d > 5.0 * s * std::sqrt(2.0)) continue;
       const cv::Point2f perp(-ab.y, ab.x);
-      const auto square = [&](const std::array<cv::Point2f, 4>& centres) {
-        // the finder centres' square grown by half a finder each way
-        const cv::Point2f centre = (centres[0] + centres[1] + centres[2] + centres[3]) * 0.25f;
-        std::vector<cv::Point2f> pts;
-        for (const cv::Point2f& q : centres) {
-          cv::Point2f v = q - centre;
-          const double lv = std::hypot(v.x, v.y);
-          if (lv > 0) v *= static_cast<float>((lv + 0.75 * s) / lv);
-          pts.push_back(centre + v);
-        }
-        pairs.push_back(cv::minAreaRect(pts));
-      };
       if (d <= 5.0 * s) {
         for (const float side : {1.0f, -1.0f})
-          square({fa.c, fb.c, fb.c + side * perp, fa.c + side * perp});
+          pairs.push_back(finder_square({fa.c, fb.c, fb.c + side * perp, fa.c + side * perp}, s));
       }
       if (d >= 1.8 * s * std::sqrt(2.0)) {
         const cv::Point2f mid = (fa.c + fb.c) * 0.5f;
-        square({fa.c, mid + 0.5f * perp, fb.c, mid - 0.5f * perp});
+        pairs.push_back(finder_square({fa.c, mid + 0.5f * perp, fb.c, mid - 0.5f * perp}, s));
       }
     }
   }
-  std::sort(pairs.begin(), pairs.end(), [](const cv::RotatedRect& a, const cv::RotatedRect& b) {
-    return a.size.area() < b.size.area();
-  });
-  for (const auto& r : pairs) {
-    if (out.size() >= 8) break;
-    out.push_back(r);
-  }
+  tightest_first(&pairs);
+  for (std::size_t i = 0; i < pairs.size() && out.size() < 8; ++i) out.push_back(pairs[i]);
   return out;
 }
 
+// Candidate label regions in full-resolution pixels, largest first.
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
   std::vector<cv::RotatedRect> out;
   const double min_side = 21.0 * p.min_module_px * 0.8;
