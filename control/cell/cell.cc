@@ -61,12 +61,26 @@ std::string where(const Vector3d& p) {
   return "(" + mm(p.x()) + ", " + mm(p.y()) + ", " + mm(p.z()) + ") mm";
 }
 
+// p (W xy) lies within the table's outline grown by `margin` m (shrunk where negative)
+bool within_table(const Eigen::Vector2d& p, const CellConfig& c, double margin = 0.0) {
+  const Eigen::Vector2d off = (p - c.table_center).cwiseAbs();
+  return off.x() <= c.table_size.x() / 2 + margin && off.y() <= c.table_size.y() / 2 + margin;
+}
+
 // the face centre is over the table and above its top
 bool over_table(const perception::ParcelDetection& d, const CellConfig& c) {
   const Vector3d& p = d.grasp.p_WO;
-  const Eigen::Vector2d off = p.head<2>() - c.table_center;
-  return std::abs(off.x()) <= c.table_size.x() / 2 && std::abs(off.y()) <= c.table_size.y() / 2 &&
-         p.z() > c.table_z + 0.005 && p.z() < c.table_z + c.max_face_height;
+  return within_table(p.head<2>(), c) && p.z() > c.table_z + 0.005 && p.z() < c.table_z + c.max_face_height;
+}
+
+// the tool pointing straight down at p_W, its x axis along x_W (horizontal)
+Isometry3d tool_down(const Vector3d& p_W, const Vector3d& x_W) {
+  Isometry3d X = Isometry3d::Identity();
+  X.linear().col(0) = x_W;
+  X.linear().col(2) = -Vector3d::UnitZ();
+  X.linear().col(1) = X.linear().col(2).cross(x_W);
+  X.translation() = p_W;
+  return X;
 }
 
 // the face is large enough for the tool (sizes the pipeline did not measure pass)
@@ -512,10 +526,7 @@ struct Cell::Impl {
       const perception::CalibratedCamera* cam = calibration.camera(name);
       if (!cam || !cam->parent.empty()) continue;
       for (const Vector3d& p : pts) {
-        const Eigen::Vector2d off = p.head<2>() - config.table_center;
-        if (std::abs(off.x()) > config.table_size.x() / 2 + 0.05 ||
-            std::abs(off.y()) > config.table_size.y() / 2 + 0.05 || p.z() < config.table_z)
-          continue;
+        if (!within_table(p.head<2>(), config, 0.05) || p.z() < config.table_z) continue;
         cv::Point2d uv;
         if (perception::project(cam->model, cam->X_WC, p, &uv) && uv.x >= 0 && uv.y >= 0 &&
             uv.x < cam->model.size.width && uv.y < cam->model.size.height)
@@ -682,12 +693,9 @@ struct Cell::Impl {
         v.push_back((centre + a * half_along * along + b * half_across * across).head<2>());
       return v;
     };
-    const Eigen::Vector2d table_lo = config.table_center - config.table_size / 2;
-    const Eigen::Vector2d table_hi = config.table_center + config.table_size / 2;
     auto on_table = [&](const std::vector<Eigen::Vector2d>& poly) {
-      return std::all_of(poly.begin(), poly.end(), [&](const Eigen::Vector2d& p) {
-        return (p.array() >= table_lo.array() + 0.01).all() && (p.array() <= table_hi.array() - 0.01).all();
-      });
+      return std::all_of(poly.begin(), poly.end(),
+                         [&](const Eigen::Vector2d& p) { return within_table(p, config, -0.01); });
     };
     auto hits = [&](const std::vector<Eigen::Vector2d>& poly) -> const perception::ParcelDetection* {
       for (const auto& o : seen) {
@@ -728,19 +736,14 @@ struct Cell::Impl {
         continue;
       }
       // the tool pointing down, its yaw the one whose posture above lies nearest home
-      const Vector3d radial = Vector3d(start.x() - config.X_WB.translation().x(), start.y() - config.X_WB.translation().y(), 0);
-      const Vector3d hint0 = radial.norm() > 1e-6 ? radial.normalized() : Vector3d::UnitX();
+      const Vector3d hint0 = from_base(start);
       plan.z_above = d.grasp.p_WO.z() + 0.05;
       double best = std::numeric_limits<double>::infinity();
       Isometry3d X_best;
       VectorXd q_above;
       for (int k = 0; k < 4; ++k) {
-        const Vector3d h = Eigen::AngleAxisd(M_PI / 2 * k, Vector3d::UnitZ()) * hint0;
-        Isometry3d X = Isometry3d::Identity();
-        X.linear().col(0) = h;
-        X.linear().col(2) = -Vector3d::UnitZ();
-        X.linear().col(1) = X.linear().col(2).cross(h);
-        X.translation() = Vector3d(start.x(), start.y(), plan.z_above);
+        const Isometry3d X = tool_down(Vector3d(start.x(), start.y(), plan.z_above),
+                                       Eigen::AngleAxisd(M_PI / 2 * k, Vector3d::UnitZ()) * hint0);
         VectorXd q;
         if (!solve(X, config.q_home, q, last) || !self_collision(q).empty()) continue;
         const double cost = (q - config.q_home).cwiseAbs().maxCoeff();
@@ -827,8 +830,7 @@ struct Cell::Impl {
       const control::JointState start = arm.read();
       bool blocked = false;
       play(tp.near, off, 0.0, [&](const control::JointState& js, const control::ToolState&) {
-        if (start.effort.size() != js.effort.size() || js.effort.size() == 0) return false;
-        blocked = std::abs(push_force(js.q, js.effort - start.effort)) > config.touch_force;
+        blocked = std::abs(push_since(start, js)) > config.touch_force;
         return blocked;
       });
       if (!blocked && !faulted) play(tp.push, off, 0.0);
@@ -849,6 +851,13 @@ struct Cell::Impl {
       return true;
     }
     return false;
+  }
+
+  // the horizontal unit vector from the robot base toward p_W (W x where p_W is over the base)
+  Vector3d from_base(const Vector3d& p_W) const {
+    Vector3d r = p_W - config.X_WB.translation();
+    r.z() = 0;
+    return r.norm() > 1e-6 ? r.normalized() : Vector3d::UnitX();
   }
 
   // IK for the tool pose X_WE, nearest `seed`; false with the reason
@@ -875,9 +884,7 @@ struct Cell::Impl {
     }
     // the tool's x hint: the base-to-parcel direction, so the wrist stays in its usual posture;
     // for suction, the yaw (free) is the one whose IK lies nearest home
-    const Vector3d radial = Vector3d(d.grasp.p_WO.x() - config.X_WB.translation().x(),
-                                     d.grasp.p_WO.y() - config.X_WB.translation().y(), 0);
-    const Vector3d hint0 = radial.norm() > 1e-6 ? radial.normalized() : Vector3d::UnitX();
+    const Vector3d hint0 = from_base(d.grasp.p_WO);
     // a jaw closes across the short side (either way round), or across the long side when it
     // opens that wide; a placement whose fingers would land on a neighbour is not taken
     const double short_side = d.grasp.jaw_width > 0 ? d.grasp.jaw_width : d.size.y();
@@ -1110,6 +1117,12 @@ struct Cell::Impl {
   double push_force(const VectorXd& q, const VectorXd& d_tau) {
     return control::axial_push(chain, q, config.X_TE, config.X_TE.linear().col(2), d_tau, kin);
   }
+  // that push at `now` since `start` (the guarded moves' baseline); 0 where the driver reports
+  // no effort
+  double push_since(const control::JointState& start, const control::JointState& now) {
+    if (start.effort.size() != now.effort.size() || now.effort.size() == 0) return 0.0;
+    return push_force(now.q, now.effort - start.effort);
+  }
 
   // m: the parcel's height, as it lies in a bin (its face up): measured, or the face's height
   // over the table
@@ -1171,7 +1184,6 @@ struct Cell::Impl {
   struct Drop {
     VectorXd q, seed;
     BinFill::Place place;
-    double length = 0.0, width = 0.0;  // m, the parcel's footprint as the fill records it
   };
 
   // "" or, where the fill has no place for the parcel below the bin's rim, what says so (the
@@ -1192,27 +1204,26 @@ struct Cell::Impl {
   bool plan_drop(const BinPlace& bin, const PickPlan& plan, const perception::ParcelDetection& target,
                  const VectorXd& q_lift, Drop& drop, std::string& why) {
     const Isometry3d X_WE_lift = config.X_WB * control::tip_pose(chain, q_lift, kin) * config.X_TE;
+    // the turn about the base from the lift to over p_W (W xy)
     const Vector3d b = config.X_WB.translation();
+    const double from = std::atan2(X_WE_lift.translation().y() - b.y(), X_WE_lift.translation().x() - b.x());
+    auto turn_to = [&](const Eigen::Vector2d& p_W) {
+      return std::remainder(std::atan2(p_W.y() - b.y(), p_W.x() - b.x()) - from, 2 * M_PI);
+    };
     // the tool pointing down at p_W (xy) with its x axis at W yaw psi, and the seed for it
     auto tool_at = [&](const Eigen::Vector2d& p_W, double psi, VectorXd& seed) {
+      seed = q_lift;
+      seed[0] += turn_to(p_W);
       Isometry3d X = Isometry3d::Identity();
       X.linear() = (Eigen::AngleAxisd(psi, Vector3d::UnitZ()) * Eigen::AngleAxisd(M_PI, Vector3d::UnitX()))
                        .toRotationMatrix();
       X.translation() = Vector3d(p_W.x(), p_W.y(), plan.z_transfer);
-      const double from = std::atan2(X_WE_lift.translation().y() - b.y(), X_WE_lift.translation().x() - b.x());
-      const double to = std::atan2(p_W.y() - b.y(), p_W.x() - b.x());
-      seed = q_lift;
-      seed[0] += std::remainder(to - from, 2 * M_PI);
       return X;
     };
     // the tool's yaw kept from the lift (the parcel hangs under it), turned with the base
-    Vector3d x = X_WE_lift.linear().col(0);
+    const Vector3d x = X_WE_lift.linear().col(0);
     const double psi_lift = std::hypot(x.x(), x.y()) > 1e-6 ? std::atan2(x.y(), x.x()) : 0.0;
-    auto kept_yaw = [&](const Eigen::Vector2d& p_W) {
-      const double from = std::atan2(X_WE_lift.translation().y() - b.y(), X_WE_lift.translation().x() - b.x());
-      const double to = std::atan2(p_W.y() - b.y(), p_W.x() - b.x());
-      return psi_lift + std::remainder(to - from, 2 * M_PI);
-    };
+    auto kept_yaw = [&](const Eigen::Vector2d& p_W) { return psi_lift + turn_to(p_W); };
     // the face under the tool once it is level: its long side at theta in E's xy, its centre
     // at c_E; with the tool pointing down at yaw psi, the long side lies at W yaw psi - theta
     // and the centre at the tool point + Rz(psi) (c_E.x, -c_E.y)
@@ -1223,11 +1234,10 @@ struct Cell::Impl {
       return Eigen::Rotation2Dd(psi) * Eigen::Vector2d(c_E.x(), -c_E.y());
     };
     BinFill& fill = fill_of(bin);
-    drop.length = target.size.x();
-    drop.width = target.size.y();
-    if (drop.length > 0 && drop.width > 0) {
-      const std::vector<BinFill::Place> places = fill.places(
-          drop.length + 2 * kDropMargin, drop.width + 2 * kDropMargin, kept_yaw(bin.p_W.head<2>()) - theta);
+    const double length = target.size.x(), width = target.size.y();
+    if (length > 0 && width > 0) {
+      const std::vector<BinFill::Place> places =
+          fill.places(length + 2 * kDropMargin, width + 2 * kDropMargin, kept_yaw(bin.p_W.head<2>()) - theta);
       for (std::size_t i = 0; i < places.size() && i < kDropPlaces; ++i) {
         const BinFill::Place& pl = places[i];
         // of the two tool yaws that lie the parcel so, the nearer the kept one first
@@ -1252,7 +1262,7 @@ struct Cell::Impl {
         drop.place.p_W = mid + centre_offset(psi);
         drop.place.yaw = psi - theta;
         // it lands on whatever is there
-        drop.place.base = fill.rest_height(drop.place.p_W, drop.place.yaw, drop.length, drop.width);
+        drop.place.base = fill.rest_height(drop.place.p_W, drop.place.yaw, length, width);
         return true;
       }
     }
@@ -1742,8 +1752,7 @@ struct Cell::Impl {
         // feel the push (their effort, mapped to a force at the tool point)
         play(plan.touch, on, config.seal_timeout, [&](const control::JointState& js, const control::ToolState& s) {
           if (s.holding()) return true;
-          if (start.effort.size() != js.effort.size() || js.effort.size() == 0) return false;
-          touch_force = push_force(js.q, js.effort - start.effort);
+          touch_force = push_since(start, js);
           return std::abs(touch_force) > config.touch_force;
         });
         if (faulted) return;
@@ -1874,7 +1883,7 @@ struct Cell::Impl {
         if (lost) rec.reason = "the tool lost its hold during the transfer";
         if (!lost) {
           add_to_pile(*bin, target);
-          fill_of(*bin).add(drop.place, drop.length, drop.width, height_of(target, config.table_z));
+          fill_of(*bin).add(drop.place, target.size.x(), target.size.y(), height_of(target, config.table_z));
         }
       }
       // a label gone to a bin is no longer on the table for another parcel to inherit
