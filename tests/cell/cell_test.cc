@@ -243,25 +243,30 @@ TEST_CASE("cell: sorts each perceived parcel, then stops on an empty table", "[c
     CHECK(r.result.events[i].t >= r.result.events[i - 1].t - 1e-9);
 }
 
-// A fixed label camera 1.08 m over a face at z 0.12 (f 2000 px: 1.85 px per mm) that sees a
-// 7 cm label, straight, at (x, y) on the face
+// A fixed label camera 1.08 m over a face at z 0.12 (f 2000 px: 1.85 px per mm) that sees
+// 7 cm labels, straight, at (x, y) on the face
 class LabelRig : public CameraRig {
  public:
-  LabelRig(const perception::CalibratedCamera& cam, const std::string& payload, const Vector3d& p_W) : cam_(cam) {
+  LabelRig(const perception::CalibratedCamera& cam, const std::string& payload, const Vector3d& p_W)
+      : LabelRig(cam, {{payload, p_W}}) {}
+  LabelRig(const perception::CalibratedCamera& cam, const std::vector<std::pair<std::string, Vector3d>>& labels)
+      : cam_(cam) {
     img_ = cv::Mat(cam.model.size, CV_8UC3, cv::Scalar(70, 110, 150));
-    cv::QRCodeEncoder::Params qp;
-    qp.correction_level = cv::QRCodeEncoder::CORRECT_LEVEL_M;
-    cv::Mat code;
-    cv::QRCodeEncoder::create(qp)->encode(payload, code);
-    cv::Mat symbol = code(cv::boundingRect(cv::Mat(code < 128))).clone(), label;
-    cv::copyMakeBorder(symbol, label, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
-    cv::Point2d c;
-    REQUIRE(perception::project(cam.model, cam.X_WC, p_W, &c));
-    const int side = cvRound(0.07 * 2000.0 / (cam.X_WC.translation().z() - p_W.z()));
-    cv::resize(label, label, cv::Size(side, side), 0, 0, cv::INTER_NEAREST);
-    cv::Mat bgr;
-    cv::cvtColor(label, bgr, cv::COLOR_GRAY2BGR);
-    bgr.copyTo(img_(cv::Rect(cvRound(c.x) - side / 2, cvRound(c.y) - side / 2, side, side)));
+    for (const auto& [payload, p_W] : labels) {
+      cv::QRCodeEncoder::Params qp;
+      qp.correction_level = cv::QRCodeEncoder::CORRECT_LEVEL_M;
+      cv::Mat code;
+      cv::QRCodeEncoder::create(qp)->encode(payload, code);
+      cv::Mat symbol = code(cv::boundingRect(cv::Mat(code < 128))).clone(), label;
+      cv::copyMakeBorder(symbol, label, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
+      cv::Point2d c;
+      REQUIRE(perception::project(cam.model, cam.X_WC, p_W, &c));
+      const int side = cvRound(0.07 * 2000.0 / (cam.X_WC.translation().z() - p_W.z()));
+      cv::resize(label, label, cv::Size(side, side), 0, 0, cv::INTER_NEAREST);
+      cv::Mat bgr;
+      cv::cvtColor(label, bgr, cv::COLOR_GRAY2BGR);
+      bgr.copyTo(img_(cv::Rect(cvRound(c.x) - side / 2, cvRound(c.y) - side / 2, side, side)));
+    }
   }
   cv::Mat capture(const std::string& camera) override {
     if (camera == cam_.name) return img_.clone();
@@ -437,31 +442,6 @@ TEST_CASE("cell: a label read by a grasp that did not hold follows its parcel wh
   }
 }
 
-// the label camera's frame of two labels, one on each of two parcels that the pipeline saw as
-// one face
-class TwoLabelRig : public CameraRig {
- public:
-  TwoLabelRig(const perception::CalibratedCamera& cam, const std::vector<std::pair<std::string, Vector3d>>& labels)
-      : cam_(cam) {
-    img_ = cv::Mat(cam.model.size, CV_8UC3, cv::Scalar(70, 110, 150));
-    for (const auto& [payload, p_W] : labels) {
-      LabelRig one(cam, payload, p_W);
-      const cv::Mat drawn = one.capture(cam.name);
-      cv::Mat mask;
-      cv::inRange(drawn, cv::Scalar(70, 110, 150), cv::Scalar(70, 110, 150), mask);
-      drawn.copyTo(img_, mask == 0);
-    }
-  }
-  cv::Mat capture(const std::string& camera) override {
-    if (camera == cam_.name) return img_.clone();
-    return cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
-  }
-
- private:
-  perception::CalibratedCamera cam_;
-  cv::Mat img_;
-};
-
 TEST_CASE("cell: a face that holds two labels is two parcels: the cup goes onto the label it sorts by", "[cell]") {
   // a 26 x 10 cm "face" at (0.6, 0.1), 12 cm up: two parcels side by side, their labels 4 cm
   // and 8 cm from its centre along its length
@@ -474,7 +454,8 @@ TEST_CASE("cell: a face that holds two labels is two parcels: the cup goes onto 
     CellConfig cfg = config();
     cfg.split_merged_faces = split;
     LabelCell cell(cfg);
-    TwoLabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", near_label}, {"BIN:1;ID:P0003", far_label}});
+    // the label camera's frame: one label on each of the two parcels
+    LabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", near_label}, {"BIN:1;ID:P0003", far_label}});
     // where the cup is when the tool reports its hold
     struct Cup : CellObserver {
       LabelCell* cell = nullptr;
