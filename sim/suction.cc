@@ -16,7 +16,7 @@ constexpr double kSealCosine = 0.9659;   // cos(15 deg)
 constexpr int kSealContacts = 3;
 // s an overload must last before the seal breaks: air leaks in past the lip over time, not at
 // once. At the instant of sealing on a parcel pressed onto the table, the weld reads 10-40 ms of
-// peel moment (heavy_parcels: 5-7 N m against a 3.6 N m limit, gone once the parcel is free of
+// peel moment (heavy_parcels: 4.4-6.9 N m against a 3.6 N m limit, gone once the parcel is free of
 // the table); at 3 steps (6 ms) half of those seals broke before the lift
 constexpr double kOverloadTime = 0.05;
 
