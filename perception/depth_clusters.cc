@@ -30,6 +30,7 @@ struct DepthClustersPipeline::Rig {
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr double kRoundAspect = 0.7;  // a disc's rectangle in the cloud: short side / long side at least
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -123,6 +124,9 @@ struct FaceRect {
   std::array<Eigen::Vector3d, 4> corners_W;
   double long_side = 0.0, short_side = 0.0;  // m
   double fill = 0.0;                         // face area / rectangle area
+  // the disc inscribed in the rectangle (centred, diameter the mean of its sides): the share
+  // of it the face covers, and the share of the face outside it (beyond one cell)
+  double disc_cover = 0.0, off_disc = 1.0;
 };
 
 // union-find over face ids
@@ -186,7 +190,26 @@ FaceRect fit_rect(const std::vector<Eigen::Vector3d>& pts, const PlaneFit& plane
   }
   cv::morphologyEx(raster, raster, cv::MORPH_CLOSE,
                    cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * close + 1, 2 * close + 1)));
-  out.fill = cv::countNonZero(raster) / ((x1 - x0) * (y1 - y0));
+  const int filled = cv::countNonZero(raster);
+  out.fill = filled / ((x1 - x0) * (y1 - y0));
+  {
+    const double xm = 0.5 * (x0 + x1), ym = 0.5 * (y0 + y1), rr = 0.25 * ((x1 - x0) + (y1 - y0));
+    int disc = 0, covered = 0, off = 0;
+    for (int cy = 0; cy < h; ++cy) {
+      const uchar* row = raster.ptr<uchar>(cy);
+      for (int cx = 0; cx < w; ++cx) {
+        const double r = std::hypot(x0 + cx - xm, y0 + cy - ym);
+        if (r <= rr) {
+          ++disc;
+          covered += row[cx] != 0;
+        } else if (r > rr + 1.0 && row[cx]) {
+          ++off;
+        }
+      }
+    }
+    out.disc_cover = disc ? static_cast<double>(covered) / disc : 0.0;
+    out.off_disc = filled ? static_cast<double>(off) / filled : 1.0;
+  }
   const double corners[4][2] = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
   for (int i = 0; i < 4; ++i) {
     const Eigen::Vector2d c = corners[i][0] * ax + corners[i][1] * ay;
@@ -222,42 +245,70 @@ TablePlane fit_table_plane(const cv::Mat& points_W, double table_z,
   }
   xy_mean /= static_cast<double>(pts.size());
   std::mt19937 rng(12345u);
-  std::uniform_int_distribution<size_t> pick(0, pts.size() - 1);
   const double tilt_cos = std::cos(params.plane_max_tilt_deg * CV_PI / 180.0);
   int best = 0;
   Eigen::Vector3d best_n = Eigen::Vector3d::UnitZ();
   double best_d = 0.0;
-  for (int it = 0; it < params.plane_iterations; ++it) {
-    const Eigen::Vector3d& a = pts[pick(rng)];
-    const Eigen::Vector3d& b = pts[pick(rng)];
-    const Eigen::Vector3d& c = pts[pick(rng)];
-    Eigen::Vector3d n = (b - a).cross(c - a);
-    if (n.norm() < 1e-9) continue;
-    n.normalize();
-    if (n.z() < 0) n = -n;
-    // only near-horizontal planes can be the table
-    if (n.z() < tilt_cos) continue;
-    const double d = -n.dot(a);
-    // the table is where the cell says it is, within the offset a calibration may be off by
-    // everywhere under the cloud, not only at its middle: a plane through parcel tops, tilted
-    // down to the table at one side, is not the table
-    bool in_band = true;
-    for (const Eigen::Vector2d& xy : {xy_mean, xy_min, xy_max, Eigen::Vector2d(xy_min.x(), xy_max.y()),
-                                      Eigen::Vector2d(xy_max.x(), xy_min.y())}) {
-      const double z = -(d + n.head<2>().dot(xy)) / n.z();
-      in_band = in_band && std::abs(z - table_z) <= params.plane_max_offset;
+  // RANSAC over `set`: the near-horizontal plane in the table's band with the most inliers
+  const auto ransac = [&](const std::vector<Eigen::Vector3d>& set) {
+    best = 0;
+    std::uniform_int_distribution<size_t> pick(0, set.size() - 1);
+    for (int it = 0; it < params.plane_iterations; ++it) {
+      const Eigen::Vector3d& a = set[pick(rng)];
+      const Eigen::Vector3d& b = set[pick(rng)];
+      const Eigen::Vector3d& c = set[pick(rng)];
+      Eigen::Vector3d n = (b - a).cross(c - a);
+      if (n.norm() < 1e-9) continue;
+      n.normalize();
+      if (n.z() < 0) n = -n;
+      // only near-horizontal planes can be the table
+      if (n.z() < tilt_cos) continue;
+      const double d = -n.dot(a);
+      // the table is where the cell says it is, within the offset a calibration may be off by
+      // everywhere under the cloud, not only at its middle: a plane through parcel tops, tilted
+      // down to the table at one side, is not the table
+      bool in_band = true;
+      for (const Eigen::Vector2d& xy : {xy_mean, xy_min, xy_max, Eigen::Vector2d(xy_min.x(), xy_max.y()),
+                                        Eigen::Vector2d(xy_max.x(), xy_min.y())}) {
+        const double z = -(d + n.head<2>().dot(xy)) / n.z();
+        in_band = in_band && std::abs(z - table_z) <= params.plane_max_offset;
+      }
+      if (!in_band) continue;
+      int count = 0;
+      for (const auto& p : set)
+        if (std::abs(n.dot(p) + d) < params.plane_threshold) ++count;
+      if (count > best) {
+        best = count;
+        best_n = n;
+        best_d = d;
+      }
     }
-    if (!in_band) continue;
-    int count = 0;
+  };
+  const double min_support = std::max(50.0, params.plane_min_fraction * static_cast<double>(pts.size()));
+  ransac(pts);
+  if (best < min_support) return out;
+  // nothing real lies under the table: where many points lie well below the plane found, that
+  // plane is the tops of a layer of parcels (a plain table gives few points, a layer of labelled
+  // discs many), and the table is searched among the points under it
+  constexpr double kUnderShare = 0.25;  // of the plane's inliers
+  for (int round = 0; round < 3; ++round) {
+    std::vector<Eigen::Vector3d> under;
     for (const auto& p : pts)
-      if (std::abs(n.dot(p) + d) < params.plane_threshold) ++count;
-    if (count > best) {
-      best = count;
-      best_n = n;
-      best_d = d;
-    }
+      if (best_n.dot(p) + best_d < -2 * params.plane_threshold) under.push_back(p);
+    if (static_cast<double>(under.size()) < min_support) break;
+    const int above = best;
+    const Eigen::Vector3d above_n = best_n;
+    const double above_d = best_d;
+    ransac(under);
+    if (best >= min_support) continue;
+    // no plane among them: a few stray points (mismatches) leave the plane as it was; a good
+    // share of its support under it is a table too plain to give a plane of its own
+    if (static_cast<double>(under.size()) >= kUnderShare * above) return out;
+    best = above;
+    best_n = above_n;
+    best_d = above_d;
+    break;
   }
-  if (best < std::max(50.0, params.plane_min_fraction * static_cast<double>(pts.size()))) return out;
   std::vector<Eigen::Vector3d> inliers;
   for (const auto& p : pts)
     if (std::abs(best_n.dot(p) + best_d) < params.plane_threshold) inliers.push_back(p);
@@ -567,21 +618,33 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     if (std::abs(pl.normal.dot(table.n_W)) < tilt_cos) continue;
     if (pl.rms > params.max_plane_rms) continue;
     const FaceRect r = fit_rect(fp, pl, spacing, f.merged ? merge_gap_px / 2 + 1 : kClose);
-    if (!r.ok || r.fill < params.min_fill || r.short_side < params.min_side ||
+    // a disc fills pi/4 of its square
+    const bool round = params.round_faces && r.ok && r.short_side >= kRoundAspect * r.long_side &&
+                       r.disc_cover >= params.min_disc_cover && r.off_disc <= params.max_off_disc;
+    if (!r.ok || (r.fill < params.min_fill && !round) || r.short_side < params.min_side ||
         r.long_side > params.max_side)
       continue;
     // too small for a face of the cell's parcels: a label or a sliver of a face
     if (r.long_side < params.min_long_side) continue;
     // partly hidden: its rectangle is the part seen, not the face
     if (hidden_outline(l, pl) > params.max_hidden_outline) continue;
+    std::array<Eigen::Vector3d, 4> corners = r.corners_W;
+    if (round) {
+      // the square round the disc: centred, its side the diameter
+      const Eigen::Vector3d o = (corners[0] + corners[1] + corners[2] + corners[3]) / 4.0;
+      const Eigen::Vector3d ea = (corners[1] - corners[0]).normalized(), eb = (corners[3] - corners[0]).normalized();
+      const double radius = 0.25 * (r.long_side + r.short_side);
+      corners = {o - radius * (ea + eb), o + radius * (ea - eb), o + radius * (ea + eb), o - radius * (ea - eb)};
+    }
     ParcelDetection det;
     try {
-      det = detection_from_corners(r.corners_W, p_W_viewer);
+      det = detection_from_corners(corners, p_W_viewer);
     } catch (const std::invalid_argument&) {
       continue;
     }
+    det.round = round;
     det.size.z() = table.height(det.X_WP.translation());
-    det.score = std::clamp(r.fill, 0.0, 1.0);
+    det.score = std::clamp(round ? r.disc_cover : r.fill, 0.0, 1.0);
     out.push_back(det);
   }
 
@@ -623,6 +686,160 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   return out;
 }
 
+namespace {
+
+// A face's edges as one camera sees them: W points projected into its raw image, and that
+// image smoothed and differentiated over the region round the face only.
+class EdgeImage {
+ public:
+  EdgeImage(const CameraModel& model, const Eigen::Isometry3d& X_WC)
+      : model_(model), X_CW_(X_WC.inverse()), K_(model.K) {}
+
+  bool project(const std::vector<Eigen::Vector3d>& pts_W, std::vector<cv::Point2d>* img) const {
+    std::vector<cv::Point3d> obj;
+    obj.reserve(pts_W.size());
+    for (const auto& p : pts_W) {
+      const Eigen::Vector3d q = X_CW_ * p;
+      if (q.z() <= 1e-6) return false;
+      obj.emplace_back(q.x(), q.y(), q.z());
+    }
+    cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K_, model_.dist, *img);
+    return true;
+  }
+
+  // the region round `reach_W` (its points' bounding box in the image, a few px of margin) of
+  // each channel (CV_8U, one size)
+  bool load(const std::vector<cv::Mat>& channels, const std::vector<Eigen::Vector3d>& reach_W) {
+    if (channels.empty()) return false;
+    const cv::Size size = channels.front().size();
+    std::vector<cv::Point2d> img;
+    if (!project(reach_W, &img)) return false;
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    for (const auto& p : img) {
+      x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+    }
+    if (!(x1 - x0 < 4 * size.width && y1 - y0 < 4 * size.height)) return false;
+    box_ = cv::Rect(cv::Point(static_cast<int>(x0) - 4, static_cast<int>(y0) - 4),
+                    cv::Point(static_cast<int>(x1) + 6, static_cast<int>(y1) + 6)) &
+           cv::Rect(0, 0, size.width, size.height);
+    if (box_.width < 16 || box_.height < 16) return false;
+    smooth_.assign(channels.size(), cv::Mat());
+    gx_.assign(channels.size(), cv::Mat());
+    gy_.assign(channels.size(), cv::Mat());
+    for (size_t k = 0; k < channels.size(); ++k) {
+      channels[k](box_).convertTo(smooth_[k], CV_32F);
+      cv::GaussianBlur(smooth_[k], smooth_[k], cv::Size(5, 5), 1.0);
+      cv::Sobel(smooth_[k], gx_[k], CV_32F, 1, 0, 3, 1.0 / 8.0);
+      cv::Sobel(smooth_[k], gy_[k], CV_32F, 0, 1, 3, 1.0 / 8.0);
+    }
+    return true;
+  }
+
+  float value(size_t channel, const cv::Point2d& uv) const { return at(smooth_[channel], uv); }
+
+  // gradient magnitude along the image direction from `in` to `out` at `uv`, the strongest over
+  // the channels (NaN off the region)
+  float across(const cv::Point2d& uv, const cv::Point2d& in, const cv::Point2d& out) const {
+    const cv::Point2d d = out - in;
+    const double dl = std::hypot(d.x, d.y);
+    if (dl <= 0) return std::numeric_limits<float>::quiet_NaN();
+    float best = std::numeric_limits<float>::quiet_NaN();
+    for (size_t k = 0; k < smooth_.size(); ++k) {
+      const float vx = at(gx_[k], uv), vy = at(gy_[k], uv);
+      if (std::isnan(vx) || std::isnan(vy)) return std::numeric_limits<float>::quiet_NaN();
+      const float g = std::abs(static_cast<float>((vx * d.x + vy * d.y) / dl));
+      best = std::isnan(best) ? g : std::max(best, g);
+    }
+    return best;
+  }
+
+  // the face's own level in one channel: a quartile over sample points of it, the lower one
+  // (`upper` false) where its label and tape lie above the face (grey: they are lighter), the
+  // upper one where they lie below (colour: they are neutral), for they may cover most of a
+  // small face's middle; NaN with fewer than 20 samples
+  float face_level(size_t channel, const std::vector<Eigen::Vector3d>& samples_W, bool upper) const {
+    std::vector<cv::Point2d> img;
+    if (!project(samples_W, &img)) return std::numeric_limits<float>::quiet_NaN();
+    std::vector<float> g;
+    for (const auto& uv : img) {
+      const float v = value(channel, uv);
+      if (!std::isnan(v)) g.push_back(v);
+    }
+    if (g.size() < 20) return std::numeric_limits<float>::quiet_NaN();
+    const size_t q = upper ? g.size() - 1 - g.size() / 4 : g.size() / 4;
+    std::nth_element(g.begin(), g.begin() + static_cast<long>(q), g.end());
+    return g[q];
+  }
+
+ private:
+  float at(const cv::Mat& m, const cv::Point2d& uv) const {
+    const double x = uv.x - box_.x, y = uv.y - box_.y;
+    const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+    if (ix < 0 || iy < 0 || ix + 1 >= m.cols || iy + 1 >= m.rows) return std::numeric_limits<float>::quiet_NaN();
+    const float fx = static_cast<float>(x - ix), fy = static_cast<float>(y - iy);
+    const float* r0 = m.ptr<float>(iy);
+    const float* r1 = m.ptr<float>(iy + 1);
+    return (1 - fy) * ((1 - fx) * r0[ix] + fx * r0[ix + 1]) + fy * ((1 - fx) * r1[ix] + fx * r1[ix + 1]);
+  }
+
+  const CameraModel& model_;
+  Eigen::Isometry3d X_CW_;
+  cv::Mat K_;
+  cv::Rect box_;
+  std::vector<cv::Mat> smooth_, gx_, gy_;
+};
+
+constexpr double kEdgeStep = 0.0005;  // m between the offsets searched across an edge
+constexpr double kEdgeSide = 0.0015;  // m either side of an edge where its two surfaces are seen
+
+// The offset of an edge in a profile of edge strengths over offsets (index `zero` = where the
+// cloud put it): the local maximum of at least half the strongest, and of min_contrast, nearest
+// to `zero` (zero < 0: the strongest), to a sub-sample by a parabola. Returns false when there
+// is none.
+bool nearest_edge(const std::vector<double>& profile, int zero, double min_contrast, double* at) {
+  const int n = static_cast<int>(profile.size());
+  double peak = 0.0;
+  for (double v : profile) peak = std::max(peak, v);
+  if (peak < min_contrast) return false;
+  int best = -1;
+  for (int j = 1; j + 1 < n; ++j) {
+    const double v = profile[static_cast<size_t>(j)];
+    if (v < min_contrast || v < 0.5 * peak || v < profile[static_cast<size_t>(j - 1)] ||
+        v < profile[static_cast<size_t>(j + 1)])
+      continue;
+    if (best < 0 || (zero >= 0 ? std::abs(j - zero) < std::abs(best - zero) : v > profile[static_cast<size_t>(best)]))
+      best = j;
+  }
+  if (best < 0) return false;
+  const double l = profile[static_cast<size_t>(best - 1)], m = profile[static_cast<size_t>(best)],
+               r = profile[static_cast<size_t>(best + 1)];
+  const double den = l - 2 * m + r;
+  *at = best + (den < 0 ? std::clamp(0.5 * (l - r) / den, -0.5, 0.5) : 0.0);
+  return true;
+}
+
+// least-squares circle (x - a)^2 + (y - b)^2 = r^2 through 2-D points (algebraic fit); false
+// when they do not determine one
+bool fit_circle(const std::vector<Eigen::Vector2d>& p, Eigen::Vector2d* centre, double* radius) {
+  if (p.size() < 3) return false;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const auto& q : p) {
+    const Eigen::Vector3d row(q.x(), q.y(), 1.0);
+    A += row * row.transpose();
+    b += row * -(q.squaredNorm());
+  }
+  const Eigen::Vector3d s = A.ldlt().solve(b);
+  if (!s.allFinite()) return false;
+  *centre = Eigen::Vector2d(-s[0] / 2, -s[1] / 2);
+  const double r2 = centre->squaredNorm() - s[2];
+  if (!(r2 > 0)) return false;
+  *radius = std::sqrt(r2);
+  return true;
+}
+
+}  // namespace
+
 int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
                  const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W) {
   if (params.edge_search <= 0.0 || grey.empty() || grey.type() != CV_8UC1) return 0;
@@ -631,79 +848,23 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
   Eigen::Vector3d n = (c[1] - c[0]).cross(c[2] - c[0]) + (c[2] - c[0]).cross(c[3] - c[0]);
   if (n.norm() < 1e-12) return 0;
   n.normalize();
-  const Eigen::Isometry3d X_CW = X_WC.inverse();
-  const cv::Mat K(model.K);
   const double inward = params.edge_search_inward, outward_max = params.edge_search;
-  constexpr double kStep = 0.0005;  // m between offsets
-  constexpr double kSide = 0.0015;  // m either side of an edge where its two surfaces are seen
-  const int n_off = static_cast<int>(std::lround((inward + outward_max) / kStep)) + 1;
-  const auto project_all = [&](const std::vector<Eigen::Vector3d>& pts_W, std::vector<cv::Point2d>* img) {
-    std::vector<cv::Point3d> obj;
-    obj.reserve(pts_W.size());
-    for (const auto& p : pts_W) {
-      const Eigen::Vector3d q = X_CW * p;
-      if (q.z() <= 1e-6) return false;
-      obj.emplace_back(q.x(), q.y(), q.z());
-    }
-    cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, model.dist, *img);
-    return true;
-  };
-
-  // the smoothed image and its gradient over the face's neighbourhood only
-  cv::Rect box;
+  const int n_off = static_cast<int>(std::lround((inward + outward_max) / kEdgeStep)) + 1;
+  EdgeImage image(model, X_WC);
   {
     std::vector<Eigen::Vector3d> ends;
-    const double reach = std::max(inward, outward_max) + 2 * kSide;
+    const double reach = std::max(inward, outward_max) + 2 * kEdgeSide;
     for (int i = 0; i < 4; ++i) ends.push_back(c[i] + (c[i] - o).normalized() * (1.5 * reach));
-    std::vector<cv::Point2d> img;
-    if (!project_all(ends, &img)) return 0;
-    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-    for (const auto& p : img) {
-      x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
-    }
-    if (!(x1 - x0 < 4 * grey.cols && y1 - y0 < 4 * grey.rows)) return 0;
-    box = cv::Rect(cv::Point(static_cast<int>(x0) - 4, static_cast<int>(y0) - 4),
-                   cv::Point(static_cast<int>(x1) + 6, static_cast<int>(y1) + 6)) &
-          cv::Rect(0, 0, grey.cols, grey.rows);
-    if (box.width < 16 || box.height < 16) return 0;
+    if (!image.load({grey}, ends)) return 0;
   }
-  cv::Mat smooth, gx, gy;
-  grey(box).convertTo(smooth, CV_32F);
-  cv::GaussianBlur(smooth, smooth, cv::Size(5, 5), 1.0);
-  cv::Sobel(smooth, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-  cv::Sobel(smooth, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-  const auto at = [&](const cv::Mat& m, const cv::Point2d& uv) {
-    const double x = uv.x - box.x, y = uv.y - box.y;
-    const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
-    if (ix < 0 || iy < 0 || ix + 1 >= m.cols || iy + 1 >= m.rows) return std::numeric_limits<float>::quiet_NaN();
-    const float fx = static_cast<float>(x - ix), fy = static_cast<float>(y - iy);
-    const float* r0 = m.ptr<float>(iy);
-    const float* r1 = m.ptr<float>(iy + 1);
-    return (1 - fy) * ((1 - fx) * r0[ix] + fx * r0[ix + 1]) + fy * ((1 - fx) * r1[ix] + fx * r1[ix + 1]);
-  };
-
-  // the face's own grey level: a low quantile over it (its label and tape are lighter, and may
-  // cover most of a small face's middle)
-  float face_grey = 0.0f;
-  {
-    std::vector<Eigen::Vector3d> grid;
-    for (int i = 0; i < 11; ++i)
-      for (int j = 0; j < 11; ++j) {
-        const double u = 0.08 + 0.84 * i / 10.0, v = 0.08 + 0.84 * j / 10.0;
-        grid.push_back(c[0] + u * (c[1] - c[0]) + v * (c[3] - c[0]));
-      }
-    std::vector<cv::Point2d> img;
-    if (!project_all(grid, &img)) return 0;
-    std::vector<float> g;
-    for (const auto& uv : img) {
-      const float v = at(smooth, uv);
-      if (!std::isnan(v)) g.push_back(v);
+  std::vector<Eigen::Vector3d> grid;
+  for (int i = 0; i < 11; ++i)
+    for (int j = 0; j < 11; ++j) {
+      const double u = 0.08 + 0.84 * i / 10.0, v = 0.08 + 0.84 * j / 10.0;
+      grid.push_back(c[0] + u * (c[1] - c[0]) + v * (c[3] - c[0]));
     }
-    if (g.size() < 20) return 0;
-    const size_t q = g.size() / 4;
-    std::nth_element(g.begin(), g.begin() + static_cast<long>(q), g.end());
-    face_grey = g[q];
-  }
+  const float face_grey = image.face_level(0, grid, false);
+  if (std::isnan(face_grey)) return 0;
 
   std::array<double, 4> shift{0, 0, 0, 0};
   std::array<Eigen::Vector3d, 4> out_dir;
@@ -716,21 +877,21 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     out_dir[s] = w;
     if (len < 0.02) continue;
     // samples along the side's middle (its ends meet the neighbouring sides' edges); at each,
-    // the offsets across it, and a point kSide inside and outside each offset
+    // the offsets across it, and a point kEdgeSide inside and outside each offset
     const int n_along = std::max(8, static_cast<int>(0.7 * len / 0.002));
     std::vector<Eigen::Vector3d> pts;
     pts.reserve(static_cast<size_t>(n_along * n_off * 3));
     for (int k = 0; k < n_along; ++k) {
       const Eigen::Vector3d p = a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along);
       for (int j = 0; j < n_off; ++j) {
-        const Eigen::Vector3d q = p + w * (-inward + j * kStep);
+        const Eigen::Vector3d q = p + w * (-inward + j * kEdgeStep);
         pts.push_back(q);
-        pts.push_back(q - w * kSide);
-        pts.push_back(q + w * kSide);
+        pts.push_back(q - w * kEdgeSide);
+        pts.push_back(q + w * kEdgeSide);
       }
     }
     std::vector<cv::Point2d> img;
-    if (!project_all(pts, &img)) continue;
+    if (!image.project(pts, &img)) continue;
     // at each offset, across-side gradient magnitude where the surface just inside looks like
     // the face (a label's or a strip of tape's edge inside the face, or the far edge of a strip
     // of another surface the face was grown onto, has something else on its inner side)
@@ -738,43 +899,25 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     for (int k = 0; k < n_along; ++k) {
       const cv::Point2d* row = &img[static_cast<size_t>(k * n_off * 3)];
       for (int j = 0; j < n_off; ++j) {
-        const cv::Point2d& uv = row[3 * j];
-        const cv::Point2d d = row[3 * j + 2] - row[3 * j + 1];
-        const double dl = std::hypot(d.x, d.y);
-        const float vx = at(gx, uv), vy = at(gy, uv), in = at(smooth, row[3 * j + 1]);
-        if (dl <= 0 || std::isnan(vx) || std::isnan(vy) || std::isnan(in)) continue;
+        const float g = image.across(row[3 * j], row[3 * j + 1], row[3 * j + 2]);
+        const float in = image.value(0, row[3 * j + 1]);
+        if (std::isnan(g) || std::isnan(in)) continue;
         const bool face_inside = std::abs(in - face_grey) <= params.edge_face_grey;
-        across[static_cast<size_t>(j)].push_back(
-            face_inside ? std::abs(static_cast<float>((vx * d.x + vy * d.y) / dl)) : 0.0f);
+        across[static_cast<size_t>(j)].push_back(face_inside ? g : 0.0f);
       }
     }
     std::vector<double> profile(static_cast<size_t>(n_off), 0.0);
-    double peak = 0.0;
     for (int j = 0; j < n_off; ++j) {
       auto& v = across[static_cast<size_t>(j)];
       if (v.size() * 2 < static_cast<size_t>(n_along)) continue;
       const size_t q = std::min(v.size() - 1, static_cast<size_t>((1.0 - params.edge_quantile) * (v.size() - 1)));
       std::nth_element(v.begin(), v.begin() + static_cast<long>(q), v.end());
       profile[static_cast<size_t>(j)] = v[q];
-      peak = std::max(peak, profile[static_cast<size_t>(j)]);
     }
-    if (peak < params.edge_min_contrast) continue;
-    // the local maximum of at least half the strongest nearest to where the cloud put the side
-    const int zero = static_cast<int>(std::lround(inward / kStep));
-    int best = -1;
-    for (int j = 1; j + 1 < n_off; ++j) {
-      const double v = profile[static_cast<size_t>(j)];
-      if (v < params.edge_min_contrast || v < 0.5 * peak || v < profile[static_cast<size_t>(j - 1)] ||
-          v < profile[static_cast<size_t>(j + 1)])
-        continue;
-      if (best < 0 || std::abs(j - zero) < std::abs(best - zero)) best = j;
-    }
-    if (best < 0) continue;
-    const double l = profile[static_cast<size_t>(best - 1)], m = profile[static_cast<size_t>(best)],
-                 r = profile[static_cast<size_t>(best + 1)];
-    const double den = l - 2 * m + r;
-    const double sub = den < 0 ? std::clamp(0.5 * (l - r) / den, -0.5, 0.5) : 0.0;
-    shift[static_cast<size_t>(s)] = -inward + (best + sub) * kStep;
+    double at = 0.0;
+    if (!nearest_edge(profile, static_cast<int>(std::lround(inward / kEdgeStep)), params.edge_min_contrast, &at))
+      continue;
+    shift[static_cast<size_t>(s)] = -inward + at * kEdgeStep;
     ++moved;
   }
   // corner i lies on sides i-1 and i
@@ -783,6 +926,134 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     moved_c[i] = c[i] + out_dir[(i + 3) % 4] * shift[(i + 3) % 4] + out_dir[i] * shift[i];
   c = moved_c;
   return moved;
+}
+
+namespace {
+
+// One pass of refine_disc from the circle (o, radius) in the plane of axes ea, eb: the rim's
+// points on the rays, and the circle fitted to them (trimmed of outliers). False when too few
+// rays found the rim.
+struct DiscFit {
+  Eigen::Vector3d o;
+  double r = 0.0, rms = 0.0;
+  int points = 0;
+};
+bool disc_pass(const EdgeImage& image, size_t face_channel, bool by_colour, const Eigen::Vector3d& o,
+               const Eigen::Vector3d& ea, const Eigen::Vector3d& eb, double radius,
+               const DepthClustersParams& params, DiscFit* fit) {
+  constexpr int kRays = 48;
+  constexpr double kRoundRays = 0.75;  // share of the rays that must find the rim
+  const double inward = std::min(params.edge_search_inward, 0.5 * radius), outward_max = params.edge_search;
+  const int n_off = static_cast<int>(std::lround((inward + outward_max) / kEdgeStep)) + 1;
+  // the face's level from rings about its rim (a label covers much of a small disc's middle;
+  // the cloud's outline may lie inside the rim or outside it)
+  std::vector<Eigen::Vector3d> ring;
+  for (int k = 0; k < 72; ++k) {
+    const double a = 2.0 * CV_PI * k / 72;
+    for (double f : {0.8, 1.0, 1.2})
+      ring.push_back(o + f * radius * (std::cos(a) * ea + std::sin(a) * eb));
+  }
+  const float face_level = image.face_level(face_channel, ring, by_colour);
+  if (std::isnan(face_level)) return false;
+  std::vector<Eigen::Vector2d> rim;  // in the axes ea, eb, m from o
+  for (int k = 0; k < kRays; ++k) {
+    const double a = 2.0 * CV_PI * k / kRays;
+    const Eigen::Vector2d dir(std::cos(a), std::sin(a));
+    const Eigen::Vector3d w = dir.x() * ea + dir.y() * eb;
+    std::vector<Eigen::Vector3d> pts;
+    pts.reserve(static_cast<size_t>(3 * n_off));
+    for (int j = 0; j < n_off; ++j) {
+      const Eigen::Vector3d q = o + w * (radius - inward + j * kEdgeStep);
+      pts.push_back(q);
+      pts.push_back(q - w * kEdgeSide);
+      pts.push_back(q + w * kEdgeSide);
+    }
+    std::vector<cv::Point2d> img;
+    if (!image.project(pts, &img)) continue;
+    std::vector<double> profile(static_cast<size_t>(n_off), 0.0);
+    for (int j = 0; j < n_off; ++j) {
+      const float g = image.across(img[3 * j], img[3 * j + 1], img[3 * j + 2]);
+      const float in = image.value(face_channel, img[3 * j + 1]);
+      if (!std::isnan(g) && !std::isnan(in) && std::abs(in - face_level) <= params.edge_face_grey)
+        profile[static_cast<size_t>(j)] = g;
+    }
+    double at = 0.0;
+    // the rim is the strongest edge with the face inside (a label's edge is weaker, and its
+    // corners may come near the rim)
+    if (!nearest_edge(profile, -1, params.edge_min_contrast, &at)) continue;
+    rim.push_back(dir * (radius - inward + at * kEdgeStep));
+  }
+  if (static_cast<double>(rim.size()) < kRoundRays * kRays) return false;
+  // fit, then again without the points more than 2.5 median residuals (at least 1 mm) off
+  Eigen::Vector2d centre;
+  double r = 0.0;
+  if (!fit_circle(rim, &centre, &r)) return false;
+  std::vector<double> res;
+  for (const auto& p : rim) res.push_back(std::abs((p - centre).norm() - r));
+  std::vector<double> sorted = res;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+  const double cut = std::max(0.001, 2.5 * sorted[sorted.size() / 2]);
+  std::vector<Eigen::Vector2d> kept;
+  for (size_t i = 0; i < rim.size(); ++i)
+    if (res[i] <= cut) kept.push_back(rim[i]);
+  if (static_cast<double>(kept.size()) < kRoundRays * kRays || !fit_circle(kept, &centre, &r)) return false;
+  double sq = 0.0;
+  for (const auto& p : kept) sq += std::pow((p - centre).norm() - r, 2);
+  fit->o = o + centre.x() * ea + centre.y() * eb;
+  fit->r = r;
+  fit->rms = std::sqrt(sq / static_cast<double>(kept.size()));
+  fit->points = static_cast<int>(kept.size());
+  return true;
+}
+
+}  // namespace
+
+int refine_disc(const cv::Mat& image_in, const CameraModel& model, const Eigen::Isometry3d& X_WC,
+                const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W) {
+  constexpr double kRoundRms = 0.001;  // m, rim points off the circle fitted to them (a square
+                                       // face's sides lie a to a * sqrt(2) from its centre)
+  if (params.edge_search <= 0.0 || image_in.empty() || image_in.depth() != CV_8U ||
+      (image_in.channels() != 1 && image_in.channels() != 3))
+    return 0;
+  std::array<Eigen::Vector3d, 4>& c = *corners_W;
+  const Eigen::Vector3d o = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+  // the square's axes (half sides) and the disc's radius
+  const Eigen::Vector3d ha = 0.5 * (c[1] + c[2]) - o, hb = 0.5 * (c[2] + c[3]) - o;
+  const double radius = 0.5 * (ha.norm() + hb.norm());
+  if (radius < 0.005) return 0;
+  const Eigen::Vector3d ea = ha.normalized(), eb = hb.normalized();
+  // edges in grey and, on a colour image, in colour (R - B): cardboard and a grey table can
+  // have one grey level; the face is told by its colour there (a label and the table are
+  // neutral, the parcel's shaded side darker), else by its grey
+  std::vector<cv::Mat> channels;
+  const bool by_colour = image_in.channels() == 3;
+  if (by_colour) {
+    cv::Mat grey, bgr[3], chroma;
+    cv::cvtColor(image_in, grey, cv::COLOR_BGR2GRAY);
+    cv::split(image_in, bgr);
+    cv::subtract(bgr[2], bgr[0], chroma);  // saturates at 0
+    channels = {grey, chroma};
+  } else {
+    channels = {image_in};
+  }
+  const size_t face_channel = by_colour ? 1 : 0;
+  EdgeImage image(model, X_WC);
+  {
+    const double reach = radius + 2 * params.edge_search + 2 * kEdgeSide;
+    std::vector<Eigen::Vector3d> ends;
+    for (int k = 0; k < 4; ++k) ends.push_back(o + reach * ((k & 1 ? ea : -ea) + (k & 2 ? eb : -eb)));
+    if (!image.load(channels, ends)) return 0;
+  }
+  // twice: the second pass from the first's circle (the face's level from rings about the rim
+  // itself)
+  DiscFit first, fit;
+  if (!disc_pass(image, face_channel, by_colour, o, ea, eb, radius, params, &first)) return 0;
+  if (!disc_pass(image, face_channel, by_colour, first.o, ea, eb, first.r, params, &fit)) return 0;
+  if (fit.rms > kRoundRms || (fit.o - o).norm() > params.edge_search ||
+      std::abs(fit.r - radius) > params.edge_search)
+    return 0;
+  c = {fit.o - fit.r * (ea + eb), fit.o + fit.r * (ea - eb), fit.o + fit.r * (ea + eb), fit.o - fit.r * (ea - eb)};
+  return fit.points;
 }
 
 DepthClustersPipeline::DepthClustersPipeline(DepthClustersParams params)
@@ -1054,24 +1325,37 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   }
   result.timings_ms["faces"] = ms_since(t);
   t = std::chrono::steady_clock::now();
+  // a face about as wide as long is a disc where the image shows one circle for its rim; one
+  // the cloud saw as a disc (too little of its rectangle filled for a box) and the image does
+  // not is dropped
+  std::vector<ParcelDetection> refined_all;
   for (auto& det : result.parcels) {
     std::array<Eigen::Vector3d, 4> corners = det.corners_W;
-    if (refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) == 0) continue;
-    try {
-      ParcelDetection refined = detection_from_corners(corners, nadir);
-      refined.size.z() = table.height(refined.X_WP.translation());
-      refined.score = det.score;
-      refined.fully_exposed = det.fully_exposed;
-      det = refined;
-    } catch (const std::invalid_argument&) {
+    bool round = false;
+    if (params_.round_faces && det.size.y() >= kRoundAspect * det.size.x())
+      round = refine_disc(f_l->bgr, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
+    if (!round && det.round) continue;
+    if (round || refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) > 0) {
+      try {
+        ParcelDetection refined = detection_from_corners(corners, nadir);
+        refined.size.z() = table.height(refined.X_WP.translation());
+        refined.score = det.score;
+        refined.fully_exposed = det.fully_exposed;
+        det = refined;
+      } catch (const std::invalid_argument&) {
+        if (det.round) continue;
+      }
     }
+    det.round = round;
+    refined_all.push_back(det);
   }
+  result.parcels = std::move(refined_all);
   result.timings_ms["sides"] = ms_since(t);
   const Eigen::Isometry3d X_CW = cam_l->X_WC.inverse();
   for (auto& det : result.parcels) {
     det.camera = pair->left;
     det.range = (X_CW * det.X_WP.translation()).z();
-    for (const auto& c : det.corners_W) {
+    for (const auto& c : face_outline(det)) {
       cv::Point2d uv;
       if (project(cam_l->model, cam_l->X_WC, c, &uv))
         det.outline_px.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));

@@ -41,6 +41,9 @@ struct ParcelDetection {
   std::string camera;                // the image the detection was made in (for overlays)
   std::vector<cv::Point2f> outline_px;  // the face's outline in that image, px
   double range = 0.0;  // m, depth of the face centre along that camera's optical axis
+  // the face is a disc (a cylinder's cap): corners_W is the square around it, x along a
+  // diameter of no meaning (yaw says nothing), size x = y = the diameter
+  bool round = false;
 };
 
 // A QR label read on an image.

@@ -1,5 +1,6 @@
 #include "perception/grasp.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -70,6 +71,26 @@ ParcelDetection detection_from_corners(const std::array<Eigen::Vector3d, 4>& cor
   g.X_WG.linear().col(1) = (-n).cross(x);
   g.X_WG.translation() = centroid;
   return det;
+}
+
+std::vector<Eigen::Vector3d> inscribed_circle(const std::array<Eigen::Vector3d, 4>& corners_W, int n) {
+  const Eigen::Vector3d centre = (corners_W[0] + corners_W[1] + corners_W[2] + corners_W[3]) / 4.0;
+  // half-diagonals to the side middles: u toward side 01, v toward side 12
+  const Eigen::Vector3d u = 0.5 * (corners_W[0] + corners_W[1]) - centre;
+  const Eigen::Vector3d v = 0.5 * (corners_W[1] + corners_W[2]) - centre;
+  std::vector<Eigen::Vector3d> rim;
+  rim.reserve(static_cast<size_t>(std::max(0, n)));
+  constexpr double kPi = 3.14159265358979323846;
+  for (int k = 0; k < n; ++k) {
+    const double a = 2.0 * kPi * k / n;
+    rim.push_back(centre + std::cos(a) * u + std::sin(a) * v);
+  }
+  return rim;
+}
+
+std::vector<Eigen::Vector3d> face_outline(const ParcelDetection& det) {
+  if (det.round) return inscribed_circle(det.corners_W, 32);
+  return {det.corners_W.begin(), det.corners_W.end()};
 }
 
 }  // namespace twinpick::perception

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <vector>
 
 #include "perception/detection.h"
 
@@ -16,6 +17,14 @@ namespace twinpick::perception {
 // Throws std::invalid_argument for a degenerate face (two corners closer than 1 mm).
 ParcelDetection detection_from_corners(const std::array<Eigen::Vector3d, 4>& corners_W,
                                        const Eigen::Vector3d& p_W_viewer);
+
+// `n` points round the circle inscribed in a square face (corners in cyclic order), starting
+// at the middle of the side from corner 0 to corner 1 and running the corners' way round. For
+// a round face's rim, drawn or tested as the disc it is.
+std::vector<Eigen::Vector3d> inscribed_circle(const std::array<Eigen::Vector3d, 4>& corners_W, int n);
+
+// The face's outline in W: the 4 corners, or the rim of a round face (32 points).
+std::vector<Eigen::Vector3d> face_outline(const ParcelDetection& det);
 
 // Yaw of a direction in the xy plane of W folded into (-pi/2, pi/2] (a face's long side has no
 // front or back).

@@ -18,4 +18,4 @@ parcels:
     tilt_max_deg: 10
 perception:
   # discs 50 mm across (found about 10 mm short) are smaller than the default cell's parcels
-  depth_clusters: {min_long_side: 0.035}
+  depth_clusters: {min_long_side: 0.035, min_height: 0.006, plane_max_offset: 0.008}

@@ -13,6 +13,7 @@
 #include "control/collision.h"
 #include "control/cell/cell.h"
 #include "control/robot_description.h"
+#include "perception/grasp.h"
 #include "perception/pipelines.h"
 #include "perception/qr.h"
 #include "sim/evaluate.h"
@@ -149,11 +150,12 @@ void draw_detections(cv::Mat& img, const perception::Frame& f, const perception:
   for (int i = 0; i < static_cast<int>(r.parcels.size()); ++i) {
     const auto& d = r.parcels[i];
     std::vector<cv::Point> poly;
-    for (const auto& c : d.corners_W) {
+    const std::vector<Eigen::Vector3d> rim = perception::face_outline(d);
+    for (const auto& c : rim) {
       cv::Point2d uv;
       if (perception::project(f.model, f.X_WC, c, &uv)) poly.emplace_back(cvRound(uv.x), cvRound(uv.y));
     }
-    if (poly.size() != 4) continue;
+    if (poly.size() != rim.size()) continue;
     const cv::Scalar colour = i == chosen ? cv::Scalar(0, 220, 255) : cv::Scalar(0, 200, 0);
     cv::polylines(img, poly, true, colour, i == chosen ? 3 : 2, cv::LINE_AA);
     cv::Point2d o;

@@ -27,6 +27,21 @@ double corner_error(const std::array<Eigen::Vector3d, 4>& a, const std::array<Ei
   return best;
 }
 
+// a round top's rim: the mean distance of the detection's outline points from the true rim
+// (in the rim's plane, and off it)
+double rim_error(const perception::ParcelDetection& det, const ParcelTruth& t) {
+  const Eigen::Vector3d c = t.top_center_W, n = t.top_normal_W;
+  const double r = 0.5 * (t.top_corners_W[1] - t.top_corners_W[0]).norm();
+  const std::vector<Eigen::Vector3d> pts = perception::face_outline(det);
+  double sum = 0.0;
+  for (const auto& p : pts) {
+    const Eigen::Vector3d q = p - c;
+    const double off = n.dot(q);
+    sum += std::hypot((q - off * n).norm() - r, off);
+  }
+  return pts.empty() ? 0.0 : sum / static_cast<double>(pts.size());
+}
+
 // the detection's face has the truth's top-face size (long and short sides within `tolerance`
 // of the face's, at least 10 mm); true when either is unknown or tolerance is 0
 bool same_size(const perception::ParcelDetection& det, const ParcelTruth& t, double tolerance) {
@@ -65,7 +80,7 @@ Stats summarize(std::vector<double> values) {
 double top_face_visible(const ParcelTruth& parcel, const RenderedView& view) {
   if (view.seg.empty()) return 0.0;
   std::vector<cv::Point> poly;
-  for (const auto& c : parcel.top_corners_W) {
+  for (const auto& c : top_outline_W(parcel)) {
     cv::Point2d uv;
     if (!perception::project(view.model, view.X_WC, c, &uv)) return 0.0;
     poly.emplace_back(cvRound(uv.x * 4), cvRound(uv.y * 4));
@@ -128,12 +143,13 @@ PerceptionScore score_perception(const perception::PerceptionResult& result,
     const auto& det = result.parcels[pr.det];
     const auto& t = truth.parcels[pr.truth];
     ps.center_error = pr.d;
-    ps.corner_error = corner_error(det.corners_W, t.top_corners_W);
-    // truth long side: the longer of the top face's two edges
+    ps.round = t.round_top();
+    ps.corner_error = ps.round ? rim_error(det, t) : corner_error(det.corners_W, t.top_corners_W);
+    // truth long side: the longer of the top face's two edges (a disc has none)
     const Eigen::Vector3d e1 = t.top_corners_W[1] - t.top_corners_W[0];
     const Eigen::Vector3d e2 = t.top_corners_W[2] - t.top_corners_W[1];
     const Eigen::Vector3d lng = e1.norm() >= e2.norm() ? e1 : e2;
-    ps.yaw_error = perception::yaw_difference(det.yaw, std::atan2(lng.y(), lng.x()));
+    ps.yaw_error = ps.round ? 0.0 : perception::yaw_difference(det.yaw, std::atan2(lng.y(), lng.x()));
     const Eigen::Vector3d n = det.X_WP.linear().col(2);
     ps.normal_error = std::acos(std::clamp(std::abs(n.dot(t.top_normal_W)), 0.0, 1.0));
     if (const RenderedView* v = find_view(views, det.camera); v && det.range > 0.0) {
@@ -153,7 +169,7 @@ PerceptionScore score_perception(const perception::PerceptionResult& result,
     ++score.true_positives;
     center.push_back(ps.center_error * 1e3);
     corner.push_back(ps.corner_error * 1e3);
-    yaw.push_back(ps.yaw_error * kRadToDeg);
+    if (!ps.round) yaw.push_back(ps.yaw_error * kRadToDeg);
     normal.push_back(ps.normal_error * kRadToDeg);
     depth.push_back(ps.depth_error * 100.0);
   }

@@ -41,8 +41,10 @@ struct ParcelScore {
   double top_visible = 0.0;  // min over the cameras
   int detection = -1;        // index into PerceptionResult::parcels, -1 = missed
   double center_error = 0.0;  // m
-  double corner_error = 0.0;  // m, mean over the four corners (best correspondence)
-  double yaw_error = 0.0;     // rad (long side, folded)
+  bool round = false;         // the top face is a disc (a cylinder's cap)
+  double corner_error = 0.0;  // m, mean over the four corners (best correspondence); a disc:
+                              // mean distance of the detection's outline from the true rim
+  double yaw_error = 0.0;     // rad (long side, folded); a disc has none (0, not in yaw_deg)
   double normal_error = 0.0;  // rad
   double depth_error = 0.0;   // relative, |range - true range| / true range
   std::optional<std::string> label;  // what the stack read for this parcel

@@ -5,6 +5,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "perception/grasp.h"
+
 namespace twinpick::sim {
 
 namespace {
@@ -100,6 +102,11 @@ std::vector<Eigen::Vector3d> outline_points(const ParcelTruth& t) {
 nlohmann::json vec_json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 }  // namespace
+
+std::vector<Eigen::Vector3d> top_outline_W(const ParcelTruth& t) {
+  if (t.round_top()) return perception::inscribed_circle(t.top_corners_W, 32);
+  return {t.top_corners_W.begin(), t.top_corners_W.end()};
+}
 
 GroundTruth compute_ground_truth(const World& world, const Scenario& scenario) {
   GroundTruth truth;

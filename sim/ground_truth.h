@@ -38,7 +38,12 @@ struct ParcelTruth {
   bool fully_exposed = true;            // nothing rests on it
   std::map<std::string, double> visible_fraction;  // per camera: visible px / silhouette area
   std::map<std::string, int> visible_pixels;       // per camera
+  // the top face is a disc (a cylinder with a cap up): top_corners_W is the square round it
+  bool round_top() const { return shape == ParcelShape::kCylinder && top_axis != "side"; }
 };
+
+// The top face's outline in W: its 4 corners, or the rim of a round top (32 points).
+std::vector<Eigen::Vector3d> top_outline_W(const ParcelTruth& t);
 
 struct GroundTruth {
   std::string scenario;

@@ -11,6 +11,7 @@
 #include "control/ik.h"
 #include "control/robot_description.h"
 #include "perception/calibration.h"
+#include "perception/grasp.h"
 #include "perception/pipelines.h"
 #include "perception/stereo.h"
 #include "sim/ground_truth.h"
@@ -56,7 +57,7 @@ nlohmann::json stats_json(const Stats& s) {
   return {{"n", s.n}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"mean", s.mean}};
 }
 
-std::vector<cv::Point> outline(const RenderedView& v, const std::array<Eigen::Vector3d, 4>& c) {
+std::vector<cv::Point> outline(const RenderedView& v, const std::vector<Eigen::Vector3d>& c) {
   std::vector<cv::Point> poly;
   for (const auto& p : c) {
     cv::Point2d uv;
@@ -73,8 +74,9 @@ cv::Mat overlay(const RenderedView& v, const PerceiveJobReport& r, const GroundT
   std::vector<bool> fp(r.result.parcels.size(), false);
   for (int i : r.score.false_positive_detections) fp[i] = true;
   for (const auto& ps : r.score.parcels) {
-    const auto poly = outline(v, truth.parcels[ps.index].top_corners_W);
-    if (poly.size() != 4) continue;
+    const std::vector<Eigen::Vector3d> rim = top_outline_W(truth.parcels[ps.index]);
+    const auto poly = outline(v, rim);
+    if (poly.size() != rim.size()) continue;
     if (ps.expected && ps.detection < 0) cv::polylines(img, poly, true, cv::Scalar(255, 0, 255), 2, cv::LINE_AA);
     if (ps.detection >= 0) cv::polylines(img, poly, true, cv::Scalar(0, 230, 255), 1, cv::LINE_AA);
     // the truth id of every expected face, at its first corner (perception.json's "parcels")
@@ -84,8 +86,9 @@ cv::Mat overlay(const RenderedView& v, const PerceiveJobReport& r, const GroundT
   }
   for (std::size_t i = 0; i < r.result.parcels.size(); ++i) {
     const auto& d = r.result.parcels[i];
-    const auto poly = outline(v, d.corners_W);
-    if (poly.size() != 4) continue;
+    const std::vector<Eigen::Vector3d> rim = perception::face_outline(d);
+    const auto poly = outline(v, rim);
+    if (poly.size() != rim.size()) continue;
     const cv::Scalar colour = fp[i] ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 220, 0);
     cv::polylines(img, poly, true, colour, 2, cv::LINE_AA);
     cv::Point2d o;
@@ -324,6 +327,7 @@ std::string to_json(const PerceiveJobReport& r) {
                                {"approach", vec(d.grasp.X_WG.linear().col(2))}, {"jaw_width", d.grasp.jaw_width}}},
                     {"label", d.label ? json(*d.label) : json(nullptr)},
                     {"score", d.score},
+                    {"round", d.round},
                     {"range", d.range}});
   }
   json labels = json::array();
@@ -339,7 +343,7 @@ std::string to_json(const PerceiveJobReport& r) {
     if (p.detection >= 0) {
       j["center_error_mm"] = p.center_error * 1e3;
       j["corner_error_mm"] = p.corner_error * 1e3;
-      j["yaw_error_deg"] = p.yaw_error * 180.0 / M_PI;
+      j["yaw_error_deg"] = p.round ? nlohmann::json(nullptr) : nlohmann::json(p.yaw_error * 180.0 / M_PI);
       j["normal_error_deg"] = p.normal_error * 180.0 / M_PI;
       j["depth_error_pct"] = p.depth_error * 100.0;
     }

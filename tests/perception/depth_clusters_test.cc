@@ -320,6 +320,99 @@ TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[d
   }
 }
 
+// what the down camera sees of a disc (a cylinder's cap at height h, cardboard brown with a
+// faint texture) with a white label square turned 45 deg on it, off its centre, on a neutral
+// table of the cardboard's own grey level (BGR)
+cv::Mat disc_image(double x, double y, double r, double h) {
+  Eigen::Isometry3d X_WC;
+  const CameraModel m = down_camera(&X_WC);
+  cv::Mat img(m.size, CV_8UC3);
+  const double lx = x + 0.004, ly = y - 0.003, half = 0.018;  // the label
+  for (int v = 0; v < img.rows; ++v) {
+    for (int u = 0; u < img.cols; ++u) {
+      const Eigen::Vector3d dir = X_WC.linear() * Eigen::Vector3d((u - 639.5) / 868, (v - 359.5) / 868, 1);
+      const Eigen::Vector3d p = kViewer + dir * ((h - kViewer.z()) / dir.z());
+      const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
+      cv::Vec3d bgr(149, 149, 149);  // grey 149, as the cardboard's
+      if (std::hypot(p.x() - x, p.y() - y) < r) {
+        bgr = cv::Vec3d(90, 140, 190);
+        const double a = (p.x() - lx + p.y() - ly) / std::sqrt(2.0), b = (p.x() - lx - p.y() + ly) / std::sqrt(2.0);
+        if (std::abs(a) < half && std::abs(b) < half) bgr = cv::Vec3d(235, 235, 235);
+      }
+      for (int k = 0; k < 3; ++k) img.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<uchar>(bgr[k] + texture);
+    }
+  }
+  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.7);
+  return img;
+}
+
+// the square round a disc of radius r at (x, y, h), its sides along W x and y
+std::array<Eigen::Vector3d, 4> disc_square(double x, double y, double r, double h) {
+  return face_corners(Box{x, y, 2 * r, 2 * r, h}, {0, 0, 0, 0});
+}
+
+TEST_CASE("depth_clusters: a disc's rim is found on the image, and a square face is no disc",
+          "[depth_clusters]") {
+  Eigen::Isometry3d X_WC;
+  const CameraModel cam = down_camera(&X_WC);
+  const DepthClustersParams params;
+  const double x = 0.52, y = 0.03, r = 0.03, h = 0.025;
+  const cv::Mat img = disc_image(x, y, r, h);
+
+  SECTION("from the cloud's outline, off centre and short of the rim") {
+    // the cloud saw mostly the label: 6 mm off, 8 mm short
+    auto c = disc_square(x + 0.005, y - 0.0035, r - 0.008, h);
+    CHECK(refine_disc(img, cam, X_WC, params, &c) >= 36);
+    const Eigen::Vector3d o = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+    CHECK((o - Eigen::Vector3d(x, y, h)).norm() < 0.0007);
+    CHECK((c[1] - c[0]).norm() / 2 == Approx(r).margin(0.0007));
+    // in grey alone the rim does not show against a table of the cardboard's grey: no disc
+    cv::Mat grey;
+    cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+    auto g = disc_square(x + 0.005, y - 0.0035, r - 0.008, h);
+    CHECK(refine_disc(grey, cam, X_WC, params, &g) == 0);
+  }
+  SECTION("a square face's sides are not one circle") {
+    const Box b{0.52, 0.03, 0.07, 0.07, 0.08};
+    auto c = face_corners(b, {0.004, 0, -0.003, 0});
+    const auto before = c;
+    CHECK(refine_disc(face_image(b, [](double, double) { return -1.0; }), cam, X_WC, params, &c) == 0);
+    CHECK(worst_corner_error(c, before) == 0.0);
+  }
+  SECTION("refinement off, or no image") {
+    DepthClustersParams off = params;
+    off.edge_search = 0;
+    auto c = disc_square(x, y, r - 0.005, h);
+    CHECK(refine_disc(img, cam, X_WC, off, &c) == 0);
+    CHECK(refine_disc(cv::Mat(), cam, X_WC, params, &c) == 0);
+  }
+}
+
+TEST_CASE("depth_clusters: under a layer of parcels on a plain table, the table is the plane",
+          "[depth_clusters]") {
+  // eight flat parcels 25 mm tall; the plain table gives a point in a hundred of its pixels, so
+  // their tops hold more of the cloud than the table does (and lie within plane_max_offset),
+  // while the table holds more than a quarter as much
+  std::vector<Box> layer;
+  for (int i = 0; i < 8; ++i) layer.push_back({0.36 + 0.1 * (i % 4), -0.07 + 0.14 * (i / 4), 0.08, 0.08, 0.025});
+  cv::Mat cloud = cast_cloud(layer, 0.0005);
+  int table_points = 0, top_points = 0;
+  for (int i = 0; i < static_cast<int>(cloud.total()); ++i) {
+    cv::Vec3f& p = cloud.at<cv::Vec3f>(i);
+    if (p[2] < 0.005) {
+      if (i % 100 != 0) p = cv::Vec3f::all(std::numeric_limits<float>::quiet_NaN());
+      else ++table_points;
+    } else if (p[2] > 0.02) {
+      ++top_points;
+    }
+  }
+  REQUIRE(top_points > 2 * table_points);
+  REQUIRE(table_points > top_points / 4);
+  const TablePlane t = fit_table_plane(cloud, kTableZ, DepthClustersParams{});
+  REQUIRE(t.found);
+  CHECK(std::abs(t.z_at(0.5, 0.0) - kTableZ) < 0.002);
+}
+
 TEST_CASE("depth_clusters: an empty table and a thin rim give no faces", "[depth_clusters]") {
   const DepthClustersParams params;
   CHECK(faces_of(cast_cloud({}, 0.001), params).empty());

@@ -94,6 +94,53 @@ TEST_CASE("score_perception: a face found at the right place with the wrong size
   CHECK(s.wrong_size == 0);
 }
 
+TEST_CASE("score_perception: a cylinder's cap is scored as the disc it is", "[evaluate]") {
+  // a disc 60 mm across, its cap up at z = 0.03, under a camera looking down from 1.15 m
+  ParcelTruth t = parcel(0, {0.5, 0.0, 0.03});
+  t.shape = ParcelShape::kCylinder;
+  t.top_axis = "+z";
+  const double r = 0.03;
+  const Eigen::Vector3d o = t.top_center_W, u(r, 0, 0), v(0, r, 0);
+  t.top_corners_W = {o + u + v, o - u + v, o - u - v, o + u - v};
+  REQUIRE(t.round_top());
+  GroundTruth truth;
+  truth.parcels = {t};
+  RenderedView view;
+  view.camera = "top";
+  view.model.size = cv::Size(640, 480);
+  view.model.K = cv::Matx33d(600, 0, 319.5, 0, 600, 239.5, 0, 0, 1);
+  view.X_WC.linear() << 0, -1, 0, -1, 0, 0, 0, 0, -1;
+  view.X_WC.translation() = Eigen::Vector3d(0.5, 0.0, 1.15);
+  // its segmentation: the disc alone (the square round it is 27 % more)
+  view.seg = cv::Mat(view.model.size, CV_32S, cv::Scalar(kSegBackground));
+  for (int y = 0; y < view.seg.rows; ++y)
+    for (int x = 0; x < view.seg.cols; ++x) {
+      const double dx = -(y - 239.5) / 600 * 1.12, dy = -(x - 319.5) / 600 * 1.12;
+      if (std::hypot(dx, dy) < r) view.seg.at<int>(y, x) = 1;
+    }
+  CHECK(top_face_visible(t, view) > 0.97);
+  // a round detection 1 mm off, its square turned 30 deg (a disc's square has no yaw), and a
+  // square one at the true place
+  Eigen::Matrix3d R = Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  std::array<Eigen::Vector3d, 4> c;
+  for (int k = 0; k < 4; ++k) c[k] = o + Eigen::Vector3d(0.001, 0, 0) + R * (t.top_corners_W[k] - o);
+  perception::PerceptionResult result;
+  result.parcels.push_back(perception::detection_from_corners(c, view.X_WC.translation()));
+  result.parcels.back().round = true;
+  EvalOptions opt;
+  opt.cameras = {"top"};
+  PerceptionScore s = score_perception(result, truth, {view}, opt);
+  REQUIRE(s.true_positives == 1);
+  CHECK(s.parcels[0].round);
+  // the mean distance of two circles 1 mm apart: 2/pi mm
+  CHECK(s.parcels[0].corner_error == Approx(0.002 / M_PI).margin(0.0001));
+  CHECK(s.yaw_deg.n == 0);
+  // the square's corners lie r (sqrt 2 - 1) off the rim
+  result.parcels[0] = perception::detection_from_corners(t.top_corners_W, view.X_WC.translation());
+  s = score_perception(result, truth, {view}, opt);
+  CHECK(s.parcels[0].corner_error == Approx(r * (std::sqrt(2.0) - 1)).margin(0.0005));
+}
+
 TEST_CASE("score_perception: a wrong payload is counted, bin labels are not", "[evaluate]") {
   GroundTruth truth;
   truth.parcels = {parcel(0, {0.4, 0.0, 0.05}), parcel(1, {0.6, 0.2, 0.08})};
