@@ -30,6 +30,19 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kTableBits = 4;       // with conaffinity 1: meets contype-1 geoms
 constexpr int kCylinderBits = 2;    // cylinders: contype 2, conaffinity 3
 constexpr int kTablePlaneBits = 8;  // with conaffinity 2: meets cylinders only
+// the suction pad (contype 16, conaffinity 1 | 4) meets boxes, the table top and the cores of
+// cylinders (contype 0, conaffinity 16) but not cylinders themselves: MuJoCo 2.2.2 gives a
+// box-cylinder pair one general-convex contact, which pushed a light disc away sideways as the
+// pad came down on it, and never sealed. A core is a box inside the cylinder (its half side 0.7
+// of the radius at most, its ends just under the caps), invisible, that meets nothing else; it is
+// as tall as the disc, so a pad pressed into it cannot pass through it (a thin box under the
+// cap held a released disc up against the pad).
+constexpr int kPadBits = 16;
+constexpr int kPadAffinity = 1 | kTableBits;
+constexpr double kCapDepth = 0.0005;  // m, a core's ends under the cylinder's caps
+
+// half the side of the suction pad, a square of the round cup's area
+double pad_half_side(double cup_diameter) { return cup_diameter / 2 * 0.886; }
 
 // ---- number formatting (shortest round trip: deterministic and exact) -----------------------
 
@@ -860,11 +873,11 @@ class Builder {
       << "\" rgba=\"0.12 0.12 0.12 1\" mass=\"0.02\" contype=\"0\" "
       << "conaffinity=\"0\"/>";
     // the contact pad: a thin square (box-box contacts give a stable multi-point patch)
-    const double pad = d / 2 * 0.886;  // same area as the round cup
+    const double pad = pad_half_side(d);
     t << "<geom name=\"suction_pad\" type=\"box\" size=\"" << num(pad) << " " << num(pad)
       << " 0.002\" pos=\"0 0 " << num(body_len + 0.018)
-      << "\" rgba=\"0.1 0.1 0.1 1\" mass=\"0.01\" "
-      << "friction=\"1.5 0.02 0.001\" condim=\"6\" margin=\"0.002\" gap=\"0.002\"/>";
+      << "\" rgba=\"0.1 0.1 0.1 1\" mass=\"0.01\" contype=\"" << kPadBits << "\" conaffinity=\""
+      << kPadAffinity << "\" friction=\"1.5 0.02 0.001\" condim=\"6\" margin=\"0.002\" gap=\"0.002\"/>";
     t << "<site name=\"tcp\" pos=\"0 0 " << num(body_len + 0.020)
       << "\" size=\"0.004\" rgba=\"1 0 0 0\"/>";
     t << "</body>";
@@ -900,6 +913,12 @@ class Builder {
           << num(h.z()) << "\" mass=\"" << num(p.mass) << "\" material=\"" << name
           << "_mat\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\" contype=\"" << kCylinderBits
           << "\" conaffinity=\"" << (1 | kCylinderBits) << "\"/>\n";
+        // the core the suction pad meets (see kPadBits), within the pad's face: a pad set down
+        // square on it meets it face to face, not edge to edge
+        const double core = std::min(0.7 * h.x(), 0.8 * pad_half_side(s_.robot.suction.cup_diameter));
+        x << "      <geom name=\"" << name << "_core\" type=\"box\" size=\"" << num(core) << " "
+          << num(core) << " " << num(h.z() - kCapDepth) << "\" rgba=\"0 0 0 0\" density=\"0\" "
+          << "contype=\"0\" conaffinity=\"" << kPadBits << "\" friction=\"0.6 0.005 0.0001\" solref=\"0.004 1\"/>\n";
       }
       double top = h.z();
       // packing tape across the short side, clear of the label

@@ -75,9 +75,10 @@ void SuctionTool::release() {
 void SuctionTool::update() {
   mjModel* m = world_.model();
   mjData* d = world_.data();
-  // the adhesion pull brings the face onto the pad; once sealed the weld holds the parcel alone
-  // (with the pull on, the weld would carry the pull as a compression on top of the load)
-  d->ctrl[actuator_] = vacuum_ && held_ < 0 ? 1.0 : 0.0;
+  // the adhesion pull brings the face onto the pad once the lip touches it all round; once
+  // sealed the weld holds the parcel alone (with the pull on, the weld would carry the pull as a
+  // compression on top of the load)
+  d->ctrl[actuator_] = 0.0;
   if (!vacuum_) {
     release();
     broken_from_ = -1;
@@ -115,32 +116,29 @@ void SuctionTool::update() {
   }
   // seal on the parcel the pad lies flat on
   const Eigen::Vector3d axis = world_.X_WB(cup_body_).linear().col(2);
-  std::vector<int> flat(welds_.size(), 0);
+  std::vector<int> flat(welds_.size(), 0), lip(welds_.size(), 0);
   for (int i = 0; i < d->ncon; ++i) {
     const mjContact& c = d->contact[i];
     int other = -1;
     if (c.geom1 == pad_geom_) other = c.geom2;
     if (c.geom2 == pad_geom_) other = c.geom1;
-    if (other < 0 || c.dist > kSealDistance) continue;
+    if (other < 0) continue;
     const int parcel = world_.parcel_of_body(m->geom_bodyid[other]);
     if (parcel < 0) continue;
+    ++lip[parcel];
+    if (c.dist > kSealDistance) continue;
     const Eigen::Vector3d n(c.frame[0], c.frame[1], c.frame[2]);
     if (std::abs(n.dot(axis)) >= kSealCosine) ++flat[parcel];
   }
-  std::vector<int> touching(welds_.size(), 0);
-  for (int i = 0; i < d->ncon; ++i) {
-    const mjContact& c = d->contact[i];
-    const int other = c.geom1 == pad_geom_ ? c.geom2 : c.geom2 == pad_geom_ ? c.geom1 : -1;
-    const int parcel = other >= 0 ? world_.parcel_of_body(m->geom_bodyid[other]) : -1;
-    if (parcel >= 0) touching[parcel] = 1;
-  }
-  if (broken_from_ >= 0 && !touching[broken_from_]) broken_from_ = -1;
+  // no pull before the lip touches the face all round: air flows in past an open lip (a pull on
+  // the contacts along one edge alone flipped a light disc off the table)
+  for (int n : lip)
+    if (n >= kSealContacts) d->ctrl[actuator_] = 1.0;
+  if (broken_from_ >= 0 && lip[broken_from_] == 0) broken_from_ = -1;
   for (std::size_t p = 0; p < flat.size(); ++p) {
     if (static_cast<int>(p) == broken_from_) continue;
-    // MuJoCo 2.2.2 gives a box-cylinder pair one contact point (general convex): a cup flat on a
-    // disc's face seals on that one
-    const bool disc = world_.spec().parcels[p].shape == ParcelShape::kCylinder;
-    if (flat[p] >= (disc ? 1 : kSealContacts)) {
+    // (the pad meets a cylinder on its core, a box: sim/scene.cc)
+    if (flat[p] >= kSealContacts) {
       seal(static_cast<int>(p));
       return;
     }

@@ -4,7 +4,9 @@
 // of the pad separate as soon as the parcel tilts and the adhesion force, distributed over the
 // remaining contacts on the hinge line, has no moment left (measured: a 2 kg box peels off a
 // 35 mm pad at 29 deg of tilt). So the tool works as a real vacuum cup does:
-//   - vacuum on: the adhesion actuator pulls what the pad touches onto the pad;
+//   - vacuum on: the adhesion actuator pulls what the pad touches onto the pad, once the pad
+//     touches one parcel with >= 3 contacts (air flows in past an open lip: a pull on the
+//     contacts of one edge flipped a light disc off the table);
 //   - seal: when the pad lies flat on one parcel face (>= 3 contacts, normals within 15 deg of the
 //     cup axis, within 1 mm), a weld between cup and parcel holds it rigidly at the sealed pose;
 //   - hold: once sealed the adhesion pull is off and the weld alone holds the parcel: the pad's

@@ -184,6 +184,49 @@ TEST_CASE("a seal made while the cup presses on a light parcel holds through the
   CHECK(h.lifted > 0.15);
 }
 
+TEST_CASE("the cup comes down on a light disc with its vacuum on, seals, lifts it and lets it go",
+          "[tool]") {
+  // a 40 g disc 60 mm across and 20 mm thick, 4 mm under the pad, on a plane (a cylinder's
+  // table): the cup presses 8 mm down with its vacuum already on, as the cell's guarded touch
+  // does. The pad meets the disc's core (a box) in a patch of contacts; it once met the cylinder
+  // in MuJoCo's one general-convex point, and the pull on it flipped the disc off its plane.
+  Scenario s = one_parcel(small_scenario(0), {0.06, 0.06, 0.02}, 0.04);
+  s.parcels.shapes = {0.0, 1.0};
+  s.robot.home = kCupDown;
+  const Eigen::Isometry3d X_WT = site_pose(World(build_scene(s)), "tcp");
+  Eigen::Isometry3d X_WP = Eigen::Isometry3d::Identity();
+  X_WP.translation() = X_WT.translation() - Eigen::Vector3d(0, 0, 0.01 + 0.004);
+  const double z_plane = X_WP.translation().z() - 0.01;
+  World world(testing::with_world_xml(
+      build_scene(s), "    <geom name=\"support\" type=\"plane\" size=\"0.1 0.1 0.01\" pos=\"" +
+                          testing::num(X_WP.translation().x()) + " " + testing::num(X_WP.translation().y()) +
+                          " " + testing::num(z_plane) + "\" contype=\"8\" conaffinity=\"2\"/>\n"));
+  place_parcel(world, X_WP);
+  SuctionTool cup(world);
+  cup.set_vacuum(true);
+  constexpr double kPress = -0.04;  // of the lift's joint offsets: about 8 mm down
+  const auto offsets = lift_offsets;
+  follow(world, "suction_cup", 0.4, [&](double t, std::vector<double>& q) { q = offsets(kPress * smoothstep(t / 0.3)); },
+         [&] { cup.update(); });
+  const Eigen::Isometry3d X_WP_sealed = world.X_WP(0);
+  INFO("the disc at the seal: " << X_WP_sealed.translation().transpose() << ", axis z "
+                                << X_WP_sealed.linear().col(2).z());
+  REQUIRE(cup.sealed());
+  CHECK(X_WP_sealed.linear().col(2).z() > std::cos(2.0 * M_PI / 180.0));  // flat
+  CHECK((X_WP_sealed.translation() - X_WP.translation()).head<2>().norm() < 0.005);  // not pushed away
+  const Hold h = follow(world, "suction_cup", 1.5, [&](double t, std::vector<double>& q) { q = offsets(kPress + (1 - kPress) * smoothstep(t)); },
+                        [&] { cup.update(); });
+  INFO("lifted " << h.lifted << " m, drift " << h.drift * 1000 << " mm");
+  CHECK(cup.sealed());
+  CHECK(h.lifted > 0.15);
+  CHECK(h.drift < 0.002);
+  // let go up there: the disc falls back onto its plane
+  cup.set_vacuum(false);
+  follow(world, "suction_cup", 0.6, [&](double, std::vector<double>& q) { q = offsets(1.0); }, [&] { cup.update(); });
+  CHECK_FALSE(cup.sealed());
+  CHECK(world.X_WP(0).translation().z() < z_plane + 0.02);
+}
+
 TEST_CASE("the jaw holds a 0.2 kg parcel within 2 mm through 5 s of motion", "[tool]") {
   // a hobby servo arm moves slower than a UR: the motion peaks at about 0.5 m/s at the tool
   Scenario s = small_scenario(0);
