@@ -1527,6 +1527,7 @@ struct Cell::Impl {
       const double cycle_start = now();
       perception::PerceptionInput input;
       perception::PerceptionResult seen;
+      const bool taken_ahead = ahead.has_value();
       if (ahead) {
         // taken while the last parcel was released over its bin
         input = std::move(ahead->first);
@@ -1556,6 +1557,9 @@ struct Cell::Impl {
                                            return f.rfind("empty_scene", 0) != 0 && f.rfind("self_filter", 0) != 0;
                                          });
         if (flagged && ++distrusted <= 1) continue;
+        // the table is clear when the cameras see so from home: a look taken ahead, over a bin,
+        // is not enough (the arm's shadow or its self-filter may hide the table)
+        if (taken_ahead) continue;
         // parcels on their side, too narrow for the cup, are pushed over first
         if (!flagged && topple_one(seen, pick)) {
           if (faulted) break;

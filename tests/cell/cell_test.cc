@@ -235,7 +235,9 @@ TEST_CASE("cell: sorts each perceived parcel, then stops on an empty table", "[c
   CHECK(count(r.kinds, "grasp") == 3);
   CHECK(count(r.kinds, "transfer") == 3);
   CHECK(count(r.kinds, "release") == 3);
-  CHECK(r.perceptions == 4);  // three picks and the empty look
+  // three picks (the second and third seen ahead, over a bin), the empty look ahead and the
+  // empty look from home that ends the episode
+  CHECK(r.perceptions == 5);
   // perception latency and motion are charged on the clock
   CHECK(r.result.duration > 3 * (cfg.perception_latency + 1.0));
   // events are in time order
@@ -306,6 +308,24 @@ struct LabelCell {
     return cell.run();
   }
 };
+
+TEST_CASE("cell: an empty look taken ahead over a bin does not end the episode", "[cell]") {
+  // the look taken while the first parcel is released sees nothing (the arm's shadow, say);
+  // the cell looks again from home, finds the second parcel and sorts it
+  const perception::ParcelDetection a = face(0.45, -0.2, 0.08), b = face(0.6, 0.1, 0.06);
+  ScriptedPipeline pipeline([&](int call) {
+    if (call == 0) return std::vector<perception::ParcelDetection>{a, b};
+    if (call == 2) return std::vector<perception::ParcelDetection>{b};
+    return std::vector<perception::ParcelDetection>{};
+  });
+  const Run r = run_cell(config(), pipeline);
+  INFO(r.result.message);
+  CHECK(r.result.stop_reason == "table_clear");
+  REQUIRE(r.result.picks.size() == 2);
+  CHECK(r.result.picks[1].p_W_target.z() == Approx(0.06));
+  CHECK(r.result.picks[1].outcome == "sorted");
+  CHECK(r.perceptions == 5);  // a, ahead (empty), home (b), ahead (empty), home (empty)
+}
 
 TEST_CASE("cell: a label read at the pick decides the bin, and with a reject bin it decodes during the grasp", "[cell]") {
   const perception::ParcelDetection target = face(0.6, 0.1, 0.12);
@@ -562,7 +582,7 @@ TEST_CASE("cell: the fallback pipeline picks what the pipeline cannot, and keeps
   REQUIRE(r.result.picks.size() == 1);
   CHECK(r.result.picks[0].p_W_target.x() == Approx(0.6));
   CHECK(r.result.picks[0].outcome == "sorted");
-  CHECK(fallback.calls() == 2);
+  CHECK(fallback.calls() == 3);  // the pick, the look ahead over the bin, the look from home
   // the last look: the fallback found nothing, so the pipeline's parcel stands as what the
   // cameras saw (not "no parcel")
   CHECK(r.result.stop_reason == "table_clear");
