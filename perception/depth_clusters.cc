@@ -708,26 +708,34 @@ class EdgeImage {
   }
 
   // the region round `reach_W` (its points' bounding box in the image, a few px of margin) of
-  // each channel (CV_8U, one size)
-  bool load(const std::vector<cv::Mat>& channels, const std::vector<Eigen::Vector3d>& reach_W) {
-    if (channels.empty()) return false;
-    const cv::Size size = channels.front().size();
+  // `image` (CV_8UC1, or CV_8UC3 BGR: then two channels, grey and colour R - B)
+  bool load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& reach_W) {
     std::vector<cv::Point2d> img;
     if (!project(reach_W, &img)) return false;
     double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
     for (const auto& p : img) {
       x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
     }
-    if (!(x1 - x0 < 4 * size.width && y1 - y0 < 4 * size.height)) return false;
+    if (!(x1 - x0 < 4 * image.cols && y1 - y0 < 4 * image.rows)) return false;
     box_ = cv::Rect(cv::Point(static_cast<int>(x0) - 4, static_cast<int>(y0) - 4),
                     cv::Point(static_cast<int>(x1) + 6, static_cast<int>(y1) + 6)) &
-           cv::Rect(0, 0, size.width, size.height);
+           cv::Rect(0, 0, image.cols, image.rows);
     if (box_.width < 16 || box_.height < 16) return false;
+    std::vector<cv::Mat> channels;
+    if (image.channels() == 3) {
+      cv::Mat grey, bgr[3], chroma;
+      cv::cvtColor(image(box_), grey, cv::COLOR_BGR2GRAY);
+      cv::split(image(box_), bgr);
+      cv::subtract(bgr[2], bgr[0], chroma);  // saturates at 0
+      channels = {grey, chroma};
+    } else {
+      channels = {image(box_)};
+    }
     smooth_.assign(channels.size(), cv::Mat());
     gx_.assign(channels.size(), cv::Mat());
     gy_.assign(channels.size(), cv::Mat());
     for (size_t k = 0; k < channels.size(); ++k) {
-      channels[k](box_).convertTo(smooth_[k], CV_32F);
+      channels[k].convertTo(smooth_[k], CV_32F);
       cv::GaussianBlur(smooth_[k], smooth_[k], cv::Size(5, 5), 1.0);
       cv::Sobel(smooth_[k], gx_[k], CV_32F, 1, 0, 3, 1.0 / 8.0);
       cv::Sobel(smooth_[k], gy_[k], CV_32F, 0, 1, 3, 1.0 / 8.0);
@@ -855,7 +863,7 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     std::vector<Eigen::Vector3d> ends;
     const double reach = std::max(inward, outward_max) + 2 * kEdgeSide;
     for (int i = 0; i < 4; ++i) ends.push_back(c[i] + (c[i] - o).normalized() * (1.5 * reach));
-    if (!image.load({grey}, ends)) return 0;
+    if (!image.load(grey, ends)) return 0;
   }
   std::vector<Eigen::Vector3d> grid;
   for (int i = 0; i < 11; ++i)
@@ -1025,24 +1033,14 @@ int refine_disc(const cv::Mat& image_in, const CameraModel& model, const Eigen::
   // edges in grey and, on a colour image, in colour (R - B): cardboard and a grey table can
   // have one grey level; the face is told by its colour there (a label and the table are
   // neutral, the parcel's shaded side darker), else by its grey
-  std::vector<cv::Mat> channels;
   const bool by_colour = image_in.channels() == 3;
-  if (by_colour) {
-    cv::Mat grey, bgr[3], chroma;
-    cv::cvtColor(image_in, grey, cv::COLOR_BGR2GRAY);
-    cv::split(image_in, bgr);
-    cv::subtract(bgr[2], bgr[0], chroma);  // saturates at 0
-    channels = {grey, chroma};
-  } else {
-    channels = {image_in};
-  }
   const size_t face_channel = by_colour ? 1 : 0;
   EdgeImage image(model, X_WC);
   {
     const double reach = radius + 2 * params.edge_search + 2 * kEdgeSide;
     std::vector<Eigen::Vector3d> ends;
     for (int k = 0; k < 4; ++k) ends.push_back(o + reach * ((k & 1 ? ea : -ea) + (k & 2 ? eb : -eb)));
-    if (!image.load(channels, ends)) return 0;
+    if (!image.load(image_in, ends)) return 0;
   }
   // twice: the second pass from the first's circle (the face's level from rings about the rim
   // itself)
