@@ -45,6 +45,13 @@ constexpr std::size_t kDropPlaces = 4;
 
 // m from the tool's edge to a parcel's side where the tool comes down to push it over
 constexpr double kToppleGap = 0.015;
+// far out, where the arm cannot reach the pre-grasp approach_distance out along the normal or
+// rise straight up from the face: a pre-grasp this far out (m), and a lift straight up by
+// kLiftFirst, then up and in toward the base by kLiftInward, 2 x or 3 x that
+constexpr double kShortApproach = 0.06;
+constexpr double kLiftFirst = 0.03;
+constexpr double kLiftInward = 0.05;
+constexpr int kLiftInwardSteps = 3;
 
 double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -915,15 +922,24 @@ struct Cell::Impl {
           continue;
         }
       }
+      // the pre-grasp out along the normal, nearer the face where the arm cannot reach that far
       Isometry3d X_WE_pre = X_WE;
-      X_WE_pre.translation() -= X_WE.linear().col(2) * config.approach_distance;
       VectorXd q_pre;
-      if (!solve(X_WE_pre, config.q_home, q_pre, last_why)) continue;
+      bool reached = false;
+      bool near = false;
+      for (const double approach : {config.approach_distance, kShortApproach}) {
+        if (approach > config.approach_distance) break;
+        X_WE_pre.translation() = X_WE.translation() - X_WE.linear().col(2) * approach;
+        near = approach < config.approach_distance;
+        if ((reached = solve(X_WE_pre, config.q_home, q_pre, last_why))) break;
+      }
+      if (!reached) continue;
       if (const std::string hit = self_collision(q_pre); !hit.empty()) {
         last_why = "the arm would meet itself (" + hit + ")";
         continue;
       }
-      const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff();
+      // (any yaw whose pre-grasp lies the whole approach distance out first)
+      const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff() + (near ? 100.0 : 0.0);
       if (cost < best) {
         best = cost;
         plan.X_WE_grasp = X_WE;
@@ -1293,6 +1309,20 @@ struct Cell::Impl {
     const double z_clear = std::max({config.table_z + config.clearance, z + config.approach_distance, z_min});
     const Vector3d up_W(0, 0, z_clear - z);
     control::CartesianResult up = planner->move_by(q, X_BW.linear() * up_W, limits, cart);
+    // far out the arm cannot rise straight up that high: straight up off the face a little,
+    // then up and in toward the base, the least inward that is reachable
+    const double first = std::min(kLiftFirst, up_W.z());
+    for (int k = 1; !up.ok() && k <= kLiftInwardSteps && up_W.z() > first; ++k) {
+      const control::CartesianResult off = planner->move_by(q, X_BW.linear() * Vector3d(0, 0, first), limits, cart);
+      if (!off.ok()) break;
+      const Vector3d rest = up_W - Vector3d(0, 0, first) - from_base(X_WE.translation()) * (kLiftInward * k);
+      control::CartesianResult in = planner->move_by(off.trajectory.end(), X_BW.linear() * rest, limits, cart);
+      if (!in.ok()) continue;
+      control::JointTrajectory both = off.trajectory;
+      both.append(in.trajectory);
+      in.trajectory = std::move(both);
+      up = std::move(in);
+    }
     if (!up.ok()) why = "lift: " + up.message;
     return up;
   }

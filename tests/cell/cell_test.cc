@@ -547,6 +547,25 @@ TEST_CASE("cell: an unreachable parcel is skipped with the planner's reason", "[
   CHECK(count(r.kinds, "approach") == 0);  // nothing moved toward it
 }
 
+TEST_CASE("cell: a parcel at the edge of the reach is picked from a nearer pre-grasp and lifted in toward the base",
+          "[cell]") {
+  // 0.85 m out the UR5e, tool down, cannot rise straight up from the face to the transfer
+  // height; 0.9 m out it cannot hold the tool approach_distance (0.15 m) above the face either
+  const double x = GENERATE(0.85, 0.9);
+  ScriptedPipeline pipeline([&](int call) {
+    return call == 0 ? std::vector<perception::ParcelDetection>{face(x, 0.1, 0.04)}
+                     : std::vector<perception::ParcelDetection>{};
+  });
+  CellConfig cfg = config();
+  cfg.table_size = Eigen::Vector2d(2.0, 1.2);
+  cfg.table_center = Eigen::Vector2d(0.6, 0.0);
+  const Run r = run_cell(cfg, pipeline);
+  INFO("x " << x << ": " << r.result.message);
+  REQUIRE(r.result.picks.size() == 1);
+  INFO(r.result.picks[0].reason);
+  CHECK(r.result.picks[0].outcome == "sorted");
+}
+
 TEST_CASE("cell: a driver fault stops the episode at once", "[cell]") {
   ScriptedPipeline pipeline([](int) { return std::vector<perception::ParcelDetection>{face(0.55, 0.0, 0.07)}; });
   const Run r = run_cell(config(), pipeline, {}, [](control::IdealArm& arm, const CellEvent& e) {
