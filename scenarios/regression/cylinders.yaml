@@ -11,13 +11,13 @@ parcels:
   drop: {height: [0.01, 0.1], tilt_max_deg: 5}
 perception:
   # a sparse table: the textureless table gives 10-15 % of stereo points below it, which the
-  # default (0.1) takes for a wrong calibration; discs 55 mm across (found about 10 mm short)
-  # are smaller than the default cell's parcels
-  depth_clusters: {max_below_fraction: 0.3, min_long_side: 0.035}
-# Today none of the 8 discs is sorted: depth_clusters finds 2 of the flat discs, the first
-# grasp does not seal, and nothing is seen as pickable after it (1 sorted with the cycloidal
-# profile; README "Measured"). The test holds the cell to no mis-sort and no more than one drop.
+  # default (0.1) takes for a wrong calibration; discs 55 mm across are smaller than the default
+  # cell's parcels; their tops stand 20-30 mm up, just over the default min_height (0.02)
+  depth_clusters: {max_below_fraction: 0.3, min_long_side: 0.035, min_height: 0.012}
+# depth_clusters finds the discs as round faces (7 of 8 in the first look: the eighth leans on
+# another), and the suction pad seals on their cores (sim/scene.cc): all 8 sorted at the first
+# try (README "Measured"). Before, none was sorted.
 expect:
-  min_sorted: 0
-  max_mis_sorted: 1
+  min_sorted: 7
+  max_mis_sorted: 0
   max_dropped: 1
