@@ -56,6 +56,9 @@ struct LabelReading {
   // the label's pose in W when the pipeline could place it (table plane, depth or stereo):
   // origin at the label centre, z along its normal toward the camera
   std::optional<Eigen::Isometry3d> X_WL;
+  // a planar square seen small has two poses its corners fit (IPPE's two solutions, mirror
+  // images about the line of sight): the other one, where it fits the corners as well
+  std::optional<Eigen::Isometry3d> X_WL_mirror;
 };
 
 // A pipeline's answer for one set of frames. A result is never silently empty: when it has no

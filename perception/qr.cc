@@ -758,15 +758,20 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
           {-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
       std::vector<cv::Point2d> img;
       for (const auto& c : reading.corners_px) img.emplace_back(c.x, c.y);
-      cv::Vec3d rvec, tvec;
-      bool solved = false;
+      std::vector<cv::Mat> rvecs, tvecs;
+      int solutions = 0;
       try {
-        solved = cv::solvePnP(object, img, cv::Mat(frame.model.K), frame.model.dist, rvec, tvec,
-                              false, cv::SOLVEPNP_IPPE_SQUARE);
+        solutions = cv::solvePnPGeneric(object, img, cv::Mat(frame.model.K), frame.model.dist, rvecs, tvecs,
+                                        false, cv::SOLVEPNP_IPPE_SQUARE);
       } catch (const cv::Exception&) {
-        solved = false;
+        solutions = 0;
       }
-      if (solved && tvec[2] > 0.0) {
+      // the poses (best first) that fit the corners within max_reprojection_px and face the
+      // camera: the first is the label's pose, a second its mirror
+      std::vector<Eigen::Isometry3d> fits;
+      for (int k = 0; k < solutions && k < 2; ++k) {
+        const cv::Vec3d rvec(rvecs[k].ptr<double>()), tvec(tvecs[k].ptr<double>());
+        if (tvec[2] <= 0.0) continue;
         std::vector<cv::Point2d> back;
         cv::projectPoints(object, rvec, tvec, cv::Mat(frame.model.K), frame.model.dist, back);
         double err = 0.0;
@@ -780,8 +785,10 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
         }
         // the normal must face the camera
         const bool facing = X_CL.linear().col(2).dot(X_CL.translation()) < 0.0;
-        if (err <= p.max_reprojection_px && facing) reading.X_WL = frame.X_WC * X_CL;
+        if (err <= p.max_reprojection_px && facing) fits.push_back(frame.X_WC * X_CL);
       }
+      if (!fits.empty()) reading.X_WL = fits[0];
+      if (fits.size() > 1) reading.X_WL_mirror = fits[1];
     }
     out.push_back(std::move(reading));
   }

@@ -30,11 +30,6 @@ using Eigen::VectorXd;
 // own error)
 constexpr double kLabelOnOutline = 0.01;
 
-// a label whose pose disagrees with its face's normal (more than 25 deg) counts for the face up
-// to this tilt (cos 50 deg) where its centre lies within kLabelOnPlane m of the face's plane
-constexpr double kAmbiguousTiltCos = 0.6428;
-constexpr double kLabelOnPlane = 0.01;
-
 // m a dropped parcel's outline (whatever its yaw) keeps from a bin's walls
 constexpr double kDropWallGap = 0.007;
 
@@ -140,14 +135,12 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
     Vector3d p;
     if (l.X_WL) {
       p = l.X_WL->translation();
-      // a small label's pose can take the wrong one of its two mirror solutions (the planar
-      // ambiguity: 33 deg off a flat face, seen by the wrist camera at 25 cm): tilted up to
-      // 50 deg, it still counts where its centre lies on the face's plane and inside its outline
-      const double tilt_cos = std::abs(l.X_WL->linear().col(2).dot(n));
-      if (tilt_cos < max_tilt_cos &&
-          (tilt_cos < kAmbiguousTiltCos || std::abs((face.X_WP.inverse() * p).z()) > kLabelOnPlane ||
-           !in_face(face, p, 0.0)))
-        continue;
+      // a small label's pose can be the wrong one of its two mirror solutions (the planar
+      // ambiguity: 33 deg off a flat face, seen by the wrist camera at 25 cm): either counts
+      const auto lies_flat = [&](const std::optional<Eigen::Isometry3d>& X_WL) {
+        return X_WL && std::abs(X_WL->linear().col(2).dot(n)) >= max_tilt_cos;
+      };
+      if (!lies_flat(l.X_WL) && !lies_flat(l.X_WL_mirror)) continue;
     } else {
       // back-project the centre onto the face plane
       const cv::Matx33d& K = frame.model.K;

@@ -286,9 +286,9 @@ struct LabelOnFace {
 // on the face (within label_margin m outside its outline, and beyond 1 cm of it only where it
 // lies on none of the `others` seen (1 cm margin); and within 20 mm of its plane; a label the
 // reader could not place in W is placed where its centre's ray meets the face's plane), and
-// whose normal, when placed, is within 25 deg of the face's (within 50 deg where its centre
-// lies within 1 cm of the face's plane and inside its outline: the pose of a small label can
-// be the mirror one of its two solutions). A label beside the face is a
+// whose normal, when placed, is within 25 deg of the face's in its pose or in its mirror pose
+// (LabelReading::X_WL_mirror: a small label's pose can come out as the wrong one of its two
+// solutions). A label beside the face is a
 // neighbour's, even when the face's own label is not in view (it may face down): none then. Two
 // inside it: the face is two parcels seen as one.
 std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,

@@ -659,13 +659,21 @@ TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's
     CHECK_FALSE(label_on_face(target, {placed("side", Vector3d(0.6, 0.1, 0.12), 1.2)}, frame));
     CHECK_FALSE(label_on_face(target, {}, frame));
   }
-  SECTION("a label on the face whose pose came out tilted (the mirror solution of a small label) is its label") {
-    // the default cell, seed 17, pick 4: P0006's label 33 deg off its flat face, on its plane
-    CHECK(label_on_face(target, {placed("mirror", Vector3d(0.56, 0.1, 0.118), 0.58)}, frame) == "mirror");
-    // but not past 50 deg, nor 1.5 cm off the plane, nor outside the outline
-    CHECK_FALSE(label_on_face(target, {placed("steep", Vector3d(0.56, 0.1, 0.118), 0.9)}, frame));
-    CHECK_FALSE(label_on_face(target, {placed("off", Vector3d(0.56, 0.1, 0.105), 0.58)}, frame));
-    CHECK_FALSE(label_on_face(target, {placed("edge", Vector3d(0.6, 0.155, 0.12), 0.58)}, frame));
+  SECTION("a label on the face whose pose came out tilted, its mirror solution flat, is its label") {
+    // the default cell, seed 17, pick 4: P0006's label 33 deg off its flat face, on its plane;
+    // IPPE's other solution lies flat on the face
+    perception::LabelReading mirrored = placed("mirror", Vector3d(0.56, 0.1, 0.118), 0.58);
+    mirrored.X_WL_mirror = placed("", Vector3d(0.56, 0.1, 0.119), -0.03).X_WL;
+    CHECK(label_on_face(target, {mirrored}, frame) == "mirror");
+    // tilted with no mirror solution that fits, or a mirror tilted as well: not on the face
+    CHECK_FALSE(label_on_face(target, {placed("tilted", Vector3d(0.56, 0.1, 0.118), 0.58)}, frame));
+    perception::LabelReading steep = placed("steep", Vector3d(0.56, 0.1, 0.118), 0.9);
+    steep.X_WL_mirror = placed("", Vector3d(0.56, 0.1, 0.118), -0.6).X_WL;
+    CHECK_FALSE(label_on_face(target, {steep}, frame));
+    // flat in its mirror pose, but outside the outline
+    perception::LabelReading edge = placed("edge", Vector3d(0.6, 0.19, 0.12), 0.58);
+    edge.X_WL_mirror = placed("", Vector3d(0.6, 0.19, 0.12)).X_WL;
+    CHECK_FALSE(label_on_face(target, {edge}, frame));
   }
   SECTION("a wider margin takes a label the outline fell short of, unless it lies on another face") {
     // 3 cm past the +y side: within a 4 cm margin

@@ -112,6 +112,29 @@ TEST_CASE("qr: payload, corners, module size and pose of a warped label", "[qr]"
   }
 }
 
+TEST_CASE("qr: a small label seen from afar has two poses, the true one among them", "[qr]") {
+  // 5 px per module: four corners a pixel off fit the label tilted either way about the line
+  // of sight (IPPE's two solutions), so the reading carries both
+  const std::string payload = "BIN:3;ID:P0042";
+  QrParams params;
+  params.label_size = 0.05;
+  const Eigen::Isometry3d X_WL = label_pose(0.4, 0.2);
+  const View v = draw(payload, 0.05, X_WL, 5);
+  const auto labels = read_labels(v.frame, params);
+  REQUIRE(labels.size() == 1);
+  const LabelReading& l = labels[0];
+  REQUIRE(l.X_WL.has_value());
+  REQUIRE(l.X_WL_mirror.has_value());
+  CHECK((l.X_WL_mirror->translation() - l.X_WL->translation()).norm() < 0.01);
+  const auto off = [&](const Eigen::Isometry3d& X) {
+    return std::acos(std::clamp(X.linear().col(2).dot(X_WL.linear().col(2)), -1.0, 1.0));
+  };
+  CHECK(std::min(off(*l.X_WL), off(*l.X_WL_mirror)) < 8.0 * kPi / 180.0);
+  // the two differ: they are the two sides of the ambiguity, not one pose twice
+  CHECK(std::acos(std::clamp(l.X_WL->linear().col(2).dot(l.X_WL_mirror->linear().col(2)), -1.0, 1.0)) >
+        2.0 * kPi / 180.0);
+}
+
 TEST_CASE("qr: labels from 4 to 16 px per module are read", "[qr]") {
   QrParams params;
   // the camera sees 1.35 px per mm at the label: label size sets the module size
