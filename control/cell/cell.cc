@@ -1305,9 +1305,9 @@ struct Cell::Impl {
     // far out the arm cannot rise straight up that high: straight up off the face a little,
     // then up and in toward the base, the least inward that is reachable
     const double first = std::min(kLiftFirst, up_W.z());
-    for (int k = 1; !up.ok() && k <= kLiftInwardSteps && up_W.z() > first; ++k) {
-      const control::CartesianResult off = planner->move_by(q, X_BW.linear() * Vector3d(0, 0, first), limits, cart);
-      if (!off.ok()) break;
+    control::CartesianResult off;
+    if (!up.ok() && up_W.z() > first) off = planner->move_by(q, X_BW.linear() * Vector3d(0, 0, first), limits, cart);
+    for (int k = 1; !up.ok() && off.ok() && k <= kLiftInwardSteps; ++k) {
       const Vector3d rest = up_W - Vector3d(0, 0, first) - from_base(X_WE.translation()) * (kLiftInward * k);
       control::CartesianResult in = planner->move_by(off.trajectory.end(), X_BW.linear() * rest, limits, cart);
       if (!in.ok()) continue;
