@@ -1043,10 +1043,12 @@ int refine_disc(const cv::Mat& image_in, const CameraModel& model, const Eigen::
     if (!image.load(image_in, ends)) return 0;
   }
   // twice: the second pass from the first's circle (the face's level from rings about the rim
-  // itself)
-  DiscFit first, fit;
-  if (!disc_pass(image, face_channel, by_colour, o, ea, eb, radius, params, &first)) return 0;
-  if (!disc_pass(image, face_channel, by_colour, first.o, ea, eb, first.r, params, &fit)) return 0;
+  // itself), and the one that fits better stands (a second pass has drifted onto a label's
+  // edge from a first that had the rim to 0.2 mm)
+  DiscFit fit, again;
+  if (!disc_pass(image, face_channel, by_colour, o, ea, eb, radius, params, &fit)) return 0;
+  if (disc_pass(image, face_channel, by_colour, fit.o, ea, eb, fit.r, params, &again) && again.rms < fit.rms)
+    fit = again;
   if (fit.rms > kRoundRms || (fit.o - o).norm() > params.edge_search ||
       std::abs(fit.r - radius) > params.edge_search)
     return 0;
