@@ -17,5 +17,8 @@ parcels:
     height: [0.01, 0.2]
     tilt_max_deg: 10
 perception:
-  # discs 50 mm across (found about 10 mm short) are smaller than the default cell's parcels
+  # discs 50 mm across are smaller than the default cell's parcels; their tops stand 10-20 mm up
+  # (under the default min_height), and the plain table gives too few points for the plane
+  # search under a layer of them: a plane 8 mm off the cell's table height at most (the default
+  # 3 cm takes their tops for the table). 6 of the 12 sorted (README "Measured").
   depth_clusters: {min_long_side: 0.035, min_height: 0.006, plane_max_offset: 0.008}
