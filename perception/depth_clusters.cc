@@ -31,6 +31,7 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr double kRoundAspect = 0.7;  // a disc's rectangle in the cloud: short side / long side at least
+                                       // (the cloud's outline of a labelled disc is rough)
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -124,9 +125,6 @@ struct FaceRect {
   std::array<Eigen::Vector3d, 4> corners_W;
   double long_side = 0.0, short_side = 0.0;  // m
   double fill = 0.0;                         // face area / rectangle area
-  // the disc inscribed in the rectangle (centred, diameter the mean of its sides): the share
-  // of it the face covers, and the share of the face outside it (beyond one cell)
-  double disc_cover = 0.0, off_disc = 1.0;
 };
 
 // union-find over face ids
@@ -190,26 +188,7 @@ FaceRect fit_rect(const std::vector<Eigen::Vector3d>& pts, const PlaneFit& plane
   }
   cv::morphologyEx(raster, raster, cv::MORPH_CLOSE,
                    cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * close + 1, 2 * close + 1)));
-  const int filled = cv::countNonZero(raster);
-  out.fill = filled / ((x1 - x0) * (y1 - y0));
-  {
-    const double xm = 0.5 * (x0 + x1), ym = 0.5 * (y0 + y1), rr = 0.25 * ((x1 - x0) + (y1 - y0));
-    int disc = 0, covered = 0, off = 0;
-    for (int cy = 0; cy < h; ++cy) {
-      const uchar* row = raster.ptr<uchar>(cy);
-      for (int cx = 0; cx < w; ++cx) {
-        const double r = std::hypot(x0 + cx - xm, y0 + cy - ym);
-        if (r <= rr) {
-          ++disc;
-          covered += row[cx] != 0;
-        } else if (r > rr + 1.0 && row[cx]) {
-          ++off;
-        }
-      }
-    }
-    out.disc_cover = disc ? static_cast<double>(covered) / disc : 0.0;
-    out.off_disc = filled ? static_cast<double>(off) / filled : 1.0;
-  }
+  out.fill = cv::countNonZero(raster) / ((x1 - x0) * (y1 - y0));
   const double corners[4][2] = {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
   for (int i = 0; i < 4; ++i) {
     const Eigen::Vector2d c = corners[i][0] * ax + corners[i][1] * ay;
@@ -618,33 +597,21 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     if (std::abs(pl.normal.dot(table.n_W)) < tilt_cos) continue;
     if (pl.rms > params.max_plane_rms) continue;
     const FaceRect r = fit_rect(fp, pl, spacing, f.merged ? merge_gap_px / 2 + 1 : kClose);
-    // a disc fills pi/4 of its square
-    const bool round = params.round_faces && r.ok && r.short_side >= kRoundAspect * r.long_side &&
-                       r.disc_cover >= params.min_disc_cover && r.off_disc <= params.max_off_disc;
-    if (!r.ok || (r.fill < params.min_fill && !round) || r.short_side < params.min_side ||
+    if (!r.ok || r.fill < params.min_fill || r.short_side < params.min_side ||
         r.long_side > params.max_side)
       continue;
     // too small for a face of the cell's parcels: a label or a sliver of a face
     if (r.long_side < params.min_long_side) continue;
     // partly hidden: its rectangle is the part seen, not the face
     if (hidden_outline(l, pl) > params.max_hidden_outline) continue;
-    std::array<Eigen::Vector3d, 4> corners = r.corners_W;
-    if (round) {
-      // the square round the disc: centred, its side the diameter
-      const Eigen::Vector3d o = (corners[0] + corners[1] + corners[2] + corners[3]) / 4.0;
-      const Eigen::Vector3d ea = (corners[1] - corners[0]).normalized(), eb = (corners[3] - corners[0]).normalized();
-      const double radius = 0.25 * (r.long_side + r.short_side);
-      corners = {o - radius * (ea + eb), o + radius * (ea - eb), o + radius * (ea + eb), o - radius * (ea - eb)};
-    }
     ParcelDetection det;
     try {
-      det = detection_from_corners(corners, p_W_viewer);
+      det = detection_from_corners(r.corners_W, p_W_viewer);
     } catch (const std::invalid_argument&) {
       continue;
     }
-    det.round = round;
     det.size.z() = table.height(det.X_WP.translation());
-    det.score = std::clamp(round ? r.disc_cover : r.fill, 0.0, 1.0);
+    det.score = std::clamp(r.fill, 0.0, 1.0);
     out.push_back(det);
   }
 
@@ -1020,6 +987,7 @@ int refine_disc(const cv::Mat& image_in, const CameraModel& model, const Eigen::
                 const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W) {
   constexpr double kRoundRms = 0.001;  // m, rim points off the circle fitted to them (a square
                                        // face's sides lie a to a * sqrt(2) from its centre)
+  constexpr double kRetryRms = 0.003;  // m: a first pass further off is tried no more
   if (params.edge_search <= 0.0 || image_in.empty() || image_in.depth() != CV_8U ||
       (image_in.channels() != 1 && image_in.channels() != 3))
     return 0;
@@ -1044,10 +1012,13 @@ int refine_disc(const cv::Mat& image_in, const CameraModel& model, const Eigen::
   }
   // twice: the second pass from the first's circle (the face's level from rings about the rim
   // itself), and the one that fits better stands (a second pass has drifted onto a label's
-  // edge from a first that had the rim to 0.2 mm)
+  // edge from a first that had the rim to 0.2 mm). A first pass more than kRetryRms off a
+  // circle is a box's face (its sides lay 4.4-10 mm off one on seeds 1 and 2 of the default
+  // scene); the discs of the cylinder scenes were at most 2.1 mm off before their second pass
   DiscFit fit, again;
   if (!disc_pass(image, face_channel, by_colour, o, ea, eb, radius, params, &fit)) return 0;
-  if (disc_pass(image, face_channel, by_colour, fit.o, ea, eb, fit.r, params, &again) && again.rms < fit.rms)
+  if (fit.rms <= kRetryRms && disc_pass(image, face_channel, by_colour, fit.o, ea, eb, fit.r, params, &again) &&
+      again.rms < fit.rms)
     fit = again;
   if (fit.rms > kRoundRms || (fit.o - o).norm() > params.edge_search ||
       std::abs(fit.r - radius) > params.edge_search)
@@ -1325,31 +1296,23 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   }
   result.timings_ms["faces"] = ms_since(t);
   t = std::chrono::steady_clock::now();
-  // a face about as wide as long is a disc where the image shows one circle for its rim; one
-  // the cloud saw as a disc (too little of its rectangle filled for a box) and the image does
-  // not is dropped
-  std::vector<ParcelDetection> refined_all;
+  // a face about as wide as long is a disc where the image shows one circle for its rim
   for (auto& det : result.parcels) {
     std::array<Eigen::Vector3d, 4> corners = det.corners_W;
     bool round = false;
     if (params_.round_faces && det.size.y() >= kRoundAspect * det.size.x())
       round = refine_disc(f_l->bgr, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
-    if (!round && det.round) continue;
-    if (round || refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) > 0) {
-      try {
-        ParcelDetection refined = detection_from_corners(corners, nadir);
-        refined.size.z() = table.height(refined.X_WP.translation());
-        refined.score = det.score;
-        refined.fully_exposed = det.fully_exposed;
-        det = refined;
-      } catch (const std::invalid_argument&) {
-        if (det.round) continue;
-      }
+    if (!round && refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) == 0) continue;
+    try {
+      ParcelDetection refined = detection_from_corners(corners, nadir);
+      refined.size.z() = table.height(refined.X_WP.translation());
+      refined.score = det.score;
+      refined.fully_exposed = det.fully_exposed;
+      refined.round = round;
+      det = refined;
+    } catch (const std::invalid_argument&) {
     }
-    det.round = round;
-    refined_all.push_back(det);
   }
-  result.parcels = std::move(refined_all);
   result.timings_ms["sides"] = ms_since(t);
   const Eigen::Isometry3d X_CW = cam_l->X_WC.inverse();
   for (auto& det : result.parcels) {

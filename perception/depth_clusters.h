@@ -81,10 +81,8 @@ struct DepthClustersParams {
   double merge_gap = 0.06;     // m, widest gap without points (or on their plane) between two
                                // pieces that merge (a strip of tape is textureless: no points
                                // across its 48 mm on the default parcels)
-  bool round_faces = true;     // a face that fills the disc inside its rectangle is a disc (a
-                               // cylinder's cap) and needs no min_fill
-  double min_disc_cover = 0.85;  // share of that disc the face covers
-  double max_off_disc = 0.05;    // share of the face outside the disc
+  bool round_faces = true;     // a face about as wide as long is tried as a disc (a cylinder's
+                               // cap) on the image: refine_disc
   double max_plane_rms = 0.006;  // m, residual of the face's plane fit
   double max_face_tilt_deg = 50.0;  // face normal vs W z
 
@@ -139,22 +137,22 @@ TablePlane fit_table_plane(const cv::Mat& points_W, double table_z,
 int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
                  const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W);
 
-// The same for a round face (ParcelDetection::round, corners_W the square round its disc): its
-// rim moves to the nearest intensity edge along rays from its centre, within the same search
-// band (inward at most half the radius), and a circle fitted to those edge points in the face's
-// plane (trimmed of outliers) gives its centre and diameter; the square keeps its axes. The
-// circle is kept when at least half of the 48 rays found an edge and it moved no more than
-// edge_search. Returns the number of rim points the circle was fitted to (0: unchanged).
-int refine_disc(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
+// The same for a face that may be round (corners_W about the square round a disc): its rim is
+// the strongest edge along each of 48 rays from its centre, within the same search band (inward
+// at most half the radius), whose inner side has the face's level (in colour R - B on a BGR
+// image: a label and a grey table are neutral; else in grey); a trimmed circle is fitted to
+// those points in the face's plane, and fitted again from that circle where the first lies
+// within 3 mm rms of its points (the better of the two stands). The face is round where 3 in 4
+// rays found the rim, the circle fits it to 1 mm rms, and it moved no more than edge_search:
+// corners_W become the square round it (its axes kept). Returns the number of rim points the
+// circle was fitted to; 0: not a disc, corners_W unchanged.
+int refine_disc(const cv::Mat& image, const CameraModel& model, const Eigen::Isometry3d& X_WC,
                 const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W);
 
 // The clustering and box-fit stage on its own: an organized cloud in W (CV_32FC3, NaN = none) and
 // the grey image it was measured in (CV_8U, same size, may be empty: no colour edges), the table
 // plane, and the viewer's position in W (for the faces' orientation). Detections carry no camera
-// or outline; `result` gets flags and timings. Invalid faces are dropped silently. A face that
-// fills too little of its rectangle for a box but covers the disc inside it (round_faces) comes
-// back round, as the square round that disc: the pipeline keeps it only where refine_disc finds
-// its rim on the image. Faces the cloud sees as boxes are tried as discs there too.
+// or outline; `result` gets flags and timings. Invalid faces are dropped silently.
 std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat& grey,
                                           const TablePlane& table, const Eigen::Vector3d& p_W_viewer,
                                           const DepthClustersParams& params);

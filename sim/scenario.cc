@@ -678,8 +678,6 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("merge_fill", p.merge_fill, closed(0.0, 1.0));
   v.field("merge_gap", p.merge_gap, closed(0.0, 1.0));
   v.field("round_faces", p.round_faces);
-  v.field("min_disc_cover", p.min_disc_cover, closed(0.0, 1.0));
-  v.field("max_off_disc", p.max_off_disc, closed(0.0, 1.0));
   v.field("max_plane_rms", p.max_plane_rms, closed(0.0, 1.0));
   v.field("max_face_tilt_deg", p.max_face_tilt_deg, closed(0.0, 90.0));
   v.field("edge_search", p.edge_search, closed(0.0, 0.1));

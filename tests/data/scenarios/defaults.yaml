@@ -274,8 +274,6 @@ perception:
     merge_fill: 0.9
     merge_gap: 0.06
     round_faces: true
-    min_disc_cover: 0.85
-    max_off_disc: 0.05
     max_plane_rms: 0.006
     max_face_tilt_deg: 50
     edge_search: 0.02
