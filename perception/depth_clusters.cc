@@ -30,8 +30,9 @@ struct DepthClustersPipeline::Rig {
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-constexpr double kRoundAspect = 0.7;  // a disc's rectangle in the cloud: short side / long side at least
-                                       // (the cloud's outline of a labelled disc is rough)
+// a face tried as a disc: its rectangle in the cloud has at least this short side / long side
+// (the cloud's outline of a labelled disc is rough)
+constexpr double kRoundAspect = 0.7;
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

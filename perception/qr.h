@@ -49,8 +49,10 @@ struct QrParams {
 // Reads the labels of QrParams::cameras. Each LabelReading: payload, camera, corners_px
 // (symbol corners top-left, top-right, bottom-right, bottom-left of the symbol, px), center_px,
 // module_px, X_WL (origin at the symbol centre, x toward the symbol's right, z along its normal
-// toward the camera) when label_size > 0 and the pose is consistent. A payload is reported only
-// if it matches payload_regex and the symbol's structure validates at the decoded size.
+// toward the camera) when label_size > 0 and the pose is consistent, and X_WL_mirror, IPPE's
+// other solution, where it fits the corners as well (a small label's planar ambiguity). A
+// payload is reported only if it matches payload_regex and the symbol's structure validates at
+// the decoded size.
 // Flags: "no_frame: <camera>" for a camera without frames, "no_labels" when nothing was read.
 class QrPipeline : public Pipeline {
  public:

@@ -117,10 +117,11 @@ int parcel_under(const GroundTruth& truth, const Eigen::Vector3d& p_W) {
     const Eigen::Vector3d n = p.top_normal_W;
     const double h = (p_W - p.top_center_W).dot(n);
     const Eigen::Vector3d q = p_W - h * n;
-    // inside the face polygon?
+    // inside the face's outline (a disc's rim, not the square round it)?
+    const std::vector<Eigen::Vector3d> outline = top_outline_W(p);
     bool inside = true;
-    for (int i = 0; i < 4 && inside; ++i) {
-      const Eigen::Vector3d a = p.top_corners_W[i], b = p.top_corners_W[(i + 1) % 4];
+    for (std::size_t i = 0; i < outline.size() && inside; ++i) {
+      const Eigen::Vector3d a = outline[i], b = outline[(i + 1) % outline.size()];
       inside = (b - a).cross(q - a).dot(n) >= -0.005 * (b - a).norm();
     }
     if (!inside) continue;
