@@ -47,6 +47,9 @@ constexpr double kShortApproach = 0.06;
 constexpr double kLiftFirst = 0.03;
 constexpr double kLiftInward = 0.05;
 constexpr int kLiftInwardSteps = 3;
+// m: the least a cup may move off a face's centre toward the base, where the arm cannot reach
+// the centre (less gains no reach)
+constexpr double kMinOffCentre = 0.01;
 
 double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -249,6 +252,7 @@ struct Cell::Impl {
     // the pre-grasp first (empty otherwise)
     control::JointTrajectory label_to_pre;
     bool label_view = false;  // to_pre ends where the label camera looks at the face
+    double off_centre = 0.0;  // m the cup lands off the face's centre, toward the base (out of reach there)
     double jaw_width = 0.0;   // m the jaw closes across (the face's short or long side)
     bool blocked = false;     // not planned because the jaw's fingers would land on a neighbour
     double z_transfer = 0.0;  // m, W: the tool point's height from the lift to the release
@@ -893,51 +897,73 @@ struct Cell::Impl {
     // (k even / odd) closing across the short side (k < 2) or across the long side
     double best = std::numeric_limits<double>::infinity();
     std::string last_why = "no IK", blocked_by;
-    for (int k = 0; k < 4; ++k) {
-      const double a = jaw ? M_PI * (k % 2) : M_PI / 2 * k;
-      const Vector3d hint = Eigen::AngleAxisd(a, Vector3d::UnitZ()) * hint0;
-      Isometry3d X_WE = grasp_tool_pose(d, jaw, hint);
-      double width = 0.0;
-      if (jaw) {
-        width = short_side;
-        if (k >= 2) {
-          // across the long side: y along it
-          width = long_side;
-          if (config.jaw_max_width > 0 && width > config.jaw_max_width) continue;
-          if (!config.jaw_gap_table.empty() && width + 2 * config.jaw_open_margin >= config.jaw_gap_table.back().second)
-            continue;
-          X_WE.linear() = X_WE.linear() * Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitZ()).toRotationMatrix();
+    // suction, where no yaw reaches the face's centre: the cup off it toward the base, halfway
+    // and all the way to where its rim (tool_radius) meets the outline
+    std::vector<Vector3d> shifts{Vector3d::Zero()};
+    if (!jaw && !d.round && d.size.x() > 0 && d.size.y() > 0) {
+      const Eigen::Matrix3d R_WP = d.X_WP.linear();
+      Vector3d t = -from_base(d.grasp.p_WO);
+      t -= R_WP.col(2) * t.dot(R_WP.col(2));
+      if (t.norm() > 1e-6) {
+        t.normalize();
+        double reach = std::numeric_limits<double>::infinity();
+        for (int i = 0; i < 2; ++i) {
+          const double c = std::abs(t.dot(R_WP.col(i)));
+          if (c > 1e-6) reach = std::min(reach, (0.5 * d.size(i) - config.tool_radius) / c);
         }
-        X_WE.translation() += jaw_offset(d, X_WE, width);
-        const std::string on = jaw_fingers_hit(X_WE, width, d, seen);
-        if (!on.empty()) {
-          blocked_by = on;
+        if (reach >= kMinOffCentre) shifts.insert(shifts.end(), {0.5 * reach * t, reach * t});
+      }
+    }
+    plan.off_centre = 0.0;
+    for (std::size_t si = 0; si < shifts.size() && !std::isfinite(best); ++si) {
+      for (int k = 0; k < 4; ++k) {
+        const double a = jaw ? M_PI * (k % 2) : M_PI / 2 * k;
+        const Vector3d hint = Eigen::AngleAxisd(a, Vector3d::UnitZ()) * hint0;
+        Isometry3d X_WE = grasp_tool_pose(d, jaw, hint);
+        X_WE.translation() += shifts[si];
+        double width = 0.0;
+        if (jaw) {
+          width = short_side;
+          if (k >= 2) {
+            // across the long side: y along it
+            width = long_side;
+            if (config.jaw_max_width > 0 && width > config.jaw_max_width) continue;
+            if (!config.jaw_gap_table.empty() && width + 2 * config.jaw_open_margin >= config.jaw_gap_table.back().second)
+              continue;
+            X_WE.linear() = X_WE.linear() * Eigen::AngleAxisd(M_PI / 2, Vector3d::UnitZ()).toRotationMatrix();
+          }
+          X_WE.translation() += jaw_offset(d, X_WE, width);
+          const std::string on = jaw_fingers_hit(X_WE, width, d, seen);
+          if (!on.empty()) {
+            blocked_by = on;
+            continue;
+          }
+        }
+        // the pre-grasp out along the normal, nearer the face where the arm cannot reach that far
+        Isometry3d X_WE_pre = X_WE;
+        VectorXd q_pre;
+        bool reached = false;
+        bool near = false;
+        for (const double approach : {config.approach_distance, kShortApproach}) {
+          if (approach > config.approach_distance) break;
+          X_WE_pre.translation() = X_WE.translation() - X_WE.linear().col(2) * approach;
+          near = approach < config.approach_distance;
+          if ((reached = solve(X_WE_pre, config.q_home, q_pre, last_why))) break;
+        }
+        if (!reached) continue;
+        if (const std::string hit = self_collision(q_pre); !hit.empty()) {
+          last_why = "the arm would meet itself (" + hit + ")";
           continue;
         }
-      }
-      // the pre-grasp out along the normal, nearer the face where the arm cannot reach that far
-      Isometry3d X_WE_pre = X_WE;
-      VectorXd q_pre;
-      bool reached = false;
-      bool near = false;
-      for (const double approach : {config.approach_distance, kShortApproach}) {
-        if (approach > config.approach_distance) break;
-        X_WE_pre.translation() = X_WE.translation() - X_WE.linear().col(2) * approach;
-        near = approach < config.approach_distance;
-        if ((reached = solve(X_WE_pre, config.q_home, q_pre, last_why))) break;
-      }
-      if (!reached) continue;
-      if (const std::string hit = self_collision(q_pre); !hit.empty()) {
-        last_why = "the arm would meet itself (" + hit + ")";
-        continue;
-      }
-      // (any yaw whose pre-grasp lies the whole approach distance out first)
-      const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff() + (near ? 100.0 : 0.0);
-      if (cost < best) {
-        best = cost;
-        plan.X_WE_grasp = X_WE;
-        plan.q_pre = q_pre;
-        plan.jaw_width = width;
+        // (any yaw whose pre-grasp lies the whole approach distance out first)
+        const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff() + (near ? 100.0 : 0.0);
+        if (cost < best) {
+          best = cost;
+          plan.X_WE_grasp = X_WE;
+          plan.q_pre = q_pre;
+          plan.jaw_width = width;
+          plan.off_centre = shifts[si].norm();
+        }
       }
     }
     if (!std::isfinite(best) && !blocked_by.empty()) {
@@ -1642,7 +1668,11 @@ struct Cell::Impl {
         break;
       }
       const perception::ParcelDetection& target = seen.parcels[chosen];
-      event("plan", plan_start, pick, "parcel at " + where(target.grasp.p_WO));
+      event("plan", plan_start, pick,
+            "parcel at " + where(target.grasp.p_WO) +
+                (plan.off_centre > 0 ? "; the cup " + mm(plan.off_centre) +
+                                           " mm off the face's centre, toward the base (out of reach there)"
+                                     : ""));
 
       PickRecord rec;
       rec.pick = pick;

@@ -566,6 +566,34 @@ TEST_CASE("cell: a parcel at the edge of the reach is picked from a nearer pre-g
   CHECK(r.result.picks[0].outcome == "sorted");
 }
 
+TEST_CASE("cell: a face whose centre lies out of reach is picked off its centre, toward the base", "[cell]") {
+  // 0.96 m out, 20 x 10 cm, its long side pointing at the base: the cup lands up to 7.5 cm
+  // nearer (its rim 5 mm inside the outline); a 10 cm square there gives it 2.5 cm: too little
+  const auto run = [](double length) {
+    ScriptedPipeline pipeline([&](int call) {
+      return call == 0 ? std::vector<perception::ParcelDetection>{face(0.96, 0.1, 0.04, length, 0.1)}
+                       : std::vector<perception::ParcelDetection>{};
+    });
+    CellConfig cfg = config();
+    cfg.table_size = Eigen::Vector2d(2.2, 1.2);
+    cfg.table_center = Eigen::Vector2d(0.6, 0.0);
+    return run_cell(cfg, pipeline);
+  };
+  const Run off = run(0.2);
+  INFO(off.result.message);
+  REQUIRE(off.result.picks.size() == 1);
+  INFO(off.result.picks[0].reason);
+  CHECK(off.result.picks[0].outcome == "sorted");
+  bool said = false;
+  for (const auto& e : off.result.events) said = said || (e.kind == "plan" && e.detail.find("off the face's centre") != std::string::npos);
+  CHECK(said);
+  // where the face leaves the cup no room to move, the parcel is left with the reason
+  const Run square = run(0.1);
+  REQUIRE(square.result.picks.size() == 1);
+  CHECK(square.result.picks[0].outcome == "unreachable");
+  CHECK_THAT(square.result.picks[0].reason, Contains("pre-grasp unreachable"));
+}
+
 TEST_CASE("cell: a driver fault stops the episode at once", "[cell]") {
   ScriptedPipeline pipeline([](int) { return std::vector<perception::ParcelDetection>{face(0.55, 0.0, 0.07)}; });
   const Run r = run_cell(config(), pipeline, {}, [](control::IdealArm& arm, const CellEvent& e) {
