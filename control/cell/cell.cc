@@ -30,6 +30,22 @@ using Eigen::VectorXd;
 // own error)
 constexpr double kLabelOnOutline = 0.01;
 
+// a label on a tilted face's upper side (labels_on_upper_side): its normal within this of the
+// side's (rad); its centre this far behind the face's plane at least and at most (m: half a
+// label's quiet zone; beyond a parcel's long side), and within this of the side's plane (m: the
+// face's outline may stop short of the edge, a face the cloud cut in two)
+constexpr double kUpperSideTilt = 25.0 * M_PI / 180.0;
+constexpr double kUpperSideMinDepth = 0.005;
+constexpr double kUpperSideMaxDepth = 0.25;
+constexpr double kUpperSideEdge = 0.03;
+// the second label view sees the face and its upper side each about 45 deg off square: from
+// this fraction of label_distance (cos 45 deg) their labels' modules are as wide as a label's
+// seen square from label_distance. Turning the camera 45 deg about the edge can swing the
+// wrist farther than the first view's radian: the joints may move this far from the first
+// view's (rad)
+constexpr double kSecondViewDistance = 0.7;
+constexpr double kSecondViewTurn = 1.6;
+
 // m a dropped parcel's outline (whatever its yaw) keeps from a bin's walls
 constexpr double kDropWallGap = 0.007;
 
@@ -174,6 +190,64 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
   return out;
 }
 
+UpperSide upper_side(const perception::ParcelDetection& face) {
+  UpperSide s;
+  const Eigen::Matrix3d R = face.X_WP.linear();
+  for (const double sign : {1.0, -1.0}) {
+    for (int k = 0; k < 2; ++k) {
+      const Vector3d a = sign * R.col(k);
+      if (a.z() > s.axis.z()) {
+        s.axis = a;
+        s.half = 0.5 * face.size(k);
+        s.half_along = 0.5 * face.size(1 - k);
+      }
+    }
+  }
+  s.edge_W = face.X_WP.translation() + s.axis * s.half;
+  return s;
+}
+
+std::vector<LabelOnFace> labels_on_upper_side(const perception::ParcelDetection& face,
+                                              const std::vector<perception::LabelReading>& labels,
+                                              const std::vector<perception::ParcelDetection>& others) {
+  std::vector<LabelOnFace> out;
+  if (face.round) return out;
+  const UpperSide side = upper_side(face);
+  const Vector3d n = face.X_WP.linear().col(2), b = n.cross(side.axis);
+  const double min_cos = std::cos(kUpperSideTilt);
+  for (const auto& l : labels) {
+    if (!l.X_WL) continue;
+    const auto on_side_plane = [&](const std::optional<Eigen::Isometry3d>& X_WL) {
+      return X_WL && std::abs(X_WL->linear().col(2).dot(side.axis)) >= min_cos;
+    };
+    if (!on_side_plane(l.X_WL) && !on_side_plane(l.X_WL_mirror)) continue;
+    const Vector3d p = l.X_WL->translation();
+    const Vector3d r = p - face.X_WP.translation();
+    // behind the face's plane (the side runs from the shared edge into the parcel), on the
+    // side's plane through that edge, and beside the face's width along it
+    const double depth = -r.dot(n), across = r.dot(side.axis) - side.half, along = r.dot(b);
+    if (depth < kUpperSideMinDepth || depth > kUpperSideMaxDepth) continue;
+    if (across < -kUpperSideEdge || across > kUpperSideEdge) continue;
+    if (std::abs(along) > side.half_along + kLabelOnOutline) continue;
+    bool on_other = false;
+    for (const auto& o : others) {
+      if ((o.grasp.p_WO - face.grasp.p_WO).norm() < 1e-6) continue;  // the face itself
+      // (the side itself, seen as a face of its own: on the side's plane through the edge)
+      const Vector3d n_o = o.X_WP.linear().col(2);
+      if (std::abs(n_o.dot(side.axis)) >= min_cos &&
+          std::abs((side.edge_W - o.X_WP.translation()).dot(n_o)) <= kUpperSideEdge)
+        continue;
+      on_other = on_other || in_face(o, p, kLabelOnOutline);
+    }
+    if (on_other) continue;
+    out.push_back({l.payload, p, false});
+  }
+  std::stable_sort(out.begin(), out.end(), [&](const LabelOnFace& x, const LabelOnFace& y) {
+    return (x.p_W - side.edge_W).norm() < (y.p_W - side.edge_W).norm();
+  });
+  return out;
+}
+
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config) {
   std::vector<int> order;
   for (int i = 0; i < static_cast<int>(result.parcels.size()); ++i) {
@@ -252,6 +326,7 @@ struct Cell::Impl {
     // the pre-grasp first (empty otherwise)
     control::JointTrajectory label_to_pre;
     bool label_view = false;  // to_pre ends where the label camera looks at the face
+    VectorXd q_label;         // there (where label_view)
     double off_centre = 0.0;  // m the cup lands off the face's centre, toward the base (out of reach there)
     double jaw_width = 0.0;   // m the jaw closes across (the face's short or long side)
     bool blocked = false;     // not planned because the jaw's fingers would land on a neighbour
@@ -864,6 +939,37 @@ struct Cell::Impl {
     return r.norm() > 1e-6 ? r.normalized() : Vector3d::UnitX();
   }
 
+  // the label camera's pose in E, where it rides with the tool (on the tip link, or on the link
+  // that carries it rigidly: the last joint's); none otherwise
+  std::optional<Isometry3d> label_camera_in_E() const {
+    const perception::CalibratedCamera* cam =
+        config.label_camera.empty() ? nullptr : calibration.camera(config.label_camera);
+    if (!cam || (cam->parent != chain.tip_link() && cam->parent != chain.joints().back().child_link))
+      return std::nullopt;
+    const Isometry3d X_TC = cam->parent == chain.tip_link() ? cam->X_LC : chain.X_LT().inverse() * cam->X_LC;
+    return config.X_TE.inverse() * X_TC;
+  }
+
+  // the second label view of a tilted face (CellConfig::second_view_tilt), from the first's
+  // joints: the camera turned from the face's normal halfway toward its upper side's, aimed at
+  // the edge they share, kSecondViewDistance of the first view's distance from it; false where
+  // the arm cannot reach it within kSecondViewTurn of every joint's first-view angle, or meets
+  // itself there
+  bool second_label_view(const perception::ParcelDetection& d, const VectorXd& q_first, VectorXd& q_view) {
+    const std::optional<Isometry3d> X_EC = label_camera_in_E();
+    const UpperSide side = upper_side(d);
+    if (!X_EC || d.round || side.axis.z() <= 0.0) return false;
+    const Vector3d n = d.grasp.normal_W.normalized();
+    const Isometry3d X_WC1 = config.X_WB * control::tip_pose(chain, q_first, kin) * config.X_TE * *X_EC;
+    Isometry3d X_WC = Isometry3d::Identity();
+    X_WC.linear() = Eigen::Quaterniond::FromTwoVectors(n, (n + side.axis).normalized()).toRotationMatrix() *
+                    X_WC1.linear();
+    X_WC.translation() = side.edge_W - X_WC.linear().col(2) * kSecondViewDistance * config.label_distance;
+    std::string ignored;
+    return solve(X_WC * X_EC->inverse(), q_first, q_view, ignored) &&
+           (q_view - q_first).cwiseAbs().maxCoeff() < kSecondViewTurn && self_collision(q_view).empty();
+  }
+
   // IK for the tool pose X_WE, nearest `seed`; false with the reason
   bool solve(const Isometry3d& X_WE, const VectorXd& seed, VectorXd& q, std::string& why) {
     const Isometry3d X_BT = X_BW * X_WE * config.X_TE.inverse();
@@ -985,19 +1091,19 @@ struct Cell::Impl {
     // round then)
     VectorXd q_start = plan.q_pre;
     plan.label_view = false;
-    const perception::CalibratedCamera* cam =
-        config.label_camera.empty() || d.label ? nullptr : calibration.camera(config.label_camera);
-    // (a camera on the tip link, or on the link that carries it rigidly: the last joint's)
-    const bool rigid = cam && (cam->parent == chain.tip_link() || cam->parent == chain.joints().back().child_link);
-    if (rigid) {
-      const Isometry3d X_TC = cam->parent == chain.tip_link() ? cam->X_LC : chain.X_LT().inverse() * cam->X_LC;
-      const Isometry3d X_EC = config.X_TE.inverse() * X_TC;
-      std::vector<Isometry3d> views;  // X_WE
+    const std::optional<Isometry3d> X_EC_label = d.label ? std::nullopt : label_camera_in_E();
+    if (X_EC_label) {
+      const Isometry3d& X_EC = *X_EC_label;
+      struct View {
+        Isometry3d X_WE;
+        double max_turn;  // rad any joint may turn from the pre-grasp's (0: no bound)
+      };
+      std::vector<View> views;
       {
         Isometry3d X_WC = Isometry3d::Identity();
         X_WC.linear() = plan.X_WE_grasp.linear() * X_EC.linear();
         X_WC.translation() = d.grasp.p_WO - X_WC.linear().col(2) * config.label_distance;
-        views.push_back(X_WC * X_EC.inverse());
+        views.push_back({X_WC * X_EC.inverse(), 1.0});
       }
       if (jaw) {
         for (const double turn : {0.0, M_PI, M_PI / 2, -M_PI / 2}) {
@@ -1006,16 +1112,18 @@ struct Cell::Impl {
           X_WE.linear() = R * plan.X_WE_grasp.linear();
           const Eigen::Matrix3d R_WC = X_WE.linear() * X_EC.linear();
           X_WE.translation() = d.grasp.p_WO - R_WC.col(2) * config.label_distance - X_WE.linear() * X_EC.translation();
-          views.push_back(X_WE);
+          views.push_back({X_WE, 0.0});
         }
       }
       for (std::size_t k = 0; k < views.size() && !plan.label_view; ++k) {
         VectorXd q_label;
         std::string ignored;
-        if (solve(views[k], plan.q_pre, q_label, ignored) &&
-            (k > 0 || (q_label - plan.q_pre).cwiseAbs().maxCoeff() < 1.0) && self_collision(q_label).empty()) {
+        if (solve(views[k].X_WE, plan.q_pre, q_label, ignored) &&
+            (views[k].max_turn <= 0 || (q_label - plan.q_pre).cwiseAbs().maxCoeff() < views[k].max_turn) &&
+            self_collision(q_label).empty()) {
           q_start = q_label;
           plan.label_view = true;
+          plan.q_label = q_label;
         }
       }
     }
@@ -1473,7 +1581,8 @@ struct Cell::Impl {
     std::unique_ptr<perception::PerceptionInput> input;
     std::future<perception::PerceptionResult> result;
     double t_captured = 0.0;
-    double wall_ms = 0.0;  // the decode's own wall time (set by its thread)
+    double wall_ms = 0.0;      // the decode's own wall time (set by its thread)
+    bool second_view = false;  // a tilted face's second view (CellConfig::second_view_tilt)
   };
 
   std::unique_ptr<PendingLabel> start_label_read() {
@@ -1496,7 +1605,8 @@ struct Cell::Impl {
   // the pending label's result, waiting (on the clock) for what of its latency is left; its
   // read_label event is placed at the capture (overlapping what the arm did meanwhile, if it
   // went on)
-  // (the labels on the face, nearest its centre first: labels_on_face)
+  // (the labels on the face, nearest its centre first: labels_on_face; from a second view,
+  // where none is on the face, those on its upper side: labels_on_upper_side)
   std::vector<LabelOnFace> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
                                              const std::vector<perception::ParcelDetection>& others, int pick,
                                              double* waited) {
@@ -1509,11 +1619,15 @@ struct Cell::Impl {
     *waited = now() - t_wait;
     const perception::Frame& f = pending.input->frames.front();
     std::vector<LabelOnFace> on_face = labels_on_face(d, r.labels, f, config.label_margin, others);
+    const bool on_side = on_face.empty() && pending.second_view;
+    if (on_side) on_face = labels_on_upper_side(d, r.labels, others);
     if (observer) observer->on_label(f, r, pick);
     // (its charged latency, whether the arm waited for it or went on meanwhile)
     log(CellEvent{pending.t_captured, config.perception_latency, "read_label", pick,
-                  (!on_face.empty() ? on_face.front().payload
-                                    : "no label read on the target (" + std::to_string(r.labels.size()) + " seen)") +
+                  (pending.second_view ? std::string("second view: ") : std::string()) +
+                      (!on_face.empty() ? on_face.front().payload + (on_side ? " (on the parcel's upper side)" : "")
+                                        : "no label read on the target (" + std::to_string(r.labels.size()) +
+                                              " seen)") +
                       (went_on ? "; decoded while the arm went on" : "")});
     return on_face;
   }
@@ -1738,6 +1852,28 @@ struct Cell::Impl {
         bin = bin_for(rec.label);
         if (bin) rec.bin = bin->id;
       };
+      // a face tilted far over, whose view read no label on it: a second view from above its
+      // upper edge, then back to the first to approach as planned (the arm waits for the first
+      // decode here; the second is decoded while it goes on)
+      if (pending && plan.label_view && config.second_view_tilt < M_PI / 2 - 1e-9 &&
+          std::acos(std::clamp(target.grasp.normal_W.normalized().z(), -1.0, 1.0)) >= config.second_view_tilt) {
+        settle_label();
+        VectorXd q_second;
+        if (!rec.label && second_label_view(target, plan.q_label, q_second)) {
+          timed("approach", [&] { play(control::plan_joint_move(plan.q_label, q_second, limits), open, 0.0); },
+                "to a second label view, over the face's upper edge");
+          if (faulted) break;
+          pending = start_label_read();
+          pending->second_view = true;
+          settled = false;
+          timed("approach", [&] { play(control::plan_joint_move(q_second, plan.q_label, limits), open, 0.0); },
+                "back to the first label view");
+          if (faulted) {
+            settle_label();
+            break;
+          }
+        }
+      }
       // with a reject bin for what reads nothing, the arm goes on to the grasp while the frame
       // is decoded (the bin is needed only for the transfer); without one it waits for the
       // label: an unread parcel is then left where it lies

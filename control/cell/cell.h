@@ -157,6 +157,14 @@ struct CellConfig {
   double scan_settle = 0.05;  // s held still at each stop before its frame
   std::string label_camera = "wrist";  // reads labels on the way to the grasp ("" = never)
   double label_distance = 0.25;        // m from the label camera to the face it reads
+  // rad: a target face tilted this far or more from level (a parcel leaning on another),
+  // whose label view read no label on it, gets a second view: the camera turned from the
+  // face's normal halfway toward its upper side's (the side through its upper edge, which
+  // faces the sky about as much and may carry the parcel's label: labels_on_upper_side), aimed
+  // at that edge. The arm waits for the first view's decode on such faces. pi/2 = never (the
+  // default: over the 20 default seeds at 35 deg it read 3 labels more and cost 0.13 s of mean
+  // cycle)
+  double second_view_tilt = M_PI / 2;
   // a suction target whose label view reads two labels inside its outline is two parcels seen
   // as one: the cup goes onto the label it sorts by instead of the face's centre (with a reject
   // bin, where the label is decoded during the approach)
@@ -295,6 +303,26 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
                                         const std::vector<perception::LabelReading>& labels,
                                         const perception::Frame& frame, double label_margin = 0.01,
                                         const std::vector<perception::ParcelDetection>& others = {});
+
+// A face tilted far toward the side (a parcel leaning on another) shares its upper edge with
+// a side of its parcel that faces the sky about as much: the face's in-plane axis (+-x or +-y
+// of X_WP) that points most up, the face's half extents across and along that edge, and the
+// edge's middle (W).
+struct UpperSide {
+  Eigen::Vector3d axis = Eigen::Vector3d(0, 0, -2);
+  double half = 0.0, half_along = 0.0;  // m
+  Eigen::Vector3d edge_W = Eigen::Vector3d::Zero();
+};
+UpperSide upper_side(const perception::ParcelDetection& face);
+// The labels read on that side // (a parcel leaning at about 45 deg has two sides about as high as each other, and either may
+// be the one its label is on). A label counts when it is placed in W, its
+// normal (pose or mirror pose) is within 25 deg of the side's, and its centre lies 5 mm to
+// 25 cm behind the face's plane, within 3 cm of the side's plane through the edge, no farther
+// along the edge than the face's outline (1 cm margin), and on none of the `others` seen.
+// Nearest the edge's middle first. None for a round face.
+std::vector<LabelOnFace> labels_on_upper_side(const perception::ParcelDetection& face,
+                                              const std::vector<perception::LabelReading>& labels,
+                                              const std::vector<perception::ParcelDetection>& others = {});
 
 // The tool pose E at a detection's grasp point, origin at O: z along the approach (into the
 // face). Suction: x as close as possible to `x_hint_W` (projected onto the face). Jaw: y along

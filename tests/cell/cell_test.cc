@@ -718,6 +718,84 @@ TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's
   }
 }
 
+// a face of l x w m centred at O, its frame turned by R (x along l, z its normal)
+perception::ParcelDetection turned_face(const Vector3d& O, const Eigen::Matrix3d& R, double l, double w) {
+  perception::ParcelDetection d;
+  d.X_WP.linear() = R;
+  d.X_WP.translation() = O;
+  const double sx[4] = {-1, 1, 1, -1}, sy[4] = {-1, -1, 1, 1};
+  for (int i = 0; i < 4; ++i) d.corners_W[i] = O + R * Vector3d(sx[i] * l / 2, sy[i] * w / 2, 0.0);
+  d.size = Vector3d(l, w, 0.0);
+  d.grasp.p_WO = O;
+  d.grasp.normal_W = R.col(2);
+  return d;
+}
+
+TEST_CASE("cell: a tilted face's label may be on its parcel's upper side, never on a neighbour's face", "[cell]") {
+  // a 16 x 10 cm face leaning 45 deg about its long side: its -y edge is the upper one, and
+  // the side through that edge faces up as much as the face
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
+  const Vector3d O(0.6, 0.1, 0.12);
+  const perception::ParcelDetection target = turned_face(O, R, 0.16, 0.1);
+  const Vector3d n = R.col(2), a = -R.col(1);
+  const UpperSide side = upper_side(target);
+  CHECK(side.axis.isApprox(a, 1e-9));
+  CHECK(side.half == Approx(0.05));
+  CHECK(side.half_along == Approx(0.08));
+  CHECK(side.edge_W.isApprox(O + 0.05 * a, 1e-9));
+  // a label 4 cm from the edge on that side, its normal the side's
+  const auto placed = [&](const std::string& payload, const Vector3d& p_W, const Vector3d& normal) {
+    perception::LabelReading l;
+    l.payload = payload;
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), normal).toRotationMatrix();
+    X.translation() = p_W;
+    l.X_WL = X;
+    return l;
+  };
+  const Vector3d on_side = side.edge_W - 0.04 * n;
+  const auto first = [](const std::vector<LabelOnFace>& on) {
+    return on.empty() ? std::optional<std::string>() : std::optional<std::string>(on.front().payload);
+  };
+  SECTION("on the upper side, in its pose or its mirror pose") {
+    CHECK(first(labels_on_upper_side(target, {placed("side", on_side, a)})) == "side");
+    perception::LabelReading mirrored = placed("mirror", on_side, n);
+    mirrored.X_WL_mirror = placed("", on_side, a).X_WL;
+    CHECK(first(labels_on_upper_side(target, {mirrored})) == "mirror");
+    // 2 cm short of the side's plane (the outline stopped short of the edge), 6 cm along it
+    CHECK(first(labels_on_upper_side(target, {placed("short", on_side - 0.02 * a + 0.06 * Vector3d::UnitX(), a)})) ==
+          "short");
+  }
+  SECTION("off the side: on the face's plane, in front of it, beyond the side's plane or past its ends") {
+    CHECK(labels_on_upper_side(target, {placed("face", O, n)}).empty());
+    CHECK(labels_on_upper_side(target, {placed("front", side.edge_W + 0.04 * n, a)}).empty());
+    CHECK(labels_on_upper_side(target, {placed("beyond", on_side + 0.06 * a, a)}).empty());
+    CHECK(labels_on_upper_side(target, {placed("past", on_side + 0.12 * Vector3d::UnitX(), a)}).empty());
+    CHECK(labels_on_upper_side(target, {placed("deep", side.edge_W - 0.3 * n, a)}).empty());
+    perception::LabelReading unplaced;
+    unplaced.payload = "unplaced";
+    CHECK(labels_on_upper_side(target, {unplaced}).empty());
+  }
+  SECTION("on another face seen: a neighbour's, unless that face is the upper side itself") {
+    const perception::LabelReading l = placed("side", on_side, a);
+    // a neighbour's level face through the label's place
+    const perception::ParcelDetection neighbour = turned_face(on_side, Eigen::Matrix3d::Identity(), 0.1, 0.1);
+    CHECK(labels_on_upper_side(target, {l}, {target, neighbour}).empty());
+    // the side itself, seen as a face of its own
+    Eigen::Matrix3d R_side;
+    R_side.col(0) = Vector3d::UnitX();
+    R_side.col(2) = a;
+    R_side.col(1) = a.cross(Vector3d::UnitX());
+    const perception::ParcelDetection upper = turned_face(side.edge_W - 0.05 * n, R_side, 0.16, 0.1);
+    CHECK(first(labels_on_upper_side(target, {l}, {target, upper})) == "side");
+  }
+  SECTION("a round face has no upper side") {
+    perception::ParcelDetection disc = target;
+    disc.round = true;
+    CHECK(labels_on_upper_side(disc, {placed("side", on_side, a)}).empty());
+  }
+}
+
 TEST_CASE("cell: pick order and the detections it refuses", "[cell]") {
   CellConfig cfg = config();
   perception::PerceptionResult r;
@@ -1264,6 +1342,116 @@ TEST_CASE("cell: a wrist-camera pipeline gets its frames from a scan along a lin
   // the scan's motion is part of the perception's time
   for (const CellEvent& e : r.events)
     if (e.kind == "perceive") CHECK(e.duration > cfg.perception_latency + 3 * cfg.scan_settle);
+}
+
+// The wrist camera's frame wherever the arm stands: the labels (payload, centre, normal; 7 cm
+// edges with their quiet zone) it faces within 60 deg, drawn flat on the cardboard
+class WristLabelRig : public CameraRig {
+ public:
+  struct Label {
+    std::string payload;
+    Vector3d p_W, normal_W;
+  };
+  WristLabelRig(control::IdealArm& arm, const perception::CalibratedCamera& cam, std::vector<Label> labels)
+      : arm_(arm), cam_(cam), labels_(std::move(labels)) {}
+  cv::Mat capture(const std::string& camera) override {
+    if (camera != cam_.name) return cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+    control::ChainData kin(chain_);
+    const Eigen::Isometry3d X_WC = control::tip_pose(chain_, arm_.read().q, kin) * cam_.X_LC;
+    cv::Mat img(cam_.model.size, CV_8UC3, cv::Scalar(70, 110, 150));
+    for (const Label& l : labels_) {
+      if (l.normal_W.dot((X_WC.translation() - l.p_W).normalized()) < 0.5) continue;
+      cv::QRCodeEncoder::Params qp;
+      qp.correction_level = cv::QRCodeEncoder::CORRECT_LEVEL_M;
+      cv::Mat code;
+      cv::QRCodeEncoder::create(qp)->encode(l.payload, code);
+      cv::Mat symbol = code(cv::boundingRect(cv::Mat(code < 128))).clone(), label, bgr;
+      cv::copyMakeBorder(symbol, label, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
+      cv::resize(label, label, cv::Size(400, 400), 0, 0, cv::INTER_NEAREST);
+      cv::cvtColor(label, bgr, cv::COLOR_GRAY2BGR);
+      // its image x along u, its image y against w (read from the front, not mirrored)
+      const Vector3d u = (Vector3d::UnitX() - l.normal_W * l.normal_W.x()).normalized();
+      const Vector3d w = l.normal_W.cross(u);
+      std::vector<cv::Point2f> from, to;
+      for (const auto& [x, y] : {std::make_pair(0, 0), std::make_pair(1, 0), std::make_pair(1, 1), std::make_pair(0, 1)}) {
+        from.emplace_back(400.0f * x, 400.0f * y);
+        cv::Point2d uv;
+        REQUIRE(perception::project(cam_.model, X_WC, l.p_W + 0.07 * ((x - 0.5) * u - (y - 0.5) * w), &uv));
+        to.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
+      }
+      cv::Mat mask(400, 400, CV_8U, cv::Scalar(255)), mask_img;
+      const cv::Mat H = cv::getPerspectiveTransform(from, to);
+      cv::Mat warped;
+      cv::warpPerspective(bgr, warped, H, img.size(), cv::INTER_LINEAR);
+      cv::warpPerspective(mask, mask_img, H, img.size(), cv::INTER_NEAREST);
+      warped.copyTo(img, mask_img);
+    }
+    return img;
+  }
+
+ private:
+  control::IdealArm& arm_;
+  control::Chain chain_{ur5e(), "tool0"};
+  perception::CalibratedCamera cam_;
+  std::vector<Label> labels_;
+};
+
+TEST_CASE("cell: a tilted face that shows no label gets a second view, which reads it on the parcel's upper side",
+          "[cell]") {
+  // a 16 x 10 cm face leaning 45 deg; its parcel's label is on the side through its upper
+  // edge, 4 cm in from it: edge-on to a view along the face's normal
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
+  const perception::ParcelDetection target = turned_face(Vector3d(0.6, 0.1, 0.12), R, 0.16, 0.1);
+  const UpperSide side = upper_side(target);
+  const WristLabelRig::Label on_side{"BIN:2;ID:P0002", side.edge_W - 0.04 * target.grasp.normal_W, side.axis};
+  const auto run = [&](double second_view_tilt, const WristLabelRig::Label& label) {
+    const control::Chain chain(ur5e(), "tool0");
+    control::ManualClock clock;
+    CellConfig cfg = config();
+    cfg.label_camera = "wrist";
+    cfg.second_view_tilt = second_view_tilt;
+    control::IdealArm arm(chain, cfg.q_home, clock, {});
+    ScriptedPipeline pipeline([&](int call) {
+      return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
+    });
+    perception::QrParams qp;
+    qp.label_size = 0.07;
+    const perception::QrPipeline qr(qp);
+    Eigen::Isometry3d X_LC;
+    const perception::RigCalibration cal = with_wrist_camera(&X_LC);
+    WristLabelRig rig(arm, cal.cameras.back(), {label});
+    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    return cell.run();
+  };
+  const auto events = [](const CellResult& r, const std::string& text) {
+    int n = 0;
+    for (const auto& e : r.events) n += e.detail.find(text) != std::string::npos;
+    return n;
+  };
+  const CellResult second = run(35.0 * M_PI / 180.0, on_side);
+  INFO(second.message);
+  REQUIRE(second.picks.size() == 1);
+  CHECK(second.picks[0].label == on_side.payload);
+  CHECK(second.picks[0].bin == 2);
+  CHECK(second.picks[0].outcome == "sorted");
+  CHECK(events(second, "to a second label view") == 1);
+  CHECK(events(second, "second view: " + on_side.payload + " (on the parcel's upper side)") == 1);
+  // with no second view the first reads nothing: the reject bin
+  const CellResult first_only = run(M_PI / 2, on_side);
+  REQUIRE(first_only.picks.size() == 1);
+  CHECK_FALSE(first_only.picks[0].label);
+  CHECK(first_only.picks[0].bin == 4);
+  CHECK(events(first_only, "second label view") == 0);
+  // a face tilted less than second_view_tilt gets none either
+  const CellResult less = run(50.0 * M_PI / 180.0, on_side);
+  REQUIRE(less.picks.size() == 1);
+  CHECK(less.picks[0].bin == 4);
+  CHECK(events(less, "second label view") == 0);
+  // nor one whose first view read its label
+  const CellResult read = run(35.0 * M_PI / 180.0, {"BIN:1;ID:P0001", target.grasp.p_WO, target.grasp.normal_W});
+  REQUIRE(read.picks.size() == 1);
+  CHECK(read.picks[0].label == "BIN:1;ID:P0001");
+  CHECK(events(read, "second label view") == 0);
 }
 
 TEST_CASE("cell: a scan that cannot work is refused, naming the field", "[cell]") {

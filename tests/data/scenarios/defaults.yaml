@@ -297,6 +297,7 @@ episode:
   transfer_margin: 0.03
   label_distance: 0.25
   label_margin: 0.03
+  second_view_tilt_deg: 90
   label_follow: 0.07
   split_merged_faces: true
   topple_narrow: true
