@@ -1094,16 +1094,12 @@ struct Cell::Impl {
     const std::optional<Isometry3d> X_EC_label = d.label ? std::nullopt : label_camera_in_E();
     if (X_EC_label) {
       const Isometry3d& X_EC = *X_EC_label;
-      struct View {
-        Isometry3d X_WE;
-        double max_turn;  // rad any joint may turn from the pre-grasp's (0: no bound)
-      };
-      std::vector<View> views;
+      std::vector<Isometry3d> views;  // X_WE
       {
         Isometry3d X_WC = Isometry3d::Identity();
         X_WC.linear() = plan.X_WE_grasp.linear() * X_EC.linear();
         X_WC.translation() = d.grasp.p_WO - X_WC.linear().col(2) * config.label_distance;
-        views.push_back({X_WC * X_EC.inverse(), 1.0});
+        views.push_back(X_WC * X_EC.inverse());
       }
       if (jaw) {
         for (const double turn : {0.0, M_PI, M_PI / 2, -M_PI / 2}) {
@@ -1112,15 +1108,14 @@ struct Cell::Impl {
           X_WE.linear() = R * plan.X_WE_grasp.linear();
           const Eigen::Matrix3d R_WC = X_WE.linear() * X_EC.linear();
           X_WE.translation() = d.grasp.p_WO - R_WC.col(2) * config.label_distance - X_WE.linear() * X_EC.translation();
-          views.push_back({X_WE, 0.0});
+          views.push_back(X_WE);
         }
       }
       for (std::size_t k = 0; k < views.size() && !plan.label_view; ++k) {
         VectorXd q_label;
         std::string ignored;
-        if (solve(views[k].X_WE, plan.q_pre, q_label, ignored) &&
-            (views[k].max_turn <= 0 || (q_label - plan.q_pre).cwiseAbs().maxCoeff() < views[k].max_turn) &&
-            self_collision(q_label).empty()) {
+        if (solve(views[k], plan.q_pre, q_label, ignored) &&
+            (k > 0 || (q_label - plan.q_pre).cwiseAbs().maxCoeff() < 1.0) && self_collision(q_label).empty()) {
           q_start = q_label;
           plan.label_view = true;
           plan.q_label = q_label;
