@@ -322,8 +322,9 @@ struct Cell::Impl {
     Isometry3d X_WE_grasp;
     VectorXd q_pre, q_contact;
     control::JointTrajectory to_pre, approach, touch;
-    // a jaw's fingers must come straight down around the parcel: from the label view back to
-    // the pre-grasp first (empty otherwise)
+    // from the label view back to the pre-grasp first, where the approach cannot start at the
+    // view: a jaw's fingers must come straight down around the parcel, and a suction view
+    // turned about the normal is off the approach's line (empty otherwise)
     control::JointTrajectory label_to_pre;
     bool label_view = false;  // to_pre ends where the label camera looks at the face
     VectorXd q_label;         // there (where label_view)
@@ -1088,9 +1089,11 @@ struct Cell::Impl {
     // pre-grasp by a joint move, so its view may also keep the tool in the grasp's orientation
     // with the camera's axis (at its mount's angle) through O, turned about the face normal
     // through O by a half or a quarter turn (a camera mounted well beside the tool reaches
-    // round then)
+    // round then). A suction cup's view, where the first is out of reach, turns so too, then
+    // comes as near as approach_distance, and returns to the pre-grasp the same way
     VectorXd q_start = plan.q_pre;
     plan.label_view = false;
+    bool view_off_line = false;  // the view lies off the approach: back to the pre-grasp from it
     const std::optional<Isometry3d> X_EC_label = d.label ? std::nullopt : label_camera_in_E();
     if (X_EC_label) {
       const Isometry3d& X_EC = *X_EC_label;
@@ -1101,15 +1104,21 @@ struct Cell::Impl {
         X_WC.translation() = d.grasp.p_WO - X_WC.linear().col(2) * config.label_distance;
         views.push_back(X_WC * X_EC.inverse());
       }
-      if (jaw) {
+      // (a suction cup turns about its axis as freely, where that first view is out of reach;
+      // then also from approach_distance)
+      std::vector<double> distances{config.label_distance};
+      if (!jaw && config.approach_distance < config.label_distance) distances.push_back(config.approach_distance);
+      for (const double distance : distances) {
         for (const double turn : {0.0, M_PI, M_PI / 2, -M_PI / 2}) {
+          if (!jaw && turn == 0.0 && distance == config.label_distance) continue;  // the first view
           const Eigen::Matrix3d R = Eigen::AngleAxisd(turn, d.grasp.normal_W).toRotationMatrix();
           Isometry3d X_WE = Isometry3d::Identity();
           X_WE.linear() = R * plan.X_WE_grasp.linear();
           const Eigen::Matrix3d R_WC = X_WE.linear() * X_EC.linear();
-          X_WE.translation() = d.grasp.p_WO - R_WC.col(2) * config.label_distance - X_WE.linear() * X_EC.translation();
+          X_WE.translation() = d.grasp.p_WO - R_WC.col(2) * distance - X_WE.linear() * X_EC.translation();
           views.push_back(X_WE);
         }
+        if (jaw) break;
       }
       for (std::size_t k = 0; k < views.size() && !plan.label_view; ++k) {
         VectorXd q_label;
@@ -1119,6 +1128,7 @@ struct Cell::Impl {
           q_start = q_label;
           plan.label_view = true;
           plan.q_label = q_label;
+          view_off_line = jaw || k > 0;
         }
       }
     }
@@ -1129,7 +1139,7 @@ struct Cell::Impl {
     Isometry3d X_WE_standoff = plan.X_WE_grasp;
     if (!jaw) X_WE_standoff.translation() -= plan.X_WE_grasp.linear().col(2) * config.standoff;
     plan.label_to_pre = control::JointTrajectory();
-    if (jaw && plan.label_view) {
+    if (view_off_line) {
       plan.label_to_pre = control::plan_joint_move(q_start, plan.q_pre, limits);
       q_start = plan.q_pre;
     }

@@ -1454,6 +1454,39 @@ TEST_CASE("cell: a tilted face that shows no label gets a second view, which rea
   CHECK(events(read, "second label view") == 0);
 }
 
+TEST_CASE("cell: a suction label view out of reach along the grasp's yaw is taken turned about the face's normal",
+          "[cell]") {
+  // a 14 x 10 cm face 0.7 m out, tilted 15 deg away from the base, its label at its centre:
+  // the wrist camera cannot look down its normal with the tool in the grasp's yaw, but can
+  // with the tool turned about it; the approach then starts from the pre-grasp
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(15.0 * M_PI / 180.0, Vector3d::UnitY()).toRotationMatrix();
+  const perception::ParcelDetection target = turned_face(Vector3d(0.7, 0.3, 0.15), R, 0.14, 0.1);
+  const control::Chain chain(ur5e(), "tool0");
+  control::ManualClock clock;
+  CellConfig cfg = config();
+  cfg.label_camera = "wrist";
+  control::IdealArm arm(chain, cfg.q_home, clock, {});
+  ScriptedPipeline pipeline([&](int call) {
+    return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
+  });
+  perception::QrParams qp;
+  qp.label_size = 0.07;
+  const perception::QrPipeline qr(qp);
+  Eigen::Isometry3d X_LC;
+  const perception::RigCalibration cal = with_wrist_camera(&X_LC);
+  WristLabelRig rig(arm, cal.cameras.back(), {{"BIN:2;ID:P0002", target.grasp.p_WO, target.grasp.normal_W}});
+  Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+  const CellResult r = cell.run();
+  INFO(r.message);
+  REQUIRE(r.picks.size() == 1);
+  CHECK(r.picks[0].label == "BIN:2;ID:P0002");
+  CHECK(r.picks[0].outcome == "sorted");
+  std::vector<std::string> approach;
+  for (const auto& e : r.events)
+    if (e.kind == "approach") approach.push_back(e.detail);
+  CHECK(approach == std::vector<std::string>{"to the label view", "to the pre-grasp"});
+}
+
 TEST_CASE("cell: a scan that cannot work is refused, naming the field", "[cell]") {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;
