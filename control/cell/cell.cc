@@ -125,6 +125,19 @@ bool in_face(const perception::ParcelDetection& d, const Vector3d& p_W, double m
   return true;
 }
 
+// p lies on one of the `others` seen (within kLabelOnOutline of its outline), not `face` itself
+// nor one `except` names
+bool on_another_face(const perception::ParcelDetection& face, const Vector3d& p,
+                     const std::vector<perception::ParcelDetection>& others,
+                     const std::function<bool(const perception::ParcelDetection&)>& except = {}) {
+  for (const auto& o : others) {
+    if ((o.grasp.p_WO - face.grasp.p_WO).norm() < 1e-6) continue;  // the face itself
+    if (except && except(o)) continue;
+    if (in_face(o, p, kLabelOnOutline)) return true;
+  }
+  return false;
+}
+
 // two convex polygons in the plane (vertices in order) overlap: no separating axis among their
 // edge normals
 bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
@@ -174,12 +187,7 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
     if (!in_face(face, p, label_margin)) continue;
     // past the outline's own 1 cm: not on another face seen
     if (!in_face(face, p, kLabelOnOutline)) {
-      bool on_other = false;
-      for (const auto& o : others) {
-        if ((o.grasp.p_WO - face.grasp.p_WO).norm() < 1e-6) continue;  // the face itself
-        on_other = on_other || in_face(o, p, kLabelOnOutline);
-      }
-      if (on_other) continue;
+      if (on_another_face(face, p, others)) continue;
     }
     // (on its plane)
     out.push_back({l.payload, p - n * (p - face.grasp.p_WO).dot(n), in_face(face, p, kLabelOnOutline)});
@@ -229,17 +237,14 @@ std::vector<LabelOnFace> labels_on_upper_side(const perception::ParcelDetection&
     if (depth < kUpperSideMinDepth || depth > kUpperSideMaxDepth) continue;
     if (across < -kUpperSideEdge || across > kUpperSideEdge) continue;
     if (std::abs(along) > side.half_along + kLabelOnOutline) continue;
-    bool on_other = false;
-    for (const auto& o : others) {
-      if ((o.grasp.p_WO - face.grasp.p_WO).norm() < 1e-6) continue;  // the face itself
-      // (the side itself, seen as a face of its own: on the side's plane through the edge)
+    // (the side itself, seen as a face of its own, is not another face: on the side's plane
+    // through the edge)
+    const auto is_the_side = [&](const perception::ParcelDetection& o) {
       const Vector3d n_o = o.X_WP.linear().col(2);
-      if (std::abs(n_o.dot(side.axis)) >= min_cos &&
-          std::abs((side.edge_W - o.X_WP.translation()).dot(n_o)) <= kUpperSideEdge)
-        continue;
-      on_other = on_other || in_face(o, p, kLabelOnOutline);
-    }
-    if (on_other) continue;
+      return std::abs(n_o.dot(side.axis)) >= min_cos &&
+             std::abs((side.edge_W - o.X_WP.translation()).dot(n_o)) <= kUpperSideEdge;
+    };
+    if (on_another_face(face, p, others, is_the_side)) continue;
     out.push_back({l.payload, p, false});
   }
   std::stable_sort(out.begin(), out.end(), [&](const LabelOnFace& x, const LabelOnFace& y) {
@@ -1862,9 +1867,11 @@ struct Cell::Impl {
       // decode here; the second is decoded while it goes on)
       if (pending && plan.label_view && config.second_view_tilt < M_PI / 2 - 1e-9 &&
           std::acos(std::clamp(target.grasp.normal_W.normalized().z(), -1.0, 1.0)) >= config.second_view_tilt) {
-        settle_label();
         VectorXd q_second;
-        if (!rec.label && second_label_view(target, plan.q_label, q_second)) {
+        // (the wait only where a second view is reachable)
+        const bool reachable = second_label_view(target, plan.q_label, q_second);
+        if (reachable) settle_label();
+        if (reachable && !rec.label) {
           timed("approach", [&] { play(control::plan_joint_move(plan.q_label, q_second, limits), open, 0.0); },
                 "to a second label view, over the face's upper edge");
           if (faulted) break;

@@ -1396,6 +1396,26 @@ class WristLabelRig : public CameraRig {
   std::vector<Label> labels_;
 };
 
+// the cell (cfg, its label camera the wrist camera of with_wrist_camera) on an IdealArm, seeing
+// `target` once, its wrist frames drawn by WristLabelRig with `label` (7 cm labels)
+CellResult run_wrist_cell(CellConfig cfg, const perception::ParcelDetection& target, const WristLabelRig::Label& label) {
+  const control::Chain chain(ur5e(), "tool0");
+  control::ManualClock clock;
+  cfg.label_camera = "wrist";
+  control::IdealArm arm(chain, cfg.q_home, clock, {});
+  ScriptedPipeline pipeline([&](int call) {
+    return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
+  });
+  perception::QrParams qp;
+  qp.label_size = 0.07;
+  const perception::QrPipeline qr(qp);
+  Eigen::Isometry3d X_LC;
+  const perception::RigCalibration cal = with_wrist_camera(&X_LC);
+  WristLabelRig rig(arm, cal.cameras.back(), {label});
+  Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+  return cell.run();
+}
+
 TEST_CASE("cell: a tilted face that shows no label gets a second view, which reads it on the parcel's upper side",
           "[cell]") {
   // a 16 x 10 cm face leaning 45 deg; its parcel's label is on the side through its upper
@@ -1405,23 +1425,9 @@ TEST_CASE("cell: a tilted face that shows no label gets a second view, which rea
   const UpperSide side = upper_side(target);
   const WristLabelRig::Label on_side{"BIN:2;ID:P0002", side.edge_W - 0.04 * target.grasp.normal_W, side.axis};
   const auto run = [&](double second_view_tilt, const WristLabelRig::Label& label) {
-    const control::Chain chain(ur5e(), "tool0");
-    control::ManualClock clock;
     CellConfig cfg = config();
-    cfg.label_camera = "wrist";
     cfg.second_view_tilt = second_view_tilt;
-    control::IdealArm arm(chain, cfg.q_home, clock, {});
-    ScriptedPipeline pipeline([&](int call) {
-      return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
-    });
-    perception::QrParams qp;
-    qp.label_size = 0.07;
-    const perception::QrPipeline qr(qp);
-    Eigen::Isometry3d X_LC;
-    const perception::RigCalibration cal = with_wrist_camera(&X_LC);
-    WristLabelRig rig(arm, cal.cameras.back(), {label});
-    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
-    return cell.run();
+    return run_wrist_cell(cfg, target, label);
   };
   const auto events = [](const CellResult& r, const std::string& text) {
     int n = 0;
@@ -1461,22 +1467,7 @@ TEST_CASE("cell: a suction label view out of reach along the grasp's yaw is take
   // with the tool turned about it; the approach then starts from the pre-grasp
   const Eigen::Matrix3d R = Eigen::AngleAxisd(15.0 * M_PI / 180.0, Vector3d::UnitY()).toRotationMatrix();
   const perception::ParcelDetection target = turned_face(Vector3d(0.7, 0.3, 0.15), R, 0.14, 0.1);
-  const control::Chain chain(ur5e(), "tool0");
-  control::ManualClock clock;
-  CellConfig cfg = config();
-  cfg.label_camera = "wrist";
-  control::IdealArm arm(chain, cfg.q_home, clock, {});
-  ScriptedPipeline pipeline([&](int call) {
-    return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
-  });
-  perception::QrParams qp;
-  qp.label_size = 0.07;
-  const perception::QrPipeline qr(qp);
-  Eigen::Isometry3d X_LC;
-  const perception::RigCalibration cal = with_wrist_camera(&X_LC);
-  WristLabelRig rig(arm, cal.cameras.back(), {{"BIN:2;ID:P0002", target.grasp.p_WO, target.grasp.normal_W}});
-  Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
-  const CellResult r = cell.run();
+  const CellResult r = run_wrist_cell(config(), target, {"BIN:2;ID:P0002", target.grasp.p_WO, target.grasp.normal_W});
   INFO(r.message);
   REQUIRE(r.picks.size() == 1);
   CHECK(r.picks[0].label == "BIN:2;ID:P0002");
