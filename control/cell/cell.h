@@ -161,9 +161,9 @@ struct CellConfig {
   // whose label view read no label on it, gets a second view: the camera turned from the
   // face's normal halfway toward its upper side's (the side through its upper edge, which
   // faces the sky about as much and may carry the parcel's label: labels_on_upper_side), aimed
-  // at that edge. The arm waits for the first view's decode on such faces. pi/2 = never (the
-  // default: over the 20 default seeds at 35 deg it read 3 labels more and cost 0.13 s of mean
-  // cycle)
+  // at that edge. The arm waits for the first view's decode on such faces where a second view
+  // is reachable. pi/2 = never (the default: over the 20 default seeds at 35 deg it read 3
+  // labels more and cost 0.13 s of mean cycle)
   double second_view_tilt = M_PI / 2;
   // a suction target whose label view reads two labels inside its outline is two parcels seen
   // as one: the cup goes onto the label it sorts by instead of the face's centre (with a reject
