@@ -469,24 +469,18 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   // whose union is one rectangle, across a gap of up to merge_gap without points or on their
   // plane (a strip of tape is textureless: no points across its width)
   const int merge_gap_px = std::max(1, static_cast<int>(std::ceil(params.merge_gap / spacing)));
-  // a diagonal step is sqrt(2) px long
-  const int diagonal_gap_px = static_cast<int>(std::ceil(merge_gap_px / std::sqrt(2.0)));
-  constexpr int kDirX[4] = {1, 0, 1, -1}, kDirY[4] = {0, 1, 1, 1};
   std::map<std::pair<int, int>, int> contact;  // (a < b) -> shared boundary length, px
   for (int y = 0; y < rows; ++y) {
     for (int x = 0; x < cols; ++x) {
       const int i = y * cols + x;
       if (lab[i] <= 0) continue;
       const PlaneFit& pl = faces[static_cast<size_t>(lab[i])].plane;
-      // the next face right, down and along both diagonals, across the gap: pixels without
-      // points or on this face's plane (a point off it, the table or a side face, is something
-      // else between them). Along an axis, a strip of tape lying at 45 degrees is 1.4 times
-      // its width across; along a diagonal, about its width.
-      for (int dir = 0; dir < 4; ++dir) {
-        const int kmax = (dir < 2 ? merge_gap_px : diagonal_gap_px) + 1;
-        for (int k = 1; k <= kmax; ++k) {
-          const int xx = x + kDirX[dir] * k, yy = y + kDirY[dir] * k;
-          if (xx < 0 || xx >= cols || yy >= rows) break;
+      // the next face right and down, across the gap: pixels without points or on this face's
+      // plane (a point off it, the table or a side face, is something else between them)
+      for (int dir = 0; dir < 2; ++dir) {
+        for (int k = 1; k <= merge_gap_px + 1; ++k) {
+          const int xx = dir == 0 ? x + k : x, yy = dir == 0 ? y : y + k;
+          if (xx >= cols || yy >= rows) break;
           const int j = yy * cols + xx;
           if (lab[j] == 0 && valid_point(pts[j]) &&
               (!parcel(j) ||

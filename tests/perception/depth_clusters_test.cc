@@ -165,27 +165,6 @@ TEST_CASE("depth_clusters: a face cut by a strip of tape near its end is one fac
   CHECK(dets[0].size.y() == Approx(b.sy).margin(0.012));
 }
 
-TEST_CASE("depth_clusters: a face cut by a strip of tape lying at 45 degrees in the image is one face",
-          "[depth_clusters]") {
-  // as above, seen by a camera rolled 45 degrees about its axis (the same points, each at its
-  // pixel turned about the image's centre): along the image's rows and columns the tape is
-  // 68 mm wide, more than merge_gap; along the diagonals 48 mm
-  const Box b{0.45, 0.05, 0.18, 0.12, 0.07};
-  cv::Mat cloud = cast_cloud({b}, 0.0005);
-  blank_strip(&cloud, b.x - b.sx / 4, 0.048, b.h);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  cv::Mat rolled;
-  cv::warpAffine(cloud, rolled, cv::getRotationMatrix2D(cv::Point2f(319.5f, 179.5f), 45.0, 1.0), cloud.size(),
-                 cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(nan, nan, nan));
-  const auto dets = faces_of(rolled);
-  REQUIRE(dets.size() == 1);
-  CHECK((dets[0].X_WP.translation().head<2>() - Eigen::Vector2d(b.x, b.y)).norm() < 0.006);
-  // the whole face (the piece short of the tape alone is about 0.11 m long); the turned
-  // raster's stairs take a few mm off its sides
-  CHECK(dets[0].size.x() == Approx(b.sx).margin(0.02));
-  CHECK(dets[0].size.y() == Approx(b.sy).margin(0.016));
-}
-
 TEST_CASE("depth_clusters: a face shorter than the cell's parcels' faces is no parcel",
           "[depth_clusters]") {
   // a label-sized patch: 55 x 50 mm (found about 9 mm short), a face no default parcel has
