@@ -331,6 +331,7 @@ struct Episode {
   double label_distance = 0.25;     // m from the wrist camera to the face whose label it reads
   double label_margin = 0.03;       // m outside the target's outline its label may lie
   double second_view_tilt_deg = 90.0;  // a face this tilted that read no label: a second view (90 = never)
+  double scene_clearance = 0.01;    // m the arm keeps off the other parcels seen on its way (< 0: unchecked)
   double label_follow = 0.07;       // m a failed grasp's label follows its parcel (see CellConfig)
   bool split_merged_faces = true;   // a face holding two labels: the cup onto the one it sorts by
   bool topple_narrow = true;        // a face too narrow for the cup: the parcel is pushed over
@@ -353,7 +354,7 @@ struct Episode {
            approach_distance == o.approach_distance && clearance == o.clearance &&
            transfer_radius == o.transfer_radius && pile_fill == o.pile_fill && transfer_margin == o.transfer_margin &&
            label_distance == o.label_distance && label_margin == o.label_margin &&
-           second_view_tilt_deg == o.second_view_tilt_deg &&
+           second_view_tilt_deg == o.second_view_tilt_deg && scene_clearance == o.scene_clearance &&
            label_follow == o.label_follow && split_merged_faces == o.split_merged_faces &&
            topple_narrow == o.topple_narrow &&
            drop_height == o.drop_height && seal_timeout == o.seal_timeout &&

@@ -74,9 +74,13 @@ double wall_ms_since(std::chrono::steady_clock::time_point t0) {
 std::string mm(double m) {
   std::ostringstream s;
   s.precision(0);
-  s << std::fixed << m * 1e3;
+  // (whole millimetres: -0.4 mm reads as 0, not -0)
+  s << std::fixed << (std::abs(m) < 0.0005 ? 0.0 : m * 1e3);
   return s.str();
 }
+
+// the tool's capsule in the scene checks
+constexpr const char* kToolCapsule = "the tool";
 
 std::string where(const Vector3d& p) {
   return "(" + mm(p.x()) + ", " + mm(p.y()) + ", " + mm(p.z()) + ") mm";
@@ -321,6 +325,7 @@ struct Cell::Impl {
     // would land on them): it only gets a round when another parcel was sorted, or twice
     int blocked_rounds = 0;
     int topples = 0;  // pushes over of a face too narrow for the cup here
+    bool scene_blocked = false;  // skipped: its motions would sweep the arm through another parcel
   };
   // a planned pick (before it moves)
   struct PickPlan {
@@ -335,7 +340,10 @@ struct Cell::Impl {
     VectorXd q_label;         // there (where label_view)
     double off_centre = 0.0;  // m the cup lands off the face's centre, toward the base (out of reach there)
     double jaw_width = 0.0;   // m the jaw closes across (the face's short or long side)
-    bool blocked = false;     // not planned because the jaw's fingers would land on a neighbour
+    bool blocked = false;     // not planned because the jaw's fingers would land on a neighbour,
+                              // or a motion would sweep the arm through one
+    bool scene_hit = false;   // a motion of this plan would sweep the arm through another parcel
+    std::string via;          // where the move to the pick goes by a via point: which, and why
     double z_transfer = 0.0;  // m, W: the tool point's height from the lift to the release
   };
 
@@ -397,6 +405,15 @@ struct Cell::Impl {
     if (!config.self_capsules.empty()) {
       self_check = std::make_unique<control::CollisionChecker>(chain, config.self_capsules, std::vector<control::Box>{});
       self_options.adjacent = config.self_adjacent;
+      if (config.scene_clearance >= 0) {
+        // and the tool, from the flange T to the tool point E, as wide as its footprint
+        std::vector<control::LinkCapsule> capsules = config.self_capsules;
+        capsules.push_back({kToolCapsule, n - 1, chain.X_LT().translation(), chain.X_LT() * config.X_TE.translation(),
+                            config.tool_radius});
+        scene_check = std::make_unique<control::CollisionChecker>(chain, std::move(capsules), std::vector<control::Box>{});
+        scene_options.self_collision = false;
+        scene_options.margin = config.scene_clearance;
+      }
     }
     if (config.scan_frames > 0) plan_scan();
   }
@@ -491,6 +508,62 @@ struct Cell::Impl {
   }
   std::string self_collision(const VectorXd& q) {
     return self_check ? meeting(self_check->check(q, self_options)) : "";
+  }
+
+  // the parcels seen but `target` (and its duplicates) as obstacles: each face's outline seen
+  // from above, from the table up to the face's highest corner (a tilted face's parcel stands
+  // under it, or on the pile that does: extruded down its normal, a face leaning away from the
+  // base would reach far out over the table toward it)
+  void set_scene(const perception::ParcelDetection& target, const std::vector<perception::ParcelDetection>& seen) {
+    std::vector<control::Box> boxes;
+    for (const auto& o : seen) {
+      if ((o.grasp.p_WO - target.grasp.p_WO).norm() < config.same_place) continue;
+      const Vector3d u3 = o.corners_W[1] - o.corners_W[0];
+      Eigen::Vector2d u(u3.x(), u3.y());
+      if (u.norm() < 1e-6) continue;
+      u.normalize();
+      const Eigen::Vector2d v(-u.y(), u.x());
+      double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9, top = config.table_z;
+      for (const Vector3d& c : o.corners_W) {
+        const double a = u.dot(c.head<2>()), b = v.dot(c.head<2>());
+        u0 = std::min(u0, a), u1 = std::max(u1, a), v0 = std::min(v0, b), v1 = std::max(v1, b);
+        top = std::max(top, c.z());
+      }
+      control::Box box;
+      box.name = "the parcel at " + where(o.grasp.p_WO);
+      Isometry3d X_WO = Isometry3d::Identity();
+      X_WO.linear().col(0) << u, 0;
+      X_WO.linear().col(1) << v, 0;
+      X_WO.linear().col(2) = Vector3d::UnitZ();
+      const Eigen::Vector2d mid = u * (u0 + u1) / 2 + v * (v0 + v1) / 2;
+      X_WO.translation() = Vector3d(mid.x(), mid.y(), (config.table_z + top) / 2);
+      box.X_BO = X_BW * X_WO;
+      box.half_size = Vector3d((u1 - u0) / 2, (v1 - v0) / 2, std::max(0.0025, (top - config.table_z) / 2));
+      boxes.push_back(std::move(box));
+    }
+    scene_check->set_obstacles(std::move(boxes));
+  }
+  // where a motion sweeps a link through a parcel of the scene set (set_scene), which; `at_pick`:
+  // a motion at the target itself (the approach, the touch, the lift), which may pass its
+  // neighbours closer than scene_clearance, and whose tool goes where the target's face is (a
+  // neighbour's box, a face extruded down its normal, may reach over it)
+  control::Collision scene_hit(const control::JointTrajectory& motion, bool at_pick = false) {
+    if (!scene_check || scene_waived || motion.duration() <= 0) return {};
+    control::CollisionOptions options = scene_options;
+    if (at_pick) {
+      options.margin = 0.0;
+      for (const auto& b : scene_check->obstacles()) options.ignore_pairs.emplace_back(kToolCapsule, b.name);
+    }
+    // a box the arm is in already where the motion starts is no obstacle to it: a face seen
+    // wrongly (a stack's top extruded to the table where it stands on a smaller parcel), or one
+    // the arm touched; the motion can only leave it
+    const VectorXd q0 = motion.start();
+    for (std::size_t k = 0; k < scene_check->obstacles().size(); ++k) {
+      const control::Collision at_start = scene_check->check(q0, options);
+      if (!at_start.colliding) break;
+      options.ignore.push_back(at_start.obstacle);
+    }
+    return scene_check->check_trajectory(motion, 0.02, options);
   }
 
   double now() { return clock.now() - t0; }
@@ -1009,6 +1082,13 @@ struct Cell::Impl {
     // (k even / odd) closing across the short side (k < 2) or across the long side
     double best = std::numeric_limits<double>::infinity();
     std::string last_why = "no IK", blocked_by;
+    struct GraspCandidate {
+      double cost;
+      Isometry3d X_WE;
+      VectorXd q_pre;
+      double width, off_centre;
+    };
+    std::vector<GraspCandidate> candidates;
     // suction, where no yaw reaches the face's centre: the cup off it toward the base, halfway
     // and all the way to where its rim (tool_radius) meets the outline
     std::vector<Vector3d> shifts{Vector3d::Zero()};
@@ -1069,13 +1149,8 @@ struct Cell::Impl {
         }
         // (any yaw whose pre-grasp lies the whole approach distance out first)
         const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff() + (near ? 100.0 : 0.0);
-        if (cost < best) {
-          best = cost;
-          plan.X_WE_grasp = X_WE;
-          plan.q_pre = q_pre;
-          plan.jaw_width = width;
-          plan.off_centre = shifts[si].norm();
-        }
+        best = std::min(best, cost);
+        candidates.push_back({cost, X_WE, q_pre, width, shifts[si].norm()});
       }
     }
     if (!std::isfinite(best) && !blocked_by.empty()) {
@@ -1089,6 +1164,34 @@ struct Cell::Impl {
             " x 1e-3): " + last_why;
       return false;
     }
+    // the cheapest candidate whose motions clear the other parcels (the others are tried only
+    // where one would sweep the arm through a parcel); where none does, the pick waits for its
+    // neighbours
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [](const GraspCandidate& a, const GraspCandidate& b) { return a.cost < b.cost; });
+    if (scene_check) set_scene(d, seen);
+    std::string first_why;
+    for (const GraspCandidate& c : candidates) {
+      plan.X_WE_grasp = c.X_WE;
+      plan.q_pre = c.q_pre;
+      plan.jaw_width = c.width;
+      plan.off_centre = c.off_centre;
+      plan.scene_hit = false;
+      plan.via.clear();
+      if (finish_plan(d, seen, q_now, plan, why)) return true;
+      if (first_why.empty()) first_why = why;
+      if (!plan.scene_hit) break;
+    }
+    why = first_why;
+    plan.blocked = plan.scene_hit;
+    return false;
+  }
+
+  // the rest of plan_pick for the grasp in `plan` (X_WE_grasp, q_pre, jaw_width, off_centre):
+  // the label view, the move to the pick, the approach, the touch and the lift; false with
+  // `why`, and plan.scene_hit where a motion would sweep the arm through another parcel
+  bool finish_plan(const perception::ParcelDetection& d, const std::vector<perception::ParcelDetection>& seen,
+                   const VectorXd& q_now, PickPlan& plan, std::string& why) {
     // the label view: the wrist camera looking straight at O from label_distance, the tool in
     // the grasp's orientation; the approach then runs from there. A jaw returns to the
     // pre-grasp by a joint move, so its view may also keep the tool in the grasp's orientation
@@ -1148,6 +1251,46 @@ struct Cell::Impl {
       plan.label_to_pre = control::plan_joint_move(q_start, plan.q_pre, limits);
       q_start = plan.q_pre;
     }
+    // a move to the pick that sweeps a link through another parcel goes by a via point: over
+    // the pre-grasp at the transfer height, or home (each leg a joint move)
+    if (const control::Collision hit = scene_hit(plan.to_pre); hit.colliding) {
+      std::vector<VectorXd> vias;
+      Isometry3d X_WE_over = plan.X_WE_grasp;
+      control::forward_kinematics(chain, plan.q_pre, kin);
+      X_WE_over.translation() = (config.X_WB * kin.X_BT * config.X_TE).translation();
+      X_WE_over.translation().z() = std::max(X_WE_over.translation().z(), transfer_height(d, seen));
+      VectorXd q_over;
+      std::string ignored;
+      std::vector<const char*> via_names;
+      if (solve(X_WE_over, plan.q_pre, q_over, ignored)) {
+        vias.push_back(q_over);
+        via_names.push_back("by a via point over the pick");
+      }
+      if (config.q_home.size() == q_now.size()) {
+        vias.push_back(config.q_home);
+        via_names.push_back("by way of home");
+      }
+      bool clear = false;
+      for (std::size_t i = 0; i < vias.size(); ++i) {
+        const VectorXd& q_via = vias[i];
+        control::JointTrajectory by = control::plan_joint_move(q_now, q_via, limits);
+        const control::JointTrajectory on = control::plan_joint_move(q_via, plan.to_pre.end(), limits);
+        if (scene_hit(by).colliding || scene_hit(on).colliding || !self_collision(by).empty() ||
+            !self_collision(on).empty())
+          continue;
+        by.append(on);
+        plan.to_pre = std::move(by);
+        plan.via = std::string(via_names[i]) + " (a joint move would sweep the arm through " + hit.obstacle + ")";
+        clear = true;
+        break;
+      }
+      if (!clear) {
+        why = "the move to the pick would sweep the arm through " + hit.obstacle + " (" + hit.link +
+              "), by any via point";
+        plan.scene_hit = true;
+        return false;
+      }
+    }
     const control::CartesianResult down = planner->line(q_start, X_BW * X_WE_standoff, smooth_limits, cart);
     if (!down.ok()) {
       why = "approach: " + down.message;
@@ -1197,6 +1340,14 @@ struct Cell::Impl {
                                        Motion("the touch", &plan.touch), Motion("the lift", &up.trajectory)}) {
       if (const std::string hit = self_collision(*motion); !hit.empty()) {
         why = std::string(what) + " would run the arm into itself (" + hit + ")";
+        return false;
+      }
+    }
+    for (const auto& [what, motion] : {Motion("the approach", &plan.label_to_pre), Motion("the approach", &plan.approach),
+                                       Motion("the touch", &plan.touch), Motion("the lift", &up.trajectory)}) {
+      if (const control::Collision hit = scene_hit(*motion, true); hit.colliding) {
+        why = std::string(what) + " would sweep the arm through " + hit.obstacle + " (" + hit.link + ")";
+        plan.scene_hit = true;
         return false;
       }
     }
@@ -1765,6 +1916,7 @@ struct Cell::Impl {
         // hemmed in by its neighbours: once they are gone it may be taken
         skipped.retryable = plan.blocked;
         if (plan.blocked) ++skipped.blocked_rounds;
+        skipped.scene_blocked = plan.scene_hit;
         skipped.reason = why;
         PickRecord rec;
         rec.pick = pick;
@@ -1783,6 +1935,21 @@ struct Cell::Impl {
       if (chosen < 0) {
         // before giving up: the places skipped for failed grasps get their second round
         if (another_round(false)) continue;
+        // every place left that the arm could reach is one whose motions would sweep it
+        // through another parcel seen: the next pick goes as it would without the scene check
+        // (it may push that parcel), rather than none
+        if (!scene_waived) {
+          bool any = false;
+          for (Place& pl : places) {
+            if (!pl.skip || !pl.scene_blocked) continue;
+            pl.skip = false;
+            any = true;
+          }
+          if (any) {
+            scene_waived = true;
+            continue;
+          }
+        }
         if (topple_one(seen, pick)) {
           if (faulted) break;
           continue;
@@ -1796,7 +1963,11 @@ struct Cell::Impl {
             "parcel at " + where(target.grasp.p_WO) +
                 (plan.off_centre > 0 ? "; the cup " + mm(plan.off_centre) +
                                            " mm off the face's centre, toward the base (out of reach there)"
-                                     : ""));
+                                     : "") +
+                (scene_waived ? "; not checked against the other parcels (every pick left would sweep the arm "
+                                "through one): the arm may push them"
+                              : ""));
+      scene_waived = false;
 
       PickRecord rec;
       rec.pick = pick;
@@ -1824,7 +1995,8 @@ struct Cell::Impl {
 
       // a jaw opens only as wide as this parcel needs
       const control::ToolCommand open = jaw ? jaw_open_for(plan.jaw_width) : off;
-      timed("approach", [&] { play(plan.to_pre, open, 0.0); }, plan.label_view ? "to the label view" : "to the pre-grasp");
+      timed("approach", [&] { play(plan.to_pre, open, 0.0); },
+            std::string(plan.label_view ? "to the label view" : "to the pre-grasp") + (plan.via.empty() ? "" : ", " + plan.via));
       if (faulted) break;
       rec.label = target.label;
       // the label view's frame, taken now and decoded on its own thread
@@ -2133,6 +2305,12 @@ struct Cell::Impl {
   std::unique_ptr<control::UrIk> ur;
   std::unique_ptr<control::CartesianPlanner> planner;
   std::unique_ptr<control::CollisionChecker> self_check;  // the arm against itself
+  // the arm against the parcels seen (set for each pick: set_scene)
+  std::unique_ptr<control::CollisionChecker> scene_check;
+  control::CollisionOptions scene_options;
+  // the scene check is off for the next pick: every pick left would sweep the arm through a
+  // parcel seen
+  bool scene_waived = false;
   control::CollisionOptions self_options;
   std::map<std::string, std::unique_ptr<control::Chain>> camera_chains;
   std::vector<VectorXd> scan_q;  // the scan's stops (empty: no scan)

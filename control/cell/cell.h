@@ -122,6 +122,12 @@ struct CellConfig {
   // toward the base stalls the arm: its servos' effort reads as a push); empty: not checked
   std::vector<control::LinkCapsule> self_capsules;
   int self_adjacent = 1;  // capsule pairs this close along the chain are not checked
+  // each pick's motions are also checked against the other parcels seen (each face's outline
+  // seen from above, from the table up to its highest corner), with the tool (flange to E,
+  // tool_radius wide): a joint move to the pick that comes nearer than this goes by a via
+  // point, another yaw is tried, or the pick waits for its neighbours; m, negative: not
+  // checked (needs self_capsules)
+  double scene_clearance = 0.01;
 
   // budgets
   int max_attempts_per_parcel = 2;  // failed grasps at one place before it is skipped

@@ -1129,6 +1129,141 @@ TEST_CASE("cell: transfers rise over a bin as its pile may rise over the rim", "
   CHECK(top[5] > top[4] + 0.02);
 }
 
+// Two labelled parcels, 0.6 m out on either side of the base (the first sorted to bin 1, the
+// second to bin 2), and a third, 10 x 10 cm and `post_z` tall at (x, y), seen as covered (so
+// taken last). Returns the episode, and how many arm commands put a link or the tool inside
+// that third parcel while the arm went to the second one and took it (from the second plan to
+// the end of its lift).
+struct PostRun {
+  Run run;
+  int hits = 0;
+};
+PostRun run_past_post(double x, double y, double post_z, double clearance) {
+  const control::Chain chain(ur5e(), "tool0");
+  perception::ParcelDetection first = face(0.6, 0.35, 0.1), second = face(0.6, -0.35, 0.1);
+  first.label = "BIN:1;ID:P0001";
+  second.label = "BIN:2;ID:P0002";
+  perception::ParcelDetection post = face(x, y, post_z, 0.1, 0.1);
+  post.fully_exposed = false;
+  CellConfig cfg = config();
+  cfg.self_capsules = control::arm_capsules(chain, "ur5e");
+  cfg.scene_clearance = clearance;
+  // what is still on the table (each parcel gone once lifted)
+  bool first_gone = false, second_gone = false, post_gone = false;
+  ScriptedPipeline pipeline([&](int) {
+    std::vector<perception::ParcelDetection> v;
+    if (!first_gone) v.push_back(first);
+    if (!second_gone) v.push_back(second);
+    if (!post_gone) v.push_back(post);
+    return v;
+  });
+  std::vector<control::LinkCapsule> capsules = cfg.self_capsules;
+  capsules.push_back({"tool", chain.dof() - 1, chain.X_LT().translation(), chain.X_LT() * cfg.X_TE.translation(), 0.02});
+  control::Box box;
+  box.X_BO.translation() = Vector3d(x, y, post_z / 2);
+  box.half_size = Vector3d(0.05, 0.05, post_z / 2);
+  control::CollisionChecker check(chain, capsules, {box});
+  control::CollisionOptions outside;
+  outside.self_collision = false;
+  PostRun out;
+  int plans = 0, lifts = 0;
+  std::string last_plan;
+  out.run = run_cell(
+      cfg, pipeline, {},
+      [&](control::IdealArm&, const CellEvent& e) {
+        if (e.kind == "plan") {
+          ++plans;
+          last_plan = e.detail;
+        }
+        if (e.kind == "lift") {
+          ++lifts;
+          // (the next look may come before the release: the parcel is off the table now)
+          bool& gone = last_plan.find("(600, 350,") != std::string::npos    ? first_gone
+                       : last_plan.find("(600, -350,") != std::string::npos ? second_gone
+                                                                            : post_gone;
+          gone = true;
+        }
+      },
+      [&](const control::ArmCommand& c) {
+        if (plans == 2 && lifts < 2 && check.check(c.q, outside).colliding) ++out.hits;
+      });
+  return out;
+}
+
+TEST_CASE("cell: the move to a pick goes round the other parcels seen, by a via point where a joint move would not",
+          "[cell]") {
+  // the post 30 cm tall at (0.65, -0.1): the joint move from bin 1 to the second parcel's
+  // pre-grasp sweeps the arm through it
+  const PostRun unchecked = run_past_post(0.65, -0.1, 0.3, -1.0);
+  CHECK(unchecked.hits > 0);
+  const PostRun checked = run_past_post(0.65, -0.1, 0.3, 0.01);
+  CHECK(checked.hits == 0);
+  INFO(checked.run.result.message);
+  REQUIRE(checked.run.result.picks.size() >= 2);
+  CHECK(checked.run.result.picks[1].outcome == "sorted");
+  bool via = false;
+  for (const auto& e : checked.run.result.events)
+    via = via || (e.kind == "approach" && e.detail.find("by a via point over the pick (a joint move would sweep the arm "
+                                                        "through the parcel at (650, -100, 300) mm)") != std::string::npos);
+  CHECK(via);
+}
+
+TEST_CASE("cell: a pick whose every move would sweep the arm through a parcel seen waits until it is gone", "[cell]") {
+  // the post 25 cm tall beside the base, at (0.25, 0): every move to the second parcel sweeps
+  // the upper arm through it, by a via point too; the post is taken, then the second parcel
+  const PostRun unchecked = run_past_post(0.25, 0.0, 0.25, -1.0);
+  CHECK(unchecked.hits > 0);
+  const PostRun checked = run_past_post(0.25, 0.0, 0.25, 0.01);
+  const auto& picks = checked.run.result.picks;
+  INFO(checked.run.result.message);
+  REQUIRE(picks.size() == 4);
+  CHECK(picks[1].outcome == "unreachable");
+  CHECK_THAT(picks[1].reason, Contains("the move to the pick would sweep the arm through the parcel at (250, 0, 250) mm") &&
+                                  Contains("upper_arm_link"));
+  CHECK(std::abs(picks[2].p_W_target.x() - 0.25) < 1e-6);  // the post
+  CHECK(std::abs(picks[3].p_W_target.y() + 0.35) < 1e-6);  // then the second parcel
+  CHECK(picks[3].outcome == "sorted");
+  CHECK(checked.run.result.stop_reason == "table_clear");
+  // a post 60 cm tall is never taken (no parcel is that tall): once nothing else is left, the
+  // second parcel is taken without the check, rather than left
+  const PostRun waived = run_past_post(0.25, 0.0, 0.6, 0.01);
+  int sorted = 0;
+  for (const auto& p : waived.run.result.picks) sorted += p.outcome == "sorted";
+  CHECK(sorted == 2);
+  bool said = false;
+  for (const auto& e : waived.run.result.events)
+    said = said || (e.kind == "plan" && e.detail.find("not checked against the other parcels") != std::string::npos);
+  CHECK(said);
+}
+
+TEST_CASE("cell: an approach that would bring the arm down through a neighbour is not taken", "[cell]") {
+  // the target 10 cm tall, two parcels 30 cm tall (seen as covered: taken later) 3 cm off
+  // either end of it in x: coming down to it, whichever way the tool turns, the forearm passes
+  // through the one nearer the base
+  const control::Chain chain(ur5e(), "tool0");
+  auto run = [&](double clearance) {
+    std::vector<perception::ParcelDetection> v{face(0.6, 0.1, 0.1)};
+    for (const double dx : {-0.16, 0.16}) {
+      v.push_back(face(0.6 + dx, 0.1, 0.3, 0.1, 0.2));
+      v.back().fully_exposed = false;
+    }
+    ScriptedPipeline pipeline([&](int call) { return call == 0 ? v : std::vector<perception::ParcelDetection>{}; });
+    CellConfig cfg = config();
+    cfg.self_capsules = control::arm_capsules(chain, "ur5e");
+    cfg.scene_clearance = clearance;
+    return run_cell(cfg, pipeline);
+  };
+  const Run unchecked = run(-1.0);
+  REQUIRE_FALSE(unchecked.result.picks.empty());
+  CHECK(unchecked.result.picks[0].outcome == "sorted");
+  const Run checked = run(0.01);
+  REQUIRE_FALSE(checked.result.picks.empty());
+  INFO(checked.result.picks[0].reason);
+  CHECK(checked.result.picks[0].outcome == "unreachable");
+  CHECK_THAT(checked.result.picks[0].reason,
+             Contains("the approach would sweep the arm through the parcel at (440, 100, 300) mm (forearm_link)"));
+}
+
 TEST_CASE("cell: a pick that would fold the arm onto itself is skipped, naming the links", "[cell]") {
   // a face 35 cm from the base, tilted 34 deg toward it: the cup comes from the base's side and
   // the forearm folds back onto the shoulder (in MuJoCo the arm stalls there, and its servos'

@@ -298,6 +298,7 @@ episode:
   label_distance: 0.25
   label_margin: 0.03
   second_view_tilt_deg: 90
+  scene_clearance: 0.01
   label_follow: 0.07
   split_merged_faces: true
   topple_narrow: true
