@@ -554,9 +554,9 @@ struct Cell::Impl {
       options.margin = 0.0;
       for (const auto& b : scene_check->obstacles()) options.ignore_pairs.emplace_back(kToolCapsule, b.name);
     }
-    // a box the arm is in already where the motion starts is no obstacle to it: a face seen
-    // wrongly (a stack's top extruded to the table where it stands on a smaller parcel), or one
-    // the arm touched; the motion can only leave it
+    // a box the arm is in already (or nearer than the clearance) where the motion starts is no
+    // obstacle to it: a face seen wrongly (a stack's top extruded to the table where it stands
+    // on a smaller parcel), or one the arm touched; the motion can only leave it
     const VectorXd q0 = motion.start();
     for (std::size_t k = 0; k < scene_check->obstacles().size(); ++k) {
       const control::Collision at_start = scene_check->check(q0, options);
