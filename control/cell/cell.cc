@@ -1171,6 +1171,7 @@ struct Cell::Impl {
                      [](const GraspCandidate& a, const GraspCandidate& b) { return a.cost < b.cost; });
     if (scene_check) set_scene(d, seen);
     std::string first_why;
+    bool any_scene_hit = false;  // (the cheapest failed there: the pick waits, whatever the others did)
     for (const GraspCandidate& c : candidates) {
       plan.X_WE_grasp = c.X_WE;
       plan.q_pre = c.q_pre;
@@ -1181,9 +1182,11 @@ struct Cell::Impl {
       if (finish_plan(d, seen, q_now, plan, why)) return true;
       if (first_why.empty()) first_why = why;
       if (!plan.scene_hit) break;
+      any_scene_hit = true;
     }
     why = first_why;
-    plan.blocked = plan.scene_hit;
+    plan.scene_hit = any_scene_hit;
+    plan.blocked = any_scene_hit;
     return false;
   }
 
