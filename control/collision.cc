@@ -220,8 +220,12 @@ Collision CollisionChecker::check(const Eigen::Ref<const Eigen::VectorXd>& q,
       closest.obstacle = other;
     }
   };
+  auto left_out = [&](const std::string& link) {
+    return std::find(options.ignore_links.begin(), options.ignore_links.end(), link) != options.ignore_links.end();
+  };
   for (std::size_t i = 0; i < capsules_.size(); ++i) {
     const LinkCapsule& c = capsules_[i];
+    if (left_out(c.name)) continue;
     for (const Box& box : obstacles_) {
       if (std::find(options.ignore.begin(), options.ignore.end(), box.name) !=
           options.ignore.end()) {
@@ -233,7 +237,7 @@ Collision CollisionChecker::check(const Eigen::Ref<const Eigen::VectorXd>& q,
     if (!options.self_collision) continue;
     for (std::size_t j = i + 1; j < capsules_.size(); ++j) {
       const LinkCapsule& o = capsules_[j];
-      if (std::abs(c.link - o.link) <= options.adjacent) continue;
+      if (std::abs(c.link - o.link) <= options.adjacent || left_out(o.name)) continue;
       if (skipped(c.name, o.name)) continue;
       consider(capsule_capsule_distance(a_B_[i], b_B_[i], c.radius, a_B_[j], b_B_[j], o.radius),
                c.name, o.name);

@@ -76,6 +76,8 @@ struct CollisionOptions {
   int adjacent = 1;                 // self pairs with |link_i - link_j| <= adjacent skipped
   // (link, obstacle) pairs to skip, e.g. the tool capsule and the parcel it touches
   std::vector<std::pair<std::string, std::string>> ignore_pairs;
+  // capsules left out of the check altogether (against obstacles and the arm), e.g. the tool
+  std::vector<std::string> ignore_links;
 };
 
 struct Collision {

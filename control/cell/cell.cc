@@ -552,7 +552,7 @@ struct Cell::Impl {
     control::CollisionOptions options = scene_options;
     if (at_pick) {
       options.margin = 0.0;
-      for (const auto& b : scene_check->obstacles()) options.ignore_pairs.emplace_back(kToolCapsule, b.name);
+      options.ignore_links = {kToolCapsule};
     }
     // a box the arm is in already (or nearer than the clearance) where the motion starts is no
     // obstacle to it: a face seen wrongly (a stack's top extruded to the table where it stands
@@ -1080,7 +1080,6 @@ struct Cell::Impl {
     const double long_side = d.size.x() > 0 ? d.size.x() : short_side;
     // candidates k = 0..3: suction, the four yaws a quarter turn apart; a jaw, the two sides
     // (k even / odd) closing across the short side (k < 2) or across the long side
-    double best = std::numeric_limits<double>::infinity();
     std::string last_why = "no IK", blocked_by;
     struct GraspCandidate {
       double cost;
@@ -1107,7 +1106,7 @@ struct Cell::Impl {
       }
     }
     plan.off_centre = 0.0;
-    for (std::size_t si = 0; si < shifts.size() && !std::isfinite(best); ++si) {
+    for (std::size_t si = 0; si < shifts.size() && candidates.empty(); ++si) {
       for (int k = 0; k < 4; ++k) {
         const double a = jaw ? M_PI * (k % 2) : M_PI / 2 * k;
         const Vector3d hint = Eigen::AngleAxisd(a, Vector3d::UnitZ()) * hint0;
@@ -1149,16 +1148,15 @@ struct Cell::Impl {
         }
         // (any yaw whose pre-grasp lies the whole approach distance out first)
         const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff() + (near ? 100.0 : 0.0);
-        best = std::min(best, cost);
         candidates.push_back({cost, X_WE, q_pre, width, shifts[si].norm()});
       }
     }
-    if (!std::isfinite(best) && !blocked_by.empty()) {
+    if (candidates.empty() && !blocked_by.empty()) {
       why = "the jaw's fingers would land on the parcel at " + blocked_by;
       plan.blocked = true;
       return false;
     }
-    if (!std::isfinite(best)) {
+    if (candidates.empty()) {
       const Vector3d& nn = d.grasp.normal_W;
       why = "pre-grasp unreachable (face normal " + mm(nn.x()) + ", " + mm(nn.y()) + ", " + mm(nn.z()) +
             " x 1e-3): " + last_why;
@@ -1256,26 +1254,18 @@ struct Cell::Impl {
     }
     // a move to the pick that sweeps a link through another parcel goes by a via point: over
     // the pre-grasp at the transfer height, or home (each leg a joint move)
+    plan.z_transfer = transfer_height(d, seen);
     if (const control::Collision hit = scene_hit(plan.to_pre); hit.colliding) {
-      std::vector<VectorXd> vias;
+      std::vector<std::pair<VectorXd, const char*>> vias;
       Isometry3d X_WE_over = plan.X_WE_grasp;
-      control::forward_kinematics(chain, plan.q_pre, kin);
-      X_WE_over.translation() = (config.X_WB * kin.X_BT * config.X_TE).translation();
-      X_WE_over.translation().z() = std::max(X_WE_over.translation().z(), transfer_height(d, seen));
+      X_WE_over.translation() = (config.X_WB * planner->tool_pose(plan.q_pre, cart)).translation();
+      X_WE_over.translation().z() = std::max(X_WE_over.translation().z(), plan.z_transfer);
       VectorXd q_over;
       std::string ignored;
-      std::vector<const char*> via_names;
-      if (solve(X_WE_over, plan.q_pre, q_over, ignored)) {
-        vias.push_back(q_over);
-        via_names.push_back("by a via point over the pick");
-      }
-      if (config.q_home.size() == q_now.size()) {
-        vias.push_back(config.q_home);
-        via_names.push_back("by way of home");
-      }
+      if (solve(X_WE_over, plan.q_pre, q_over, ignored)) vias.emplace_back(q_over, "by a via point over the pick");
+      if (config.q_home.size() == q_now.size()) vias.emplace_back(config.q_home, "by way of home");
       bool clear = false;
-      for (std::size_t i = 0; i < vias.size(); ++i) {
-        const VectorXd& q_via = vias[i];
+      for (const auto& [q_via, via_name] : vias) {
         control::JointTrajectory by = control::plan_joint_move(q_now, q_via, limits);
         const control::JointTrajectory on = control::plan_joint_move(q_via, plan.to_pre.end(), limits);
         if (scene_hit(by).colliding || scene_hit(on).colliding || !self_collision(by).empty() ||
@@ -1283,7 +1273,7 @@ struct Cell::Impl {
           continue;
         by.append(on);
         plan.to_pre = std::move(by);
-        plan.via = std::string(via_names[i]) + " (a joint move would sweep the arm through " + hit.obstacle + ")";
+        plan.via = std::string(via_name) + " (a joint move would sweep the arm through " + hit.obstacle + ")";
         clear = true;
         break;
       }
@@ -1300,7 +1290,6 @@ struct Cell::Impl {
       return false;
     }
     plan.approach = down.trajectory;
-    plan.z_transfer = transfer_height(d, seen);
     // the lift to the transfer height (over the piles in the bins, or, where the arm cannot
     // reach that high from the pick, over their rims)
     const auto lift_to_transfer = [&](const VectorXd& q) {

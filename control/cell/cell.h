@@ -125,8 +125,8 @@ struct CellConfig {
   // each pick's motions are also checked against the other parcels seen (each face's outline
   // seen from above, from the table up to its highest corner), with the tool (flange to E,
   // tool_radius wide): a joint move to the pick that comes nearer than this goes by a via
-  // point, another yaw is tried, or the pick waits for its neighbours; m, negative: not
-  // checked (needs self_capsules)
+  // point, another yaw is tried, or the pick waits for its neighbours (and where every pick
+  // left waits, the next goes unchecked); m, negative: not checked (needs self_capsules)
   double scene_clearance = 0.01;
 
   // budgets

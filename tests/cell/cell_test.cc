@@ -1192,8 +1192,8 @@ PostRun run_past_post(double x, double y, double post_z, double clearance) {
 
 TEST_CASE("cell: the move to a pick goes round the other parcels seen, by a via point where a joint move would not",
           "[cell]") {
-  // the post 30 cm tall at (0.65, -0.1): the joint move from bin 1 to the second parcel's
-  // pre-grasp sweeps the arm through it
+  // the post 30 cm tall at (0.65, -0.1): on its way from bin 1 to the second parcel, the arm
+  // passes through it (the direct joint move to the pre-grasp)
   const PostRun unchecked = run_past_post(0.65, -0.1, 0.3, -1.0);
   CHECK(unchecked.hits > 0);
   const PostRun checked = run_past_post(0.65, -0.1, 0.3, 0.01);

@@ -161,6 +161,11 @@ TEST_CASE("the grasped parcel and chosen pairs can be excluded", "[collision]") 
   co.ignore.clear();
   co.ignore_pairs = {{"tool", "parcel_3"}};
   CHECK_FALSE(checker.check_path(r.q, co).colliding);
+  // or the tool left out altogether: the wrist above it stays clear of the parcel
+  co.ignore_pairs.clear();
+  co.ignore_links = {"tool"};
+  CHECK_FALSE(checker.check_path(r.q, co).colliding);
+  CHECK(checker.check_path(r.q, co).link != "tool");
 }
 
 TEST_CASE("self collision: the folded UR5e wrist against its upper arm", "[collision]") {
