@@ -61,6 +61,15 @@ struct LabelReading {
   std::optional<Eigen::Isometry3d> X_WL_mirror;
 };
 
+// Label paper a reader saw on an image but could not read: a neighbour or a shadow across the
+// label, a slant too steep. The bright paper with the symbol's ink in it, as one blob.
+struct UnreadLabel {
+  std::string camera;
+  std::vector<cv::Point2f> outline_px;  // the blob's convex hull, px
+  cv::Point2f center_px;                // its centroid
+  double area_px = 0.0;                 // px^2, of the hull
+};
+
 // A pipeline's answer for one set of frames. A result is never silently empty: when it has no
 // parcels or cannot be trusted, `flags` says why ("empty_scene", "underexposed", "overexposed",
 // "calibration_mismatch: ...", "no_frame: stereo_left", ...).
@@ -68,6 +77,7 @@ struct PerceptionResult {
   std::string pipeline;
   std::vector<ParcelDetection> parcels;
   std::vector<LabelReading> labels;
+  std::vector<UnreadLabel> unread_labels;  // (QR pipeline) label paper seen but not read
   std::vector<std::string> flags;
   std::map<std::string, double> timings_ms;  // per stage, and "total"
   bool ok() const { return flags.empty(); }

@@ -811,6 +811,62 @@ QrPipeline::QrPipeline(QrParams params) : params_(std::move(params)) {
   }
 }
 
+std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vector<LabelReading>& read,
+                                            int quiet_zone_modules, double min_area_px) {
+  std::vector<UnreadLabel> out;
+  if (gray.empty() || gray.type() != CV_8UC1) return out;
+  const cv::Mat paper = gray >= kPaperGrey;
+  cv::Mat sheet;
+  cv::morphologyEx(paper, sheet, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9}));
+  std::vector<std::vector<cv::Point>> blobs;
+  cv::findContours(sheet, blobs, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  // the papers of the symbols read: their quiet zone and one module more
+  std::vector<std::array<cv::Point2f, 4>> read_papers;
+  for (const LabelReading& r : read) {
+    std::array<cv::Point2f, 4> q = r.corners_px;
+    const cv::Point2f c = quad_centre(q);
+    const double side = 0.25 * (cv::norm(q[1] - q[0]) + cv::norm(q[2] - q[1]) + cv::norm(q[3] - q[2]) +
+                                cv::norm(q[0] - q[3]));
+    const double module = r.module_px > 0 ? r.module_px : side / 21.0;
+    const float grow = static_cast<float>(1.0 + 2.0 * (quiet_zone_modules + 1) * module / std::max(side, 1.0));
+    for (auto& v : q) v = c + grow * (v - c);
+    read_papers.push_back(q);
+  }
+  for (const auto& blob : blobs) {
+    std::vector<cv::Point> hull;
+    cv::convexHull(blob, hull);
+    const double hull_area = cv::contourArea(hull);
+    if (hull_area < min_area_px || cv::contourArea(blob) < 0.5 * hull_area) continue;
+    const cv::Rect box = cv::boundingRect(hull) & cv::Rect(0, 0, gray.cols, gray.rows);
+    if (box.area() == 0) continue;
+    cv::Mat in_hull = cv::Mat::zeros(box.size(), CV_8UC1);
+    std::vector<cv::Point> local;
+    for (const cv::Point& v : hull) local.push_back(v - box.tl());
+    cv::fillConvexPoly(in_hull, local, cv::Scalar(255));
+    const double n = cv::countNonZero(in_hull);
+    if (n < 1) continue;
+    const cv::Mat g = gray(box);
+    const double paper_n = cv::countNonZero(paper(box) & in_hull);
+    if (paper_n < 0.3 * n) continue;
+    const double paper_grey = cv::mean(g, paper(box) & in_hull)[0];
+    const double ink_n = cv::countNonZero((g < 0.5 * paper_grey) & in_hull);
+    if (ink_n < 0.08 * n) continue;
+    const cv::Moments m = cv::moments(hull);
+    if (m.m00 <= 0) continue;
+    const cv::Point2f centre(static_cast<float>(m.m10 / m.m00), static_cast<float>(m.m01 / m.m00));
+    if (std::any_of(read_papers.begin(), read_papers.end(),
+                    [&](const std::array<cv::Point2f, 4>& q) { return inside(q, centre); }))
+      continue;
+    UnreadLabel u;
+    for (const cv::Point& v : hull) u.outline_px.emplace_back(static_cast<float>(v.x), static_cast<float>(v.y));
+    u.center_px = centre;
+    u.area_px = hull_area;
+    out.push_back(std::move(u));
+  }
+  std::sort(out.begin(), out.end(), [](const UnreadLabel& a, const UnreadLabel& b) { return a.area_px > b.area_px; });
+  return out;
+}
+
 PerceptionResult QrPipeline::run(const PerceptionInput& input) const {
   if (!input.calibration) throw std::invalid_argument("qr: no calibration given");
   const auto t0 = Clock::now();
@@ -821,6 +877,16 @@ PerceptionResult QrPipeline::run(const PerceptionInput& input) const {
     if (frames.empty()) result.flags.push_back("no_frame: " + camera);
     for (const Frame* f : frames) {
       auto labels = read_labels(*f, params_, &result.timings_ms);
+      if (!f->bgr.empty() && f->bgr.depth() == CV_8U && (f->bgr.channels() == 3 || f->bgr.channels() == 1)) {
+        const auto t_unread = Clock::now();
+        cv::Mat gray = f->bgr;
+        if (gray.channels() == 3) cv::cvtColor(f->bgr, gray, cv::COLOR_BGR2GRAY);
+        for (UnreadLabel& u : find_unread_labels(gray, labels, params_.quiet_zone_modules)) {
+          u.camera = f->camera;
+          result.unread_labels.push_back(std::move(u));
+        }
+        result.timings_ms["unread"] += ms_since(t_unread);
+      }
       for (auto& l : labels) result.labels.push_back(std::move(l));
     }
   }

@@ -53,6 +53,7 @@ struct QrParams {
 // other solution, where it fits the corners as well (a small label's planar ambiguity). A
 // payload is reported only if it matches payload_regex and the symbol's structure validates at
 // the decoded size.
+// Label paper seen but not read (find_unread_labels) is in unread_labels.
 // Flags: "no_frame: <camera>" for a camera without frames, "no_labels" when nothing was read.
 class QrPipeline : public Pipeline {
  public:
@@ -81,6 +82,17 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& params
 // can cut into) almost validate. Returns that fraction (0 for an empty or non-8-bit image or
 // fewer than 21 modules).
 double refine_symbol_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, int modules);
+
+// Label paper in `gray` (CV_8UC1) that no reading of `read` covers: a blob of paper-white
+// pixels (ink closed over up to 4 px) of at least `min_area_px` px^2 whose convex hull the
+// blob fills to half or more, is paper for 30 % or more and ink (under half the paper's grey)
+// for 8 % or more, and whose centroid lies outside every read symbol's paper (its quiet zone
+// and one module more). Largest first. What is left of a label a neighbour covers in part, or
+// a shadow or a slant keeps from reading; the reader cannot tell whose it is (the cell tests
+// whether it lies on the face it is about to pick). A scene lit so that paper stays under
+// grey 190 shows none. Empty for an empty or non-8-bit image.
+std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vector<LabelReading>& read,
+                                            int quiet_zone_modules = 2, double min_area_px = 400.0);
 
 // Destination bin named by a payload "BIN:<id>;..." (fields separated by ';', the BIN field
 // anywhere, id a non-negative integer). nullopt when there is no valid BIN field.

@@ -243,8 +243,17 @@ class Evaluator : public cell::CellObserver {
       cv::putText(img, l.payload, poly[0] + cv::Point(0, -8), cv::FONT_HERSHEY_SIMPLEX, 0.7,
                   cv::Scalar(255, 160, 0), 2, cv::LINE_AA);
     }
+    // label paper seen but not read, in magenta
+    for (const auto& u : r.unread_labels) {
+      std::vector<cv::Point> poly;
+      for (const auto& c : u.outline_px) poly.emplace_back(cvRound(c.x), cvRound(c.y));
+      cv::polylines(img, poly, true, cv::Scalar(255, 0, 255), 2, cv::LINE_AA);
+    }
     const std::string text = "t " + fmt(f.t, 1) + " s, pick " + std::to_string(pick) + ", " + f.camera + ": " +
-                             std::to_string(r.labels.size()) + " labels read";
+                             std::to_string(r.labels.size()) + " labels read" +
+                             (r.unread_labels.empty() ? std::string()
+                                                      : ", " + std::to_string(r.unread_labels.size()) +
+                                                            " unread (magenta)");
     caption(img, text);
     save(img, f.camera + "_label", text, f.t);
   }
@@ -387,6 +396,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.scene_clearance = ep.scene_clearance;
   cc.label_follow = ep.label_follow;
   cc.split_merged_faces = ep.split_merged_faces;
+  cc.defer_unread_labels = ep.defer_unread_labels;
   cc.topple_narrow = ep.topple_narrow;
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;
@@ -536,11 +546,13 @@ EpisodeResult run_episode(const Scenario& scenario_in, const EpisodeOptions& opt
   for (std::size_t k = 0; k < cr.picks.size(); ++k) {
     const cell::PickRecord& r = cr.picks[k];
     const int p = attributed[k];
-    if (r.outcome != "unreachable" || r.t_grasped >= 0) ++picks_attempted;
+    // (a pick not planned, or one that waited for its label untouched, is no grasp tried)
+    const bool tried = r.outcome != "unreachable" && r.outcome != "deferred";
+    if (tried || r.t_grasped >= 0) ++picks_attempted;
     if (r.t_grasped >= 0) ++picks_succeeded;
     if (p >= 0) {
       ParcelOutcome& o = po[p];
-      if (r.outcome != "unreachable") {
+      if (tried) {
         ++o.attempts;
         if (o.attempts == 1) o.first_try = r.t_grasped >= 0 && eval.held(r.pick) == p;
       }

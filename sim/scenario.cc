@@ -778,6 +778,7 @@ void visit(V& v, Episode& e) {
   v.field("scene_clearance", e.scene_clearance, closed(-1.0, 0.2));
   v.field("label_follow", e.label_follow, closed(0.0, 0.5));
   v.field("split_merged_faces", e.split_merged_faces);
+  v.field("defer_unread_labels", e.defer_unread_labels);
   v.field("topple_narrow", e.topple_narrow);
   v.field("drop_height", e.drop_height, closed(0.0, 0.5));
   v.field("seal_timeout", e.seal_timeout, open_closed(0.0, 5.0));

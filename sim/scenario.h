@@ -334,6 +334,7 @@ struct Episode {
   double scene_clearance = 0.01;    // m the arm keeps off the other parcels seen on its way (< 0: unchecked)
   double label_follow = 0.07;       // m a failed grasp's label follows its parcel (see CellConfig)
   bool split_merged_faces = true;   // a face holding two labels: the cup onto the one it sorts by
+  bool defer_unread_labels = true;  // label paper seen on the target, no label read: it waits
   bool topple_narrow = true;        // a face too narrow for the cup: the parcel is pushed over
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal
@@ -356,6 +357,7 @@ struct Episode {
            label_distance == o.label_distance && label_margin == o.label_margin &&
            second_view_tilt_deg == o.second_view_tilt_deg && scene_clearance == o.scene_clearance &&
            label_follow == o.label_follow && split_merged_faces == o.split_merged_faces &&
+           defer_unread_labels == o.defer_unread_labels &&
            topple_narrow == o.topple_narrow &&
            drop_height == o.drop_height && seal_timeout == o.seal_timeout &&
            release_time == o.release_time && max_attempts_per_parcel == o.max_attempts_per_parcel &&

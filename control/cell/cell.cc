@@ -12,6 +12,8 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include <opencv2/imgproc.hpp>
+
 #include "control/cartesian_path.h"
 #include "control/cell/bin_fill.h"
 #include "control/control_loop.h"
@@ -29,6 +31,13 @@ using Eigen::VectorXd;
 // m outside a face's outline that a label's centre may lie and still be on it (the outline's
 // own error)
 constexpr double kLabelOnOutline = 0.01;
+// label paper seen on a target but not read (unread_label_on_face), in labels' areas: more than
+// this is not one label's (a white surface); at least kMinUnreadLabel of one, the pick waits
+// (CellConfig::defer_unread_labels)
+constexpr double kMaxUnreadLabel = 1.5;
+constexpr double kMinUnreadLabel = 0.1;
+// m, the label's edge where the label reader does not know it (QrParams::label_size 0)
+constexpr double kDefaultLabelSize = 0.05;
 
 // a label on a tilted face's upper side (labels_on_upper_side): its normal within this of the
 // side's (rad); its centre this far behind the face's plane at least and at most (m: half a
@@ -71,6 +80,8 @@ double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+std::string percent(double fraction) { return std::to_string(static_cast<int>(std::lround(100.0 * fraction))); }
+
 std::string mm(double m) {
   std::ostringstream s;
   s.precision(0);
@@ -112,6 +123,21 @@ Isometry3d tool_down(const Vector3d& p_W, const Vector3d& x_W) {
 bool fits_tool(const perception::ParcelDetection& d, const CellConfig& c) {
   const double short_side = std::min(d.size.x(), d.size.y());
   return short_side <= 0 || short_side >= c.min_face;
+}
+
+// Where the ray through pixel `px` of `frame` meets the face's plane (W); none behind the
+// camera or along the plane.
+std::optional<Vector3d> on_face_plane(const perception::ParcelDetection& face, const perception::Frame& frame,
+                                      const cv::Point2f& px) {
+  const Vector3d n = face.grasp.normal_W.normalized();
+  const cv::Matx33d& K = frame.model.K;
+  const Vector3d ray_C((px.x - K(0, 2)) / K(0, 0), (px.y - K(1, 2)) / K(1, 1), 1.0);
+  const Vector3d ray_W = frame.X_WC.linear() * ray_C;
+  const double den = ray_W.dot(n);
+  if (std::abs(den) < 1e-9) return std::nullopt;
+  const double s = (face.grasp.p_WO - frame.X_WC.translation()).dot(n) / den;
+  if (s <= 0) return std::nullopt;
+  return Vector3d(frame.X_WC.translation() + s * ray_W);
 }
 
 // a point in the face polygon (corners counter-clockwise from above), with a margin (m)
@@ -160,6 +186,30 @@ bool convex_overlap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eig
 
 }  // namespace
 
+double unread_label_on_face(const perception::ParcelDetection& face,
+                            const std::vector<perception::UnreadLabel>& unread, const perception::Frame& frame,
+                            double max_area) {
+  double largest = 0.0;
+  const Isometry3d X_PW = face.X_WP.inverse();
+  for (const perception::UnreadLabel& u : unread) {
+    if (u.camera != frame.camera || u.outline_px.size() < 3) continue;
+    const auto c = on_face_plane(face, frame, u.center_px);
+    if (!c || !in_face(face, *c, 0.0)) continue;
+    // its area on the face's plane
+    std::vector<cv::Point2f> on_plane;
+    for (const cv::Point2f& v : u.outline_px) {
+      const auto q = on_face_plane(face, frame, v);
+      if (!q) break;
+      const Vector3d q_P = X_PW * *q;
+      on_plane.emplace_back(static_cast<float>(q_P.x()), static_cast<float>(q_P.y()));
+    }
+    if (on_plane.size() != u.outline_px.size()) continue;
+    const double area = cv::contourArea(on_plane);
+    if (area <= max_area) largest = std::max(largest, area);
+  }
+  return largest;
+}
+
 std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
                                         const std::vector<perception::LabelReading>& labels,
                                         const perception::Frame& frame, double label_margin,
@@ -179,14 +229,9 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
       if (!lies_flat(l.X_WL) && !lies_flat(l.X_WL_mirror)) continue;
     } else {
       // back-project the centre onto the face plane
-      const cv::Matx33d& K = frame.model.K;
-      const Vector3d ray_C((l.center_px.x - K(0, 2)) / K(0, 0), (l.center_px.y - K(1, 2)) / K(1, 1), 1.0);
-      const Vector3d ray_W = frame.X_WC.linear() * ray_C;
-      const double den = ray_W.dot(n);
-      if (std::abs(den) < 1e-9) continue;
-      const double s = (face.grasp.p_WO - frame.X_WC.translation()).dot(n) / den;
-      if (s <= 0) continue;
-      p = frame.X_WC.translation() + s * ray_W;
+      const auto on_plane = on_face_plane(face, frame, l.center_px);
+      if (!on_plane) continue;
+      p = *on_plane;
     }
     if (!in_face(face, p, label_margin)) continue;
     // past the outline's own 1 cm: not on another face seen
@@ -326,6 +371,10 @@ struct Cell::Impl {
     int blocked_rounds = 0;
     int topples = 0;  // pushes over of a face too narrow for the cup here
     bool scene_blocked = false;  // skipped: its motions would sweep the arm through another parcel
+    // skipped once because its label view saw label paper on it but read none (a neighbour
+    // across its label): it waits until nothing else is left, then goes as it reads
+    bool label_deferred = false;
+    bool waiting_for_label = false;  // skipped so now
   };
   // a planned pick (before it moves)
   struct PickPlan {
@@ -754,8 +803,11 @@ struct Cell::Impl {
       if (!p.skip || !p.retryable || p.failures >= 2 * config.max_attempts_per_parcel) continue;
       // hemmed in: a round after each sort, else two in all
       if (!sorted && p.blocked_rounds >= 2) continue;
+      // waiting for its label to show: only once nothing else is left
+      if (sorted && p.waiting_for_label) continue;
       if (sorted && p.blocked_rounds > 0) p.blocked_rounds = 1;
       p.skip = false;
+      p.waiting_for_label = false;
       any = true;
     }
     return any;
@@ -1759,10 +1811,11 @@ struct Cell::Impl {
   // read_label event is placed at the capture (overlapping what the arm did meanwhile, if it
   // went on)
   // (the labels on the face, nearest its centre first: labels_on_face; from a second view,
-  // where none is on the face, those on its upper side: labels_on_upper_side)
+  // where none is on the face, those on its upper side: labels_on_upper_side; and, where none
+  // is read, the area of the label paper seen on the face but not read: unread_label_on_face)
   std::vector<LabelOnFace> finish_label_read(PendingLabel& pending, const perception::ParcelDetection& d,
                                              const std::vector<perception::ParcelDetection>& others, int pick,
-                                             double* waited) {
+                                             double* waited, double* unread_m2) {
     perception::PerceptionResult r = pending.result.get();
     result.perception_wall_ms += pending.wall_ms;
     ++result.perception_calls;
@@ -1774,15 +1827,26 @@ struct Cell::Impl {
     std::vector<LabelOnFace> on_face = labels_on_face(d, r.labels, f, config.label_margin, others);
     const bool on_side = on_face.empty() && pending.second_view;
     if (on_side) on_face = labels_on_upper_side(d, r.labels, others);
+    *unread_m2 = on_face.empty() ? unread_label_on_face(d, r.unread_labels, f, kMaxUnreadLabel * label_area()) : 0.0;
     if (observer) observer->on_label(f, r, pick);
     // (its charged latency, whether the arm waited for it or went on meanwhile)
     log(CellEvent{pending.t_captured, config.perception_latency, "read_label", pick,
                   (pending.second_view ? std::string("second view: ") : std::string()) +
                       (!on_face.empty() ? on_face.front().payload + (on_side ? " (on the parcel's upper side)" : "")
                                         : "no label read on the target (" + std::to_string(r.labels.size()) +
-                                              " seen)") +
+                                              " seen" +
+                                              (*unread_m2 > 0 ? "; label paper on it, not read: " +
+                                                                    percent(*unread_m2 / label_area()) + " % of a label"
+                                                              : std::string()) +
+                                              ")") +
                       (went_on ? "; decoded while the arm went on" : "")});
     return on_face;
+  }
+
+  // m^2 of one label as printed
+  double label_area() const {
+    const double side = qr.params().label_size > 0 ? qr.params().label_size : kDefaultLabelSize;
+    return side * side;
   }
 
   const BinPlace* bin_for(const std::optional<std::string>& label) {
@@ -1999,12 +2063,15 @@ struct Cell::Impl {
       const BinPlace* bin = nullptr;
       bool settled = false;
       std::vector<LabelOnFace> target_labels;  // what the label view read on the target
+      double unread_m2 = 0.0;  // the label paper its views saw on the target but did not read
       const auto settle_label = [&] {
         if (settled) return;
         settled = true;
         if (pending) {
           double waited = 0.0;
-          target_labels = finish_label_read(*pending, target, seen.parcels, pick, &waited);
+          double unread = 0.0;
+          target_labels = finish_label_read(*pending, target, seen.parcels, pick, &waited, &unread);
+          unread_m2 = std::max(unread_m2, unread);
           if (!target_labels.empty()) rec.label = target_labels.front().payload;
           rec.perception_s += waited;
           pending.reset();
@@ -2050,10 +2117,37 @@ struct Cell::Impl {
           }
         }
       }
+      // label paper seen on the target but no label read: a neighbour lies across its label, or
+      // a shadow's edge. Once per place, the pick waits until nothing else is left (the
+      // neighbour may go first, the light change)
+      const auto label_hidden = [&] {
+        const Place* here = place_at(target.grasp.p_WO);
+        return config.defer_unread_labels && settled && !rec.label && unread_m2 >= kMinUnreadLabel * label_area() &&
+               !(here && here->label_deferred);
+      };
+      const auto defer_pick = [&] {
+        Place& waiting = place_for(target.grasp.p_WO);
+        waiting.skip = true;
+        waiting.retryable = true;
+        waiting.label_deferred = true;
+        waiting.waiting_for_label = true;
+        waiting.reason = "label paper on it (" + percent(unread_m2 / label_area()) + " % of a label), no label read";
+        rec.outcome = "deferred";
+        rec.reason = waiting.reason;
+        rec.motion_s = t_motion;
+        rec.t_end = now();
+        result.picks.push_back(rec);
+        event("skip", now(), pick, waiting.reason + ": it waits until nothing else is left");
+        ++pick;
+      };
       // with a reject bin for what reads nothing, the arm goes on to the grasp while the frame
       // is decoded (the bin is needed only for the transfer); without one it waits for the
       // label: an unread parcel is then left where it lies
       if (!bin_for(std::nullopt)) settle_label();
+      if (settled && !bin && label_hidden()) {
+        defer_pick();
+        continue;
+      }
       if (settled && !bin) {
         // unreadable and no reject bin: leave it
         Place& skipped = place_for(target.grasp.p_WO);
@@ -2076,12 +2170,23 @@ struct Cell::Impl {
         }
       }
       const control::ToolCommand on = control::ToolCommand::hold(true);
+      bool hidden = false;  // the label view saw label paper on the target, read none
       timed("grasp", [&] {
         // the approach ends at rest; let the servos settle so their effort is a clean baseline
         play(plan.approach, open, config.settle_time);
         if (faulted) return;
+        // (the label view's frame, decoded by now: settling it ends `pending`)
+        const bool viewed = pending != nullptr;
+        // a hidden label keeps the parcel waiting, untouched
+        if (config.defer_unread_labels && viewed) {
+          settle_label();
+          if (label_hidden()) {
+            hidden = true;
+            return;
+          }
+        }
         // two labels on the target: two parcels seen as one; the cup goes onto the one it sorts
-        if (!jaw && config.split_merged_faces && pending) {
+        if (!jaw && config.split_merged_faces && viewed) {
           settle_label();
           const long inside = std::count_if(target_labels.begin(), target_labels.end(),
                                             [](const LabelOnFace& l) { return l.inside; });
@@ -2137,7 +2242,9 @@ struct Cell::Impl {
       }, [&] {
         std::ostringstream d;
         d.precision(1);
-        if (jaw)
+        if (hidden)
+          d << "not taken: its label is not read";
+        else if (jaw)
           d << "jaw closed" << (arm.tool_state().holding() ? " on the parcel" : " on nothing");
         else
           d << std::fixed << "tool on, guarded touch ended at " << touch_force << " N of push";
@@ -2146,6 +2253,13 @@ struct Cell::Impl {
       if (faulted) {
         settle_label();
         break;
+      }
+      if (hidden) {
+        timed("approach", [&] { play(control::plan_joint_move(arm.read().q, plan.q_pre, limits), open, 0.0); },
+              "back to the pre-grasp");
+        if (faulted) break;
+        defer_pick();
+        continue;
       }
       const bool held = arm.tool_state().holding();
       if (held) {

@@ -171,6 +171,12 @@ struct CellConfig {
   // is reachable. pi/2 = never (the default: over the 20 default seeds at 35 deg it read 3
   // labels more and cost 0.13 s of mean cycle)
   double second_view_tilt = M_PI / 2;
+  // a target whose label view saw label paper on it but read no label (a neighbour lying across
+  // the label, a shadow's edge through it: QR pipeline's unread_labels, at least a tenth of a
+  // label on the face) waits, untouched, until nothing else is left to pick, once per place;
+  // then it goes as it reads (with a reject bin, the label is decoded during the approach: the
+  // arm backs up from the standoff)
+  bool defer_unread_labels = true;
   // a suction target whose label view reads two labels inside its outline is two parcels seen
   // as one: the cup goes onto the label it sorts by instead of the face's centre (with a reject
   // bin, where the label is decoded during the approach)
@@ -202,7 +208,9 @@ struct PickRecord {
   std::optional<std::string> label;  // payload read
   int bin = -1;                      // destination chosen (-1: none yet)
   // sorted (released over its bin while the tool still held it) | grasp_failed (no seal) |
-  // dropped (lost during the transfer) | unreachable (not planned; nothing moved) | fault
+  // dropped (lost during the transfer) | unreachable (not planned; nothing moved) | deferred
+  // (its label view saw label paper but read none: it waits, untouched; defer_unread_labels)
+  // | fault
   std::string outcome;
   std::string reason;  // in words, for anything but sorted
   int attempt = 1;     // at this place
@@ -310,6 +318,15 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
                                         const perception::Frame& frame, double label_margin = 0.01,
                                         const std::vector<perception::ParcelDetection>& others = {});
 
+// Label paper seen on a detection's face but not read (a neighbour lying across the label, a
+// shadow's edge through it): of the QR pipeline's `unread` blobs of `frame`, those whose
+// centroid's ray meets the face's plane inside its outline, each outline back-projected onto
+// that plane. The largest one's area there (m^2) that is at most `max_area` (larger: not a
+// label), 0 for none.
+double unread_label_on_face(const perception::ParcelDetection& face,
+                            const std::vector<perception::UnreadLabel>& unread, const perception::Frame& frame,
+                            double max_area);
+
 // A face tilted far toward the side (a parcel leaning on another) shares its upper edge with
 // a side of its parcel that faces the sky about as much: the face's in-plane axis (+-x or +-y
 // of X_WP) that points most up, the face's half extents across and along that edge, and the
@@ -320,8 +337,8 @@ struct UpperSide {
   Eigen::Vector3d edge_W = Eigen::Vector3d::Zero();
 };
 UpperSide upper_side(const perception::ParcelDetection& face);
-// The labels read on that side // (a parcel leaning at about 45 deg has two sides about as high as each other, and either may
-// be the one its label is on). A label counts when it is placed in W, its
+// The labels read on that side (a parcel leaning at about 45 deg has two sides about as high
+// as each other, and either may be the one its label is on). A label counts when it is placed in W, its
 // normal (pose or mirror pose) is within 25 deg of the side's, and its centre lies 5 mm to
 // 25 cm behind the face's plane, within 3 cm of the side's plane through the edge, no farther
 // along the edge than the face's outline (1 cm margin), and on none of the `others` seen.

@@ -639,6 +639,154 @@ TEST_CASE("cell: the fallback pipeline picks what the pipeline cannot, and keeps
   CHECK(kept);
 }
 
+TEST_CASE("cell: unread label paper counts for the face it lies on, by its area on that face", "[cell]") {
+  // the top camera (500 px per m at 1 m) over a 16 x 10 cm face 12 cm up: a blob of paper
+  // 3 x 3 cm around a point of the table, drawn where the camera sees it
+  const perception::ParcelDetection target = face(0.6, 0.1, 0.12);
+  perception::Frame frame;
+  frame.camera = "top";
+  frame.model = top_camera().cameras[0].model;
+  frame.X_WC = top_camera().cameras[0].X_WC;
+  const auto blob = [&](const Vector3d& c_W, double side, const std::string& camera = "top") {
+    perception::UnreadLabel u;
+    u.camera = camera;
+    for (const auto& d : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)}) {
+      cv::Point2d uv;
+      REQUIRE(perception::project(frame.model, frame.X_WC, c_W + Vector3d(d.x(), d.y(), 0) * side / 2, &uv));
+      u.outline_px.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    }
+    cv::Point2d uv;
+    REQUIRE(perception::project(frame.model, frame.X_WC, c_W, &uv));
+    u.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    u.area_px = cv::contourArea(u.outline_px);
+    return u;
+  };
+  const double max_area = 1.5 * 0.05 * 0.05;
+  // on the face: its area there (9 cm^2)
+  CHECK(unread_label_on_face(target, {blob(Vector3d(0.63, 0.09, 0.12), 0.03)}, frame, max_area) ==
+        Approx(9e-4).epsilon(0.01));
+  // the largest of two on it
+  CHECK(unread_label_on_face(target, {blob(Vector3d(0.57, 0.1, 0.12), 0.02), blob(Vector3d(0.64, 0.1, 0.12), 0.04)},
+                             frame, max_area) == Approx(16e-4).epsilon(0.01));
+  // beside it (a neighbour's label), from another camera, or larger than a label: none
+  CHECK(unread_label_on_face(target, {blob(Vector3d(0.6, 0.17, 0.12), 0.03)}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_face(target, {blob(Vector3d(0.6, 0.1, 0.12), 0.03, "wrist")}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_face(target, {blob(Vector3d(0.6, 0.1, 0.12), 0.09)}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_face(target, {}, frame, max_area) == 0.0);
+}
+
+// LabelRig whose first `covered` captures of the label camera show the label at `p_W` with
+// all but its left quarter under a neighbour's cardboard
+class CoveredLabelRig : public LabelRig {
+ public:
+  CoveredLabelRig(const perception::CalibratedCamera& cam, const std::vector<std::pair<std::string, Vector3d>>& labels,
+                  const Vector3d& p_W, int covered)
+      : LabelRig(cam, labels), cam_(cam), p_W_(p_W), covered_(covered) {}
+  cv::Mat capture(const std::string& camera) override {
+    cv::Mat img = LabelRig::capture(camera);
+    if (camera != cam_.name || covered_ <= 0) return img;
+    --covered_;
+    cv::Point2d c;
+    REQUIRE(perception::project(cam_.model, cam_.X_WC, p_W_, &c));
+    // (LabelRig's label side)
+    const int side = cvRound(0.07 * 2000.0 / (cam_.X_WC.translation().z() - p_W_.z()));
+    cv::rectangle(img, cv::Rect(cvRound(c.x) - side / 4, cvRound(c.y) - side, 2 * side, 2 * side),
+                  cv::Scalar(60, 95, 130), cv::FILLED);
+    return img;
+  }
+
+ private:
+  perception::CalibratedCamera cam_;
+  Vector3d p_W_;
+  int covered_ = 0;
+};
+
+TEST_CASE("cell: a target whose label paper shows but reads nothing waits for the rest, then is read", "[cell]") {
+  // A (12 cm up, picked first) has its label under a neighbour for the first two label views;
+  // B lies beside it. With the deferral A waits untouched, B goes, and A's label then reads;
+  // without it A goes to the reject bin
+  const perception::ParcelDetection a = face(0.6, 0.1, 0.12), b = face(0.55, -0.15, 0.06);
+  const auto run = [&](bool defer, bool reject_bin) {
+    // what is left on the table: each parcel until the tool holds it
+    bool a_taken = false, b_taken = false;
+    ScriptedPipeline pipeline([&](int) {
+      std::vector<perception::ParcelDetection> left;
+      if (!a_taken) left.push_back(a);
+      if (!b_taken) left.push_back(b);
+      return left;
+    });
+    CellConfig cfg = config();
+    cfg.defer_unread_labels = defer;
+    if (!reject_bin) cfg.bins.pop_back();
+    LabelCell cell(cfg);
+    CoveredLabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12)}, {"BIN:1;ID:P0003", Vector3d(0.55, -0.15, 0.06)}},
+                        Vector3d(0.6, 0.1, 0.12), 2);
+    struct Taken : CellObserver {
+      bool *a = nullptr, *b = nullptr;
+      void on_grasped(const PickRecord& r) override { *(r.p_W_target.y() > 0 ? a : b) = true; }
+    } taken;
+    taken.a = &a_taken;
+    taken.b = &b_taken;
+    return cell.run(cfg, pipeline, rig, &taken);
+  };
+  for (const bool reject_bin : {true, false}) {
+    INFO((reject_bin ? "with" : "without") << " a reject bin");
+    const CellResult r = run(true, reject_bin);
+    INFO(r.message);
+    REQUIRE(r.picks.size() == 3);
+    CHECK(r.picks[0].outcome == "deferred");
+    CHECK(r.picks[0].p_W_target.y() == Approx(0.1));
+    CHECK_THAT(r.picks[0].reason, Contains("label paper on it") && Contains("no label read"));
+    CHECK(r.picks[0].t_grasped < 0);
+    CHECK(r.picks[1].p_W_target.y() == Approx(-0.15));
+    CHECK(r.picks[1].label == "BIN:1;ID:P0003");
+    CHECK(r.picks[2].p_W_target.y() == Approx(0.1));
+    CHECK(r.picks[2].label == "BIN:2;ID:P0002");
+    CHECK(r.picks[2].bin == 2);
+    CHECK(r.picks[2].outcome == "sorted");
+    bool said = false;
+    for (const auto& e : r.events)
+      said = said || (e.kind == "read_label" && e.detail.find("label paper on it, not read") != std::string::npos);
+    CHECK(said);
+    for (std::size_t i = 1; i < r.events.size(); ++i) CHECK(r.events[i].t >= r.events[i - 1].t - 1e-9);
+  }
+  // without the deferral: A first, unread, to the reject bin; without one either, it is left
+  const CellResult off = run(false, true);
+  REQUIRE(off.picks.size() == 2);
+  CHECK(off.picks[0].p_W_target.y() == Approx(0.1));
+  CHECK_FALSE(off.picks[0].label);
+  CHECK(off.picks[0].bin == 4);
+  const CellResult left = run(false, false);
+  REQUIRE_FALSE(left.picks.empty());
+  CHECK(left.picks[0].outcome == "unreachable");
+  CHECK_THAT(left.picks[0].reason, Contains("label unreadable"));
+}
+
+TEST_CASE("cell: a target whose label stays hidden waits once, then goes to the reject bin", "[cell]") {
+  // the label is covered at every view and nothing else is on the table: one wait (which
+  // gives the pick straight back), then the grasp
+  const perception::ParcelDetection a = face(0.6, 0.1, 0.12);
+  bool taken = false;
+  ScriptedPipeline pipeline([&](int) {
+    return taken ? std::vector<perception::ParcelDetection>{} : std::vector<perception::ParcelDetection>{a};
+  });
+  CellConfig cfg = config();
+  LabelCell cell(cfg);
+  CoveredLabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12)}}, Vector3d(0.6, 0.1, 0.12), 100);
+  struct Taken : CellObserver {
+    bool* taken = nullptr;
+    void on_grasped(const PickRecord&) override { *taken = true; }
+  } observer;
+  observer.taken = &taken;
+  const CellResult r = cell.run(cfg, pipeline, rig, &observer);
+  INFO(r.message);
+  REQUIRE(r.picks.size() == 2);
+  CHECK(r.picks[0].outcome == "deferred");
+  CHECK(r.picks[1].outcome == "sorted");
+  CHECK(r.picks[1].bin == 4);
+  CHECK(r.stop_reason == "table_clear");
+}
+
 // the label the cell sorts a face by: the first of labels_on_face
 std::optional<std::string> label_on_face(const perception::ParcelDetection& face,
                                          const std::vector<perception::LabelReading>& labels,

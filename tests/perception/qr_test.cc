@@ -388,6 +388,77 @@ TEST_CASE("qr: a label that a neighbour covers at a corner, or in shade beside l
   }
 }
 
+TEST_CASE("qr: a label a neighbour covers too far to read is reported as unread paper, a read one is not", "[qr]") {
+  // a label of 5 px per module at 0.34 m, and a box nearer the camera across it: from 40 % of
+  // the symbol (its right side and two finders) to 85 % covered. No decode; the paper left is
+  // one unread blob at the label's uncovered part
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  const double size = 5.0 / px_per_m * 25.0;
+  QrParams params;
+  params.label_size = size;
+  const View v = draw("BIN:3;ID:P0004", size, label_pose(0.5, 0.1), 5);
+  {
+    // uncovered: read, and no unread paper beside it
+    const auto labels = read_labels(v.frame, params);
+    REQUIRE(labels.size() == 1);
+    cv::Mat grey;
+    cv::cvtColor(v.frame.bgr, grey, cv::COLOR_BGR2GRAY);
+    CHECK(find_unread_labels(grey, labels).empty());
+    const QrPipeline qr(params);
+    PerceptionInput in;
+    RigCalibration cal;
+    in.calibration = &cal;
+    in.frames.push_back(v.frame);
+    const PerceptionResult r = qr.run(in);
+    CHECK(r.labels.size() == 1);
+    CHECK(r.unread_labels.empty());
+  }
+  const double covered = GENERATE(0.4, 0.6, 0.85);
+  cv::Mat img = v.frame.bgr.clone();
+  // the box's edge across the symbol, parallel to its left side, `covered` of it from the right
+  const cv::Point2d tl = v.symbol_px[0], tr = v.symbol_px[1], br = v.symbol_px[2], bl = v.symbol_px[3];
+  const cv::Point2d edge_t = tr + covered * (tl - tr), edge_b = br + covered * (bl - br);
+  const cv::Point2d right = 0.5 * (tr - tl), down = 0.5 * (bl - tl);
+  const std::vector<cv::Point> box = {cv::Point(edge_t - down), cv::Point(edge_t - down + 3.0 * right),
+                                      cv::Point(edge_b + down + 3.0 * right), cv::Point(edge_b + down)};
+  cv::fillConvexPoly(img, box, cv::Scalar(40, 70, 100), cv::LINE_AA);
+  Frame f = v.frame;
+  f.bgr = img;
+  INFO("covered " << covered);
+  const auto labels = read_labels(f, params);
+  CHECK(labels.empty());
+  cv::Mat grey;
+  cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+  const auto unread = find_unread_labels(grey, labels);
+  REQUIRE(unread.size() == 1);
+  // on the uncovered part of the label: left of the box's edge, inside the label
+  const cv::Point2d mid_edge = 0.5 * (edge_t + edge_b);
+  const cv::Point2d c(unread[0].center_px.x, unread[0].center_px.y);
+  CHECK((c - mid_edge).dot(tr - tl) < 0.0);
+  std::vector<cv::Point2f> paper;
+  for (const auto& q : v.symbol_px) paper.emplace_back(cv::Point2f(q));
+  CHECK(cv::pointPolygonTest(paper, unread[0].center_px, false) >= 0);
+  // about the paper left in view (the quiet zone included), and no more than the label
+  const double symbol_area = cv::contourArea(paper);
+  CHECK(unread[0].area_px > 0.5 * (1.0 - covered) * symbol_area);
+  CHECK(unread[0].area_px < 1.6 * symbol_area);
+}
+
+TEST_CASE("qr: bright paper without ink, and a dark image, show no unread label", "[qr]") {
+  cv::Mat grey(720, 1280, CV_8UC1, cv::Scalar(110));
+  // a white sheet with no ink on it (a label-less paper, a highlight), and faint grey speckle
+  cv::rectangle(grey, cv::Rect(300, 200, 120, 120), cv::Scalar(240), cv::FILLED);
+  cv::rectangle(grey, cv::Rect(700, 200, 120, 120), cv::Scalar(180), cv::FILLED);
+  CHECK(find_unread_labels(grey, {}).empty());
+  // a small blob with ink is still below the area asked for
+  cv::Mat small(720, 1280, CV_8UC1, cv::Scalar(110));
+  cv::rectangle(small, cv::Rect(300, 200, 15, 15), cv::Scalar(240), cv::FILLED);
+  cv::rectangle(small, cv::Rect(305, 205, 4, 4), cv::Scalar(20), cv::FILLED);
+  CHECK(find_unread_labels(small, {}).empty());
+  CHECK(find_unread_labels(cv::Mat(), {}).empty());
+  CHECK(find_unread_labels(cv::Mat(10, 10, CV_32FC1, cv::Scalar(1.0f)), {}).empty());
+}
+
 TEST_CASE("qr: labels side by side are each reported once, at their own symbol", "[qr]") {
   // two parcels' labels a few cm apart in the wrist camera's view: a candidate region holding
   // both can decode one and place the other (the default cell, seed 9, pick 7: the
