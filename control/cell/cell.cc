@@ -1945,8 +1945,18 @@ struct Cell::Impl {
           if (faulted) break;
           continue;
         }
-        result.stop_reason = flagged ? "perception_failed" : "table_clear";
+        // faces on the table that the tool cannot take (too narrow, pushed over already): the
+        // table is not clear
+        const long narrow = std::count_if(seen.parcels.begin(), seen.parcels.end(),
+                                          [&](const perception::ParcelDetection& d) { return over_table(d, config); });
+        result.stop_reason = flagged ? "perception_failed" : narrow > 0 ? "nothing_pickable" : "table_clear";
         result.message = flagged ? "perception: " + seen.flags.front()
+                         : narrow > 0 ? "the cameras see " + std::to_string(narrow) +
+                                            " face(s) on the table too narrow for the tool" +
+                                            (jaw ? " (a jaw does not push parcels over)"
+                                             : config.topple_narrow
+                                                 ? " (each pushed over once already, or with no way to push it)"
+                                                 : " (pushing them over is off: topple_narrow)")
                          : seen.parcels.empty() ? "the cameras see no parcel"
                                                 : "the cameras see no pickable parcel on the table";
         break;

@@ -1214,9 +1214,10 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
     REQUIRE_FALSE(s.low.empty());
     CHECK(s.low.front().y() == Approx(0.1 - 0.06).margin(1e-3));
     CHECK(s.low.back().y() > s.low.front().y());
-    // both places had their one push: nothing more to do
+    // both places had their one push: nothing more to do, and the table is not clear
     CHECK(s.run.result.picks.empty());
-    CHECK(s.run.result.stop_reason == "table_clear");
+    CHECK(s.run.result.stop_reason == "nothing_pickable");
+    CHECK_THAT(s.run.result.message, Contains("1 face(s) on the table too narrow") && Contains("pushed over once"));
   }
 
   SECTION("one that slid instead of turning over is not pushed again where it went") {
@@ -1225,7 +1226,7 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
     const Seen s = run(config(), {a}, {face(0.6, 0.1 - 0.056, 0.09, 0.16, 0.04)});
     CHECK(s.topples.size() == 1);
     CHECK(s.run.perceptions == 2);
-    CHECK(s.run.result.stop_reason == "table_clear");
+    CHECK(s.run.result.stop_reason == "nothing_pickable");
   }
 
   SECTION("off: such a parcel is left on the table") {
@@ -1235,7 +1236,8 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
     CHECK(s.topples.empty());
     CHECK(s.run.perceptions == 1);
     CHECK(s.lowest > 0.09);
-    CHECK(s.run.result.stop_reason == "table_clear");
+    CHECK(s.run.result.stop_reason == "nothing_pickable");
+    CHECK_THAT(s.run.result.message, Contains("too narrow for the tool") && Contains("topple_narrow"));
   }
 }
 
