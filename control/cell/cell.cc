@@ -32,10 +32,12 @@ using Eigen::VectorXd;
 // own error)
 constexpr double kLabelOnOutline = 0.01;
 // label paper seen on a target but not read (unread_label_on_face), in labels' areas: more than
-// this is not one label's (a white surface); at least kMinUnreadLabel of one, the pick waits
-// (CellConfig::defer_unread_labels)
+// kMaxUnreadLabel is not one label's (a white surface); from kMinUnreadLabel of one to under
+// kWholeUnreadLabel, the pick waits (CellConfig::defer_unread_labels); more is a label seen whole
+// that does not read (damaged, or too steep), which no wait mends
 constexpr double kMaxUnreadLabel = 1.5;
 constexpr double kMinUnreadLabel = 0.1;
+constexpr double kWholeUnreadLabel = 0.85;
 // m, the label's edge where the label reader does not know it (QrParams::label_size 0)
 constexpr double kDefaultLabelSize = 0.05;
 
@@ -2133,7 +2135,7 @@ struct Cell::Impl {
       const auto label_hidden = [&] {
         const Place* here = place_at(target.grasp.p_WO);
         return config.defer_unread_labels && settled && !rec.label && unread_m2 >= kMinUnreadLabel * label_area() &&
-               !(here && here->label_deferred);
+               unread_m2 < kWholeUnreadLabel * label_area() && !(here && here->label_deferred);
       };
       const auto defer_pick = [&] {
         Place& waiting = place_for(target.grasp.p_WO);

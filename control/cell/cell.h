@@ -172,8 +172,9 @@ struct CellConfig {
   // labels more and cost 0.13 s of mean cycle)
   double second_view_tilt = M_PI / 2;
   // a target whose label view saw label paper on it but read no label (a neighbour lying across
-  // the label, a shadow's edge through it: QR pipeline's unread_labels, at least a tenth of a
-  // label on the face) waits, untouched, until nothing else is left to pick, once per place;
+  // the label, a shadow's edge through it: QR pipeline's unread_labels, from a tenth of a label
+  // on the face to under 85 % of one: more is a whole label that does not read, damaged, which
+  // no wait mends) waits, untouched, until nothing else is left to pick, once per place;
   // then it goes as it reads (with a reject bin, the label is decoded during the approach: the
   // arm backs up from the standoff)
   bool defer_unread_labels = true;

@@ -762,6 +762,57 @@ TEST_CASE("cell: a target whose label paper shows but reads nothing waits for th
   CHECK_THAT(left.picks[0].reason, Contains("label unreadable"));
 }
 
+// LabelRig whose label at `p_W` is damaged: seen whole, its symbol's middle third scrambled
+// (ink and paper swapped) and its top left finder gone
+class DamagedLabelRig : public LabelRig {
+ public:
+  DamagedLabelRig(const perception::CalibratedCamera& cam, const std::string& payload, const Vector3d& p_W)
+      : LabelRig(cam, payload, p_W), cam_(cam), p_W_(p_W) {}
+  cv::Mat capture(const std::string& camera) override {
+    cv::Mat img = LabelRig::capture(camera);
+    if (camera != cam_.name) return img;
+    cv::Point2d c;
+    REQUIRE(perception::project(cam_.model, cam_.X_WC, p_W_, &c));
+    const int side = cvRound(0.07 * 2000.0 / (cam_.X_WC.translation().z() - p_W_.z()));
+    const cv::Rect label(cvRound(c.x) - side / 2, cvRound(c.y) - side / 2, side, side);
+    cv::Mat middle = img(cv::Rect(label.x + side / 3, label.y + side / 8, side / 3, 3 * side / 4));
+    cv::bitwise_not(middle, middle);
+    img(cv::Rect(label.x + side / 10, label.y + side / 10, side / 4, side / 4)).setTo(cv::Scalar(255, 255, 255));
+    return img;
+  }
+
+ private:
+  perception::CalibratedCamera cam_;
+  Vector3d p_W_;
+};
+
+TEST_CASE("cell: a damaged label seen whole does not make its parcel wait", "[cell]") {
+  const perception::ParcelDetection a = face(0.6, 0.1, 0.12);
+  bool taken = false;
+  ScriptedPipeline pipeline([&](int) {
+    return taken ? std::vector<perception::ParcelDetection>{} : std::vector<perception::ParcelDetection>{a};
+  });
+  CellConfig cfg = config();
+  LabelCell cell(cfg);
+  DamagedLabelRig rig(cell.label_camera(), "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
+  struct Taken : CellObserver {
+    bool* taken = nullptr;
+    void on_grasped(const PickRecord&) override { *taken = true; }
+  } observer;
+  observer.taken = &taken;
+  const CellResult r = cell.run(cfg, pipeline, rig, &observer);
+  INFO(r.message);
+  REQUIRE(r.picks.size() == 1);
+  CHECK(r.picks[0].outcome == "sorted");
+  CHECK_FALSE(r.picks[0].label);
+  CHECK(r.picks[0].bin == 4);
+  // (its paper was seen, whole)
+  bool seen_whole = false;
+  for (const auto& e : r.events)
+    seen_whole = seen_whole || (e.kind == "read_label" && e.detail.find("label paper on it, not read") != std::string::npos);
+  CHECK(seen_whole);
+}
+
 TEST_CASE("cell: a target whose label stays hidden waits once, then goes to the reject bin", "[cell]") {
   // the label is covered at every view and nothing else is on the table: one wait (which
   // gives the pick straight back), then the grasp
