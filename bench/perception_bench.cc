@@ -5,8 +5,10 @@
 #include <benchmark/benchmark.h>
 
 #include <memory>
+#include <opencv2/imgproc.hpp>
 
 #include "perception/pipelines.h"
+#include "perception/qr.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
 #include "sim/scenario.h"
@@ -80,10 +82,27 @@ void BM_QrTop(benchmark::State& state) {
   run_pipeline(state, "qr", s);
 }
 
+// the label paper the QR reader saw but did not read (QrPipeline's unread_labels), on the top
+// camera's frame with what read_labels read there: its share of the QR pipeline's time
+void BM_UnreadLabels(benchmark::State& state) {
+  const Fixture& f = fixture();
+  const perception::Frame* top = f.input.frame("top");
+  cv::Mat grey;
+  cv::cvtColor(top->bgr, grey, cv::COLOR_BGR2GRAY);
+  const auto read = perception::read_labels(*top, perception::QrParams{});
+  std::size_t found = 0;
+  for (auto _ : state) {
+    found = perception::find_unread_labels(grey, read).size();
+    benchmark::DoNotOptimize(found);
+  }
+  state.counters["found"] = static_cast<double>(found);
+}
+
 BENCHMARK(BM_StereoQuad)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_MonoPlane)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DepthClusters)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_QrTop)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_UnreadLabels)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
