@@ -334,7 +334,7 @@ struct Episode {
   double scene_clearance = 0.01;    // m the arm keeps off the other parcels seen on its way (< 0: unchecked)
   double label_follow = 0.07;       // m a failed grasp's label follows its parcel (see CellConfig)
   bool split_merged_faces = true;   // a face holding two labels: the cup onto the one it sorts by
-  bool defer_unread_labels = true;  // label paper seen on the target, no label read: it waits
+  bool defer_unread_labels = false;  // label paper seen on the target, no label read: it waits
   bool topple_narrow = true;        // a face too narrow for the cup: the parcel is pushed over
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal

@@ -176,8 +176,9 @@ struct CellConfig {
   // on the face to under 85 % of one: more is a whole label that does not read, damaged, which
   // no wait mends) waits, untouched, until nothing else is left to pick, once per place;
   // then it goes as it reads (with a reject bin, the label is decoded during the approach: the
-  // arm backs up from the standoff)
-  bool defer_unread_labels = true;
+  // arm backs up from the standoff). Off by default: over seeds 1-40 of the default cell its 4
+  // waits read no label (README, Measured, session 18)
+  bool defer_unread_labels = false;
   // a suction target whose label view reads two labels inside its outline is two parcels seen
   // as one: the cup goes onto the label it sorts by instead of the face's centre (with a reject
   // bin, where the label is decoded during the approach)

@@ -793,6 +793,7 @@ TEST_CASE("cell: a damaged label seen whole does not make its parcel wait", "[ce
     return taken ? std::vector<perception::ParcelDetection>{} : std::vector<perception::ParcelDetection>{a};
   });
   CellConfig cfg = config();
+  cfg.defer_unread_labels = true;
   LabelCell cell(cfg);
   DamagedLabelRig rig(cell.label_camera(), "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
   struct Taken : CellObserver {
@@ -822,6 +823,7 @@ TEST_CASE("cell: a target whose label stays hidden waits once, then goes to the 
     return taken ? std::vector<perception::ParcelDetection>{} : std::vector<perception::ParcelDetection>{a};
   });
   CellConfig cfg = config();
+  cfg.defer_unread_labels = true;
   LabelCell cell(cfg);
   CoveredLabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12)}}, Vector3d(0.6, 0.1, 0.12), 100);
   struct Taken : CellObserver {

@@ -301,7 +301,7 @@ episode:
   scene_clearance: 0.01
   label_follow: 0.07
   split_merged_faces: true
-  defer_unread_labels: true
+  defer_unread_labels: false
   topple_narrow: true
   drop_height: 0.03
   seal_timeout: 0.4
