@@ -314,6 +314,22 @@ std::vector<cv::RotatedRect> finder_candidates(const cv::Mat& gray, const QrPara
   return out;
 }
 
+// Whether a contour is about a quadrilateral (its convex hull simplified to 4 corners) whose
+// longest side is at most 1.8 times its shortest.
+bool square_outline(const std::vector<cv::Point>& contour) {
+  std::vector<cv::Point> hull, quad;
+  cv::convexHull(contour, hull);
+  cv::approxPolyDP(hull, quad, 0.04 * cv::arcLength(hull, true), true);
+  if (quad.size() != 4) return false;
+  double lo = 1e18, hi = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const double len = cv::norm(quad[static_cast<size_t>(i)] - quad[static_cast<size_t>((i + 1) % 4)]);
+    lo = std::min(lo, len);
+    hi = std::max(hi, len);
+  }
+  return lo > 0 && hi <= 1.8 * lo;
+}
+
 // Candidate label regions in full-resolution pixels, largest first.
 std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams& p) {
   std::vector<cv::RotatedRect> out;
@@ -345,7 +361,11 @@ std::vector<cv::RotatedRect> find_candidates(const cv::Mat& gray, const QrParams
       cv::RotatedRect r = cv::minAreaRect(c);
       const double w = r.size.width / scale, h = r.size.height / scale;
       if (std::min(w, h) < min_side || std::min(w, h) < 8.0 / scale) continue;
-      if (std::max(w, h) > 1.8 * std::min(w, h)) continue;  // a label seen up to ~55 deg off
+      // a label seen up to ~55 deg off: the sides of the quadrilateral its outline makes within
+      // 1.8 of each other (seen slanted and turned it is a skewed quadrilateral, whose
+      // bounding rectangle is longer: the default cell, seed 1, pick 8: 97 x 193 px around a
+      // label of four sides 114-122 px), else those of its rectangle
+      if (std::max(w, h) > 1.8 * std::min(w, h) && !square_outline(c)) continue;
       const double fill = cv::contourArea(c) / std::max(1.0, static_cast<double>(r.size.area()));
       if (fill < 0.45) continue;
       r.center = cv::Point2f(static_cast<float>((r.center.x + 0.5) / scale - 0.5),

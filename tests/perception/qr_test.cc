@@ -275,6 +275,36 @@ TEST_CASE("qr: crisp labels that a slant and a turn skew are read face-on", "[qr
   CHECK(read_unrectified <= views / 2);
 }
 
+TEST_CASE("qr: a label turned in its plane and seen steeply, a rhombus twice as long as wide, is read", "[qr]") {
+  // the default cell, seed 1, pick 8: a label whose outline's bounding rectangle was 97 x 193
+  // px (its four sides 114-122 px) was no candidate, for a rectangle that long is no label
+  // seen up to 55 deg off. Here: turned 45 deg on its face, the face tilted 60 deg
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  const double size = 9.0 / px_per_m * 25.0;
+  QrParams params;
+  params.label_size = size;
+  int read = 0, views = 0;
+  for (const double yaw : {0.3, 1.2, -0.8}) {
+    Eigen::Isometry3d X = label_pose(yaw, 0.0);
+    X.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(1.05, Eigen::Vector3d::UnitX()) *
+                  Eigen::AngleAxisd(kPi / 4, Eigen::Vector3d::UnitZ()))
+                     .matrix();
+    const View v = draw("BIN:1;ID:P0004", size, X, 6);
+    // (the symbol's outline: a rhombus whose bounding rectangle is more than 1.8 times as long
+    // as it is wide)
+    std::vector<cv::Point2f> outline;
+    for (const auto& q : v.symbol_px) outline.emplace_back(cv::Point2f(q));
+    const cv::RotatedRect box = cv::minAreaRect(outline);
+    INFO("yaw " << yaw << ": bounding rectangle " << box.size.width << " x " << box.size.height);
+    CHECK(std::max(box.size.width, box.size.height) > 1.8 * std::min(box.size.width, box.size.height));
+    const auto labels = read_labels(v.frame, params);
+    for (const auto& l : labels) CHECK(l.payload == "BIN:1;ID:P0004");
+    read += labels.size() == 1;
+    ++views;
+  }
+  CHECK(read == views);
+}
+
 TEST_CASE("qr: symbol corners a module off are refined onto the symbol", "[qr]") {
   // a 21-module symbol of ~6 px per module; corners found from a label's paper that a shadow
   // cuts into are off by about a module (the default cell's label view, seed 1, pick 13)
