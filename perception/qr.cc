@@ -573,19 +573,26 @@ double refine_symbol_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& co
   return refine_corners(gray, corners, modules, structure_score(gray, corners, modules));
 }
 
-std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
-                                      std::map<std::string, double>* timings_ms) {
-  std::vector<LabelReading> out;
-  if (frame.bgr.empty()) return out;
+namespace {
+
+// The frame's image as 8-bit grey (BGR converted, grey as it is); empty for an empty image or
+// any other type.
+cv::Mat grey_of(const cv::Mat& bgr) {
   cv::Mat gray;
-  if (frame.bgr.channels() == 3) {
-    cv::cvtColor(frame.bgr, gray, cv::COLOR_BGR2GRAY);
-  } else if (frame.bgr.channels() == 1) {
-    gray = frame.bgr;
-  } else {
-    return out;
+  if (bgr.empty() || bgr.depth() != CV_8U) return gray;
+  if (bgr.channels() == 3) {
+    cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  } else if (bgr.channels() == 1) {
+    gray = bgr;
   }
-  if (gray.depth() != CV_8U) return out;
+  return gray;
+}
+
+// read_labels on the frame's image already made grey (grey_of)
+std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, const QrParams& p,
+                                    std::map<std::string, double>* timings_ms) {
+  std::vector<LabelReading> out;
+  if (gray.empty()) return out;
   const std::regex pattern(p.payload_regex.empty() ? std::string(".+") : p.payload_regex);
   cv::wechat_qrcode::WeChatQRCode decoder;
   cv::QRCodeDetector locator;
@@ -819,6 +826,13 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
   return out;
 }
 
+}  // namespace
+
+std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& p,
+                                      std::map<std::string, double>* timings_ms) {
+  return read_grey(grey_of(frame.bgr), frame, p, timings_ms);
+}
+
 QrPipeline::QrPipeline(QrParams params) : params_(std::move(params)) {
   if (params_.cameras.empty()) throw std::invalid_argument("qr: no cameras named");
   if (params_.label_size < 0.0 || params_.quiet_zone_modules < 0 || params_.min_module_px <= 0.0 ||
@@ -843,14 +857,12 @@ std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vect
   // the papers of the symbols read: their quiet zone and one module more
   std::vector<std::array<cv::Point2f, 4>> read_papers;
   for (const LabelReading& r : read) {
-    std::array<cv::Point2f, 4> q = r.corners_px;
-    const cv::Point2f c = quad_centre(q);
+    const auto& q = r.corners_px;
     const double side = 0.25 * (cv::norm(q[1] - q[0]) + cv::norm(q[2] - q[1]) + cv::norm(q[3] - q[2]) +
                                 cv::norm(q[0] - q[3]));
-    const double module = r.module_px > 0 ? r.module_px : side / 21.0;
-    const float grow = static_cast<float>(1.0 + 2.0 * (quiet_zone_modules + 1) * module / std::max(side, 1.0));
-    for (auto& v : q) v = c + grow * (v - c);
-    read_papers.push_back(q);
+    // (module_px is the mean side over the module count)
+    const int modules = r.module_px > 0 ? static_cast<int>(std::lround(side / r.module_px)) : 21;
+    read_papers.push_back(paper_around_symbol(q, modules, quiet_zone_modules + 1));
   }
   for (const auto& blob : blobs) {
     std::vector<cv::Point> hull;
@@ -866,9 +878,9 @@ std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vect
     const double n = cv::countNonZero(in_hull);
     if (n < 1) continue;
     const cv::Mat g = gray(box);
-    const double paper_n = cv::countNonZero(paper(box) & in_hull);
-    if (paper_n < 0.3 * n) continue;
-    const double paper_grey = cv::mean(g, paper(box) & in_hull)[0];
+    const cv::Mat paper_in_hull = paper(box) & in_hull;
+    if (cv::countNonZero(paper_in_hull) < 0.3 * n) continue;
+    const double paper_grey = cv::mean(g, paper_in_hull)[0];
     const double ink_n = cv::countNonZero((g < 0.5 * paper_grey) & in_hull);
     if (ink_n < 0.08 * n) continue;
     const cv::Moments m = cv::moments(hull);
@@ -896,17 +908,14 @@ PerceptionResult QrPipeline::run(const PerceptionInput& input) const {
     const auto frames = input.frames_of(camera);
     if (frames.empty()) result.flags.push_back("no_frame: " + camera);
     for (const Frame* f : frames) {
-      auto labels = read_labels(*f, params_, &result.timings_ms);
-      if (!f->bgr.empty() && f->bgr.depth() == CV_8U && (f->bgr.channels() == 3 || f->bgr.channels() == 1)) {
-        const auto t_unread = Clock::now();
-        cv::Mat gray = f->bgr;
-        if (gray.channels() == 3) cv::cvtColor(f->bgr, gray, cv::COLOR_BGR2GRAY);
-        for (UnreadLabel& u : find_unread_labels(gray, labels, params_.quiet_zone_modules)) {
-          u.camera = f->camera;
-          result.unread_labels.push_back(std::move(u));
-        }
-        result.timings_ms["unread"] += ms_since(t_unread);
+      const cv::Mat gray = grey_of(f->bgr);
+      auto labels = read_grey(gray, *f, params_, &result.timings_ms);
+      const auto t_unread = Clock::now();
+      for (UnreadLabel& u : find_unread_labels(gray, labels, params_.quiet_zone_modules)) {
+        u.camera = f->camera;
+        result.unread_labels.push_back(std::move(u));
       }
+      result.timings_ms["unread"] += ms_since(t_unread);
       for (auto& l : labels) result.labels.push_back(std::move(l));
     }
   }

@@ -84,7 +84,7 @@ std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& params
 double refine_symbol_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, int modules);
 
 // Label paper in `gray` (CV_8UC1) that no reading of `read` covers: a blob of paper-white
-// pixels (ink closed over up to 4 px) of at least `min_area_px` px^2 whose convex hull the
+// pixels (closed over ink up to about 8 px across) of at least `min_area_px` px^2 whose convex hull the
 // blob fills to half or more, is paper for 30 % or more and ink (under half the paper's grey)
 // for 8 % or more, and whose centroid lies outside every read symbol's paper (its quiet zone
 // and one module more). Largest first. What is left of a label a neighbour covers in part, or
