@@ -261,15 +261,21 @@ class LabelRig : public CameraRig {
       cv::QRCodeEncoder::create(qp)->encode(payload, code);
       cv::Mat symbol = code(cv::boundingRect(cv::Mat(code < 128))).clone(), label;
       cv::copyMakeBorder(symbol, label, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
-      cv::Point2d c;
-      REQUIRE(perception::project(cam.model, cam.X_WC, p_W, &c));
-      const int side = cvRound(0.07 * 2000.0 / (cam.X_WC.translation().z() - p_W.z()));
-      cv::resize(label, label, cv::Size(side, side), 0, 0, cv::INTER_NEAREST);
+      const cv::Rect at = label_rect(p_W);
+      cv::resize(label, label, at.size(), 0, 0, cv::INTER_NEAREST);
       cv::Mat bgr;
       cv::cvtColor(label, bgr, cv::COLOR_GRAY2BGR);
-      bgr.copyTo(img_(cv::Rect(cvRound(c.x) - side / 2, cvRound(c.y) - side / 2, side, side)));
+      bgr.copyTo(img_(at));
     }
   }
+  // where the label at p_W lies in the label camera's image (7 cm at f 2000 px)
+  cv::Rect label_rect(const Vector3d& p_W) const {
+    cv::Point2d c;
+    REQUIRE(perception::project(cam_.model, cam_.X_WC, p_W, &c));
+    const int side = cvRound(0.07 * 2000.0 / (cam_.X_WC.translation().z() - p_W.z()));
+    return cv::Rect(cvRound(c.x) - side / 2, cvRound(c.y) - side / 2, side, side);
+  }
+  const std::string& camera() const { return cam_.name; }
   cv::Mat capture(const std::string& camera) override {
     if (camera == cam_.name) return img_.clone();
     return cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
@@ -681,24 +687,35 @@ class CoveredLabelRig : public LabelRig {
  public:
   CoveredLabelRig(const perception::CalibratedCamera& cam, const std::vector<std::pair<std::string, Vector3d>>& labels,
                   const Vector3d& p_W, int covered)
-      : LabelRig(cam, labels), cam_(cam), p_W_(p_W), covered_(covered) {}
+      : LabelRig(cam, labels), p_W_(p_W), covered_(covered) {}
   cv::Mat capture(const std::string& camera) override {
     cv::Mat img = LabelRig::capture(camera);
-    if (camera != cam_.name || covered_ <= 0) return img;
+    if (camera != this->camera() || covered_ <= 0) return img;
     --covered_;
-    cv::Point2d c;
-    REQUIRE(perception::project(cam_.model, cam_.X_WC, p_W_, &c));
-    // (LabelRig's label side)
-    const int side = cvRound(0.07 * 2000.0 / (cam_.X_WC.translation().z() - p_W_.z()));
-    cv::rectangle(img, cv::Rect(cvRound(c.x) - side / 4, cvRound(c.y) - side, 2 * side, 2 * side),
-                  cv::Scalar(60, 95, 130), cv::FILLED);
+    const cv::Rect label = label_rect(p_W_);
+    const int side = label.width;
+    cv::rectangle(img, cv::Rect(label.x + side / 4, label.y - side / 2, 2 * side, 2 * side), cv::Scalar(60, 95, 130),
+                  cv::FILLED);
     return img;
   }
 
  private:
-  perception::CalibratedCamera cam_;
   Vector3d p_W_;
   int covered_ = 0;
+};
+
+// What is left on the table, for a ScriptedPipeline: each parcel until the tool holds the one
+// whose place a pick aimed at
+struct TableLeft : CellObserver {
+  std::vector<perception::ParcelDetection> left;
+  explicit TableLeft(std::vector<perception::ParcelDetection> parcels) : left(std::move(parcels)) {}
+  void on_grasped(const PickRecord& r) override {
+    left.erase(std::remove_if(left.begin(), left.end(),
+                              [&](const perception::ParcelDetection& d) {
+                                return (d.grasp.p_WO - r.p_W_target).norm() < 1e-6;
+                              }),
+               left.end());
+  }
 };
 
 TEST_CASE("cell: a target whose label paper shows but reads nothing waits for the rest, then is read", "[cell]") {
@@ -707,27 +724,15 @@ TEST_CASE("cell: a target whose label paper shows but reads nothing waits for th
   // without it A goes to the reject bin
   const perception::ParcelDetection a = face(0.6, 0.1, 0.12), b = face(0.55, -0.15, 0.06);
   const auto run = [&](bool defer, bool reject_bin) {
-    // what is left on the table: each parcel until the tool holds it
-    bool a_taken = false, b_taken = false;
-    ScriptedPipeline pipeline([&](int) {
-      std::vector<perception::ParcelDetection> left;
-      if (!a_taken) left.push_back(a);
-      if (!b_taken) left.push_back(b);
-      return left;
-    });
+    TableLeft table({a, b});
+    ScriptedPipeline pipeline([&](int) { return table.left; });
     CellConfig cfg = config();
     cfg.defer_unread_labels = defer;
     if (!reject_bin) cfg.bins.pop_back();
     LabelCell cell(cfg);
     CoveredLabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12)}, {"BIN:1;ID:P0003", Vector3d(0.55, -0.15, 0.06)}},
                         Vector3d(0.6, 0.1, 0.12), 2);
-    struct Taken : CellObserver {
-      bool *a = nullptr, *b = nullptr;
-      void on_grasped(const PickRecord& r) override { *(r.p_W_target.y() > 0 ? a : b) = true; }
-    } taken;
-    taken.a = &a_taken;
-    taken.b = &b_taken;
-    return cell.run(cfg, pipeline, rig, &taken);
+    return cell.run(cfg, pipeline, rig, &table);
   };
   for (const bool reject_bin : {true, false}) {
     INFO((reject_bin ? "with" : "without") << " a reject bin");
@@ -767,14 +772,12 @@ TEST_CASE("cell: a target whose label paper shows but reads nothing waits for th
 class DamagedLabelRig : public LabelRig {
  public:
   DamagedLabelRig(const perception::CalibratedCamera& cam, const std::string& payload, const Vector3d& p_W)
-      : LabelRig(cam, payload, p_W), cam_(cam), p_W_(p_W) {}
+      : LabelRig(cam, payload, p_W), p_W_(p_W) {}
   cv::Mat capture(const std::string& camera) override {
     cv::Mat img = LabelRig::capture(camera);
-    if (camera != cam_.name) return img;
-    cv::Point2d c;
-    REQUIRE(perception::project(cam_.model, cam_.X_WC, p_W_, &c));
-    const int side = cvRound(0.07 * 2000.0 / (cam_.X_WC.translation().z() - p_W_.z()));
-    const cv::Rect label(cvRound(c.x) - side / 2, cvRound(c.y) - side / 2, side, side);
+    if (camera != this->camera()) return img;
+    const cv::Rect label = label_rect(p_W_);
+    const int side = label.width;
     cv::Mat middle = img(cv::Rect(label.x + side / 3, label.y + side / 8, side / 3, 3 * side / 4));
     cv::bitwise_not(middle, middle);
     img(cv::Rect(label.x + side / 10, label.y + side / 10, side / 4, side / 4)).setTo(cv::Scalar(255, 255, 255));
@@ -782,26 +785,18 @@ class DamagedLabelRig : public LabelRig {
   }
 
  private:
-  perception::CalibratedCamera cam_;
   Vector3d p_W_;
 };
 
 TEST_CASE("cell: a damaged label seen whole does not make its parcel wait", "[cell]") {
   const perception::ParcelDetection a = face(0.6, 0.1, 0.12);
-  bool taken = false;
-  ScriptedPipeline pipeline([&](int) {
-    return taken ? std::vector<perception::ParcelDetection>{} : std::vector<perception::ParcelDetection>{a};
-  });
+  TableLeft table({a});
+  ScriptedPipeline pipeline([&](int) { return table.left; });
   CellConfig cfg = config();
   cfg.defer_unread_labels = true;
   LabelCell cell(cfg);
   DamagedLabelRig rig(cell.label_camera(), "BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12));
-  struct Taken : CellObserver {
-    bool* taken = nullptr;
-    void on_grasped(const PickRecord&) override { *taken = true; }
-  } observer;
-  observer.taken = &taken;
-  const CellResult r = cell.run(cfg, pipeline, rig, &observer);
+  const CellResult r = cell.run(cfg, pipeline, rig, &table);
   INFO(r.message);
   REQUIRE(r.picks.size() == 1);
   CHECK(r.picks[0].outcome == "sorted");
@@ -818,20 +813,13 @@ TEST_CASE("cell: a target whose label stays hidden waits once, then goes to the 
   // the label is covered at every view and nothing else is on the table: one wait (which
   // gives the pick straight back), then the grasp
   const perception::ParcelDetection a = face(0.6, 0.1, 0.12);
-  bool taken = false;
-  ScriptedPipeline pipeline([&](int) {
-    return taken ? std::vector<perception::ParcelDetection>{} : std::vector<perception::ParcelDetection>{a};
-  });
+  TableLeft table({a});
+  ScriptedPipeline pipeline([&](int) { return table.left; });
   CellConfig cfg = config();
   cfg.defer_unread_labels = true;
   LabelCell cell(cfg);
   CoveredLabelRig rig(cell.label_camera(), {{"BIN:2;ID:P0002", Vector3d(0.6, 0.1, 0.12)}}, Vector3d(0.6, 0.1, 0.12), 100);
-  struct Taken : CellObserver {
-    bool* taken = nullptr;
-    void on_grasped(const PickRecord&) override { *taken = true; }
-  } observer;
-  observer.taken = &taken;
-  const CellResult r = cell.run(cfg, pipeline, rig, &observer);
+  const CellResult r = cell.run(cfg, pipeline, rig, &table);
   INFO(r.message);
   REQUIRE(r.picks.size() == 2);
   CHECK(r.picks[0].outcome == "deferred");

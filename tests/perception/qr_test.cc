@@ -73,6 +73,13 @@ View draw(const std::string& payload, double size, const Eigen::Isometry3d& X_WL
   return v;
 }
 
+// m, the edge of a label of 25 modules (quiet zone included) that draw()'s camera, 0.34 m
+// above it at label_pose's height, sees at `px_per_module`
+double label_edge(double px_per_module) {
+  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
+  return px_per_module / px_per_m * 25.0;
+}
+
 Eigen::Isometry3d label_pose(double yaw, double tilt, double z = 0.06) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   X.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
@@ -138,9 +145,8 @@ TEST_CASE("qr: a small label seen from afar has two poses, the true one among th
 TEST_CASE("qr: labels from 4 to 16 px per module are read", "[qr]") {
   QrParams params;
   // the camera sees 1.35 px per mm at the label: label size sets the module size
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
   for (const double module_px : {4.0, 5.0, 6.0, 8.0, 12.0, 16.0}) {
-    const double size = module_px / px_per_m * 25.0;
+    const double size = label_edge(module_px);
     params.label_size = size;
     const View v = draw("BIN:1;ID:P0007", size, label_pose(0.4, 0.1), 4);
     const auto labels = read_labels(v.frame, params);
@@ -154,8 +160,7 @@ TEST_CASE("qr: labels from 4 to 16 px per module are read", "[qr]") {
 TEST_CASE("qr: a label that nearly fills a small, textured face is read", "[qr]") {
   // a 2 cm label on a 3 cm face (the SO-101 cell's): the cardboard's grain lights the edge map
   // all over the face and the box's side, one blob that is no label; its paper still stands out
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
-  const double size = 4.0 / px_per_m * 25.0;
+  const double size = label_edge(4.0);
   QrParams params;
   params.label_size = size;
   const View v = draw("BIN:2;ID:P0011", size, label_pose(0.4, 0.0), 4);
@@ -195,8 +200,7 @@ TEST_CASE("qr: a label in the arm's shadow, its edge across the paper, is read",
   // the wrist camera's view of a 5 cm label, 5 px per module, on grainy cardboard; the arm's
   // shadow darkens the label and the face around it, its jagged edge (a shadow map's) cutting
   // off one corner of the paper: the contrast blobs merge label, shadow edge and grain
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
-  const double size = 5.0 / px_per_m * 25.0;
+  const double size = label_edge(5.0);
   QrParams params;
   params.label_size = size;
   const View v = draw("BIN:2;ID:P0010", size, label_pose(0.3, 0.15), 4);
@@ -237,8 +241,7 @@ TEST_CASE("qr: crisp labels that a slant and a turn skew are read face-on", "[qr
   // a 5 cm label at ~5 px per module, its paper dim grey under specks of grain, turned and
   // tilted as a parcel's top lies: the decoder's own detector misses such symbols, crisp as
   // they are (6 of the 12 views below without the rectified try), and reads them squared up
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
-  const double size = 5.2 / px_per_m * 25.0;
+  const double size = label_edge(5.2);
   QrParams params;
   params.label_size = size;
   int read = 0, read_unrectified = 0, views = 0;
@@ -279,8 +282,7 @@ TEST_CASE("qr: a label turned in its plane and seen steeply, a rhombus twice as 
   // the default cell, seed 1, pick 8: a label whose outline's bounding rectangle was 97 x 193
   // px (its four sides 114-122 px) was no candidate, for a rectangle that long is no label
   // seen up to 55 deg off. Here: turned 45 deg on its face, the face tilted 60 deg
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
-  const double size = 9.0 / px_per_m * 25.0;
+  const double size = label_edge(9.0);
   QrParams params;
   params.label_size = size;
   int read = 0, views = 0;
@@ -349,8 +351,7 @@ TEST_CASE("qr: symbol corners a module off are refined onto the symbol", "[qr]")
 TEST_CASE("qr: a label that a neighbour covers at a corner, or in shade beside lit cardboard, is located by its finders", "[qr]") {
   // the default cell's label views (seed 2, picks 3 and 7): a decode the symbol's structure
   // could not confirm where the corner locator and the label's paper put it
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
-  const double size = 5.0 / px_per_m * 25.0;
+  const double size = label_edge(5.0);
   QrParams params;
   params.label_size = size;
   QrParams off = params;
@@ -422,8 +423,7 @@ TEST_CASE("qr: a label a neighbour covers too far to read is reported as unread 
   // a label of 5 px per module at 0.34 m, and a box nearer the camera across it: from 40 % of
   // the symbol (its right side and two finders) to 85 % covered. No decode; the paper left is
   // one unread blob at the label's uncovered part
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
-  const double size = 5.0 / px_per_m * 25.0;
+  const double size = label_edge(5.0);
   QrParams params;
   params.label_size = size;
   const View v = draw("BIN:3;ID:P0004", size, label_pose(0.5, 0.1), 5);
@@ -493,8 +493,7 @@ TEST_CASE("qr: labels side by side are each reported once, at their own symbol",
   // two parcels' labels a few cm apart in the wrist camera's view: a candidate region holding
   // both can decode one and place the other (the default cell, seed 9, pick 7: the
   // neighbour's payload placed on the target's symbol, and the parcel sorted to its bin)
-  const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
-  const double size = 5.0 / px_per_m * 25.0;
+  const double size = label_edge(5.0);
   QrParams params;
   params.label_size = size;
   int views = 0;
