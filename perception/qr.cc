@@ -151,6 +151,10 @@ double refine_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, 
 
 // grey level above which a pixel may be label paper (white, under the cells' lighting)
 constexpr int kPaperGrey = 190;
+// px^2: the least label paper seen but not read that gets another look (over 119 of the
+// default cell's wrist views the looks that read a label were at 2700-6000 px^2; the smaller
+// ones cost a decode each and read nothing)
+constexpr double kLookMinAreaPx = 2000.0;
 // structure score from which the corners are refined (a grid placed at random agrees with
 // about half of the probes)
 constexpr double kRefineFrom = 0.6;
@@ -590,7 +594,8 @@ cv::Mat grey_of(const cv::Mat& bgr) {
 
 // read_labels on the frame's image already made grey (grey_of)
 std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, const QrParams& p,
-                                    std::map<std::string, double>* timings_ms) {
+                                    std::map<std::string, double>* timings_ms,
+                                    std::vector<UnreadLabel>* unread = nullptr) {
   std::vector<LabelReading> out;
   if (gray.empty()) return out;
   const std::regex pattern(p.payload_regex.empty() ? std::string(".+") : p.payload_regex);
@@ -606,18 +611,14 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
   }
   t0 = Clock::now();
   int tried = 0, ladders = 0;
-  for (const auto& cand : candidates) {
-    if (tried >= p.max_candidates) break;
-    // already read: a candidate inside a decoded symbol
-    bool seen = false;
-    for (const auto& r : out) seen = seen || inside(r.corners_px, cand.center);
-    if (seen) continue;
-    ++tried;
+  // decodes the region of one candidate and, where its symbol is placed and validated, adds
+  // the reading to `out`
+  const auto try_candidate = [&](const cv::RotatedRect& cand) {
     // region with a margin for the quiet zone, scaled up so that modules have >= 4 px
     cv::Rect roi = cand.boundingRect();
     const int margin = static_cast<int>(0.25 * std::max(roi.width, roi.height)) + 6;
     roi = cv::Rect(roi.x - margin, roi.y - margin, roi.width + 2 * margin, roi.height + 2 * margin) & image;
-    if (roi.width < 16 || roi.height < 16) continue;
+    if (roi.width < 16 || roi.height < 16) return;
     const double module_guess = std::min(cand.size.width, cand.size.height) / 25.0;
     // small modules scaled up; large regions scaled down to ~4 px per module (the decoder's
     // time grows with the region, and fails slowly on clutter)
@@ -671,9 +672,9 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
         if (!texts.empty()) break;
       }
     }
-    if (texts.size() != 1 || texts[0].empty()) continue;  // none, or ambiguous
+    if (texts.size() != 1 || texts[0].empty()) return;  // none, or ambiguous
     const std::string& payload = texts[0];
-    if (!std::regex_match(payload, pattern)) continue;
+    if (!std::regex_match(payload, pattern)) return;
     // the symbol's corners in the region (TL, TR, BR, BL)
     std::vector<cv::Point2f> quad;
     bool located = false;
@@ -743,10 +744,10 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
         placed_on_paper = false;
       }
     }
-    if (modules == 0 || best < p.min_structure) continue;
+    if (modules == 0 || best < p.min_structure) return;
     // plausible geometry: convex, sides within 1:3 of each other, modules large enough
     std::vector<cv::Point2f> poly(reading.corners_px.begin(), reading.corners_px.end());
-    if (!cv::isContourConvex(poly)) continue;
+    if (!cv::isContourConvex(poly)) return;
     double side_min = 1e9, side_max = 0.0, side_sum = 0.0;
     for (int i = 0; i < 4; ++i) {
       const cv::Point2f d = reading.corners_px[(i + 1) % 4] - reading.corners_px[i];
@@ -755,9 +756,9 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
       side_max = std::max(side_max, len);
       side_sum += len;
     }
-    if (side_max > 3.0 * side_min) continue;
+    if (side_max > 3.0 * side_min) return;
     reading.module_px = side_sum / 4.0 / modules;
-    if (reading.module_px < p.min_module_px) continue;
+    if (reading.module_px < p.min_module_px) return;
     // the symbol placed is the one read? A region holding two labels can decode one and place
     // the other (the default cell, seed 9: a neighbour's payload placed on the target's
     // symbol). The placed symbol, seen square, decoded again: another payload is that
@@ -770,14 +771,14 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
       if (again.size() == 1 && !again[0].empty() && again[0] != reading.payload) {
         const std::vector<int> counts = candidate_modules(again[0]);
         if (!std::regex_match(again[0], pattern) || std::find(counts.begin(), counts.end(), modules) == counts.end())
-          continue;
+          return;
         reading.payload = again[0];
       }
     }
     reading.center_px = quad_centre(reading.corners_px);
     // (a symbol already read, placed again from another candidate)
     if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, reading.center_px); }))
-      continue;
+      return;
     // pose of the symbol (x toward TR, y toward TL from BL, z toward the camera)
     if (p.label_size > 0.0) {
       const double s = p.label_size * modules / (modules + 2.0 * p.quiet_zone_modules);
@@ -818,7 +819,43 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
       if (fits.size() > 1) reading.X_WL_mirror = fits[1];
     }
     out.push_back(std::move(reading));
+  };
+  for (const auto& cand : candidates) {
+    if (tried >= p.max_candidates) break;
+    // already read: a candidate inside a decoded symbol
+    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, cand.center); }))
+      continue;
+    ++tried;
+    try_candidate(cand);
   }
+  // label paper seen but not read: where a shadow's edge or a neighbour cuts the paper, no
+  // candidate stands for the whole label (the blobs of contrast split at the cut, the one over
+  // the lit part is not square). One more look at each of the largest such papers, at a window
+  // round it as wide as twice its longest side: the label may go on under the cut on any side
+  if (unread) unread->clear();
+  std::vector<UnreadLabel> blobs;
+  if (unread || p.unread_looks > 0) blobs = find_unread_labels(gray, out, p.quiet_zone_modules);
+  const std::size_t read_before = out.size();
+  int looks = 0;
+  for (const UnreadLabel& u : blobs) {
+    if (looks >= p.unread_looks) break;
+    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, u.center_px); }))
+      continue;  // read by an earlier look
+    // too little paper to read, or paper that the image's border cuts (it goes on out of view)
+    const cv::Rect box = cv::boundingRect(u.outline_px);
+    if (u.area_px < kLookMinAreaPx || box.x <= 1 || box.y <= 1 || box.br().x >= gray.cols - 1 ||
+        box.br().y >= gray.rows - 1)
+      continue;
+    const cv::RotatedRect r = cv::minAreaRect(u.outline_px);
+    const float side = 2.0f * std::max(r.size.width, r.size.height);
+    ++looks;
+    try_candidate(cv::RotatedRect(u.center_px, cv::Size2f(side, side), 0.0f));
+  }
+  if (timings_ms) {
+    (*timings_ms)["unread_looks"] += looks;
+    (*timings_ms)["unread_reads"] += static_cast<double>(out.size() - read_before);
+  }
+  if (unread) *unread = out.size() == read_before ? std::move(blobs) : find_unread_labels(gray, out, p.quiet_zone_modules);
   if (timings_ms) {
     (*timings_ms)["decode"] += ms_since(t0);
     (*timings_ms)["decode_tries"] += tried;
@@ -909,13 +946,12 @@ PerceptionResult QrPipeline::run(const PerceptionInput& input) const {
     if (frames.empty()) result.flags.push_back("no_frame: " + camera);
     for (const Frame* f : frames) {
       const cv::Mat gray = grey_of(f->bgr);
-      auto labels = read_grey(gray, *f, params_, &result.timings_ms);
-      const auto t_unread = Clock::now();
-      for (UnreadLabel& u : find_unread_labels(gray, labels, params_.quiet_zone_modules)) {
+      std::vector<UnreadLabel> unread;
+      auto labels = read_grey(gray, *f, params_, &result.timings_ms, &unread);
+      for (UnreadLabel& u : unread) {
         u.camera = f->camera;
         result.unread_labels.push_back(std::move(u));
       }
-      result.timings_ms["unread"] += ms_since(t_unread);
       for (auto& l : labels) result.labels.push_back(std::move(l));
     }
   }

@@ -5,8 +5,11 @@
 // symbol's corners come from cv::QRCodeDetector on the region or, when it fails, from the paper
 // quadrilateral or, when that fails too, from the symbol's own finder patterns (three, or two
 // where a neighbour covers the third); each is accepted only if the symbol's own structure
-// (finder and timing patterns at the payload's module count) shows where the corners say. Labels of a known
-// printed size are placed in W with cv::solvePnP (SOLVEPNP_IPPE_SQUARE).
+// (finder and timing patterns at the payload's module count) shows where the corners say. Label
+// paper left unread after the candidates (a shadow's edge or a neighbour cut the label's
+// contrast blob, and no candidate stood for the whole label) gets one more look at a window
+// round it (QrParams::unread_looks). Labels of a known printed size are placed in W with
+// cv::solvePnP (SOLVEPNP_IPPE_SQUARE).
 #pragma once
 
 #include <array>
@@ -42,6 +45,11 @@ struct QrParams {
   // also decode each candidate's paper warped face-on (where the decoder's detector misses a
   // symbol that a slant or a turn skews)
   bool rectify = true;
+  // label paper seen but not read (find_unread_labels) after the candidates: the largest this
+  // many of at least 2000 px^2, inside the image, get one more look, at a window twice their
+  // longest side (where a shadow's edge or a neighbour cuts a label's paper, no candidate
+  // stands for the whole label); 0 = none
+  int unread_looks = 3;
   double min_structure = 0.8;    // fraction of finder/timing samples that must agree
   double max_reprojection_px = 3.0;  // pose rejected (reading kept) above this
 };
@@ -69,7 +77,8 @@ class QrPipeline : public Pipeline {
 
 // The labels on one frame (what QrPipeline::run does per frame). Never throws for bad images.
 // `timings_ms`, when given, accumulates "candidates" and "decode" (ms) and the counts
-// "candidate_count" and "decode_tries".
+// "candidate_count", "decode_tries", "unread_looks" and "unread_reads" (the looks at label
+// paper not read, and the labels they read).
 std::vector<LabelReading> read_labels(const Frame& frame, const QrParams& params,
                                       std::map<std::string, double>* timings_ms = nullptr);
 

@@ -634,6 +634,7 @@ void visit(V& v, QrParams& p) {
   v.field("finder_patterns", p.finder_patterns);
   v.field("finder_locate", p.finder_locate);
   v.field("rectify", p.rectify);
+  v.field("unread_looks", p.unread_looks, closed(0, 100));
   v.field("min_structure", p.min_structure, closed(0.0, 1.0));
   v.field("max_reprojection_px", p.max_reprojection_px, closed(0.0, 100.0));
 }

@@ -3,6 +3,7 @@
 #include "perception/qr.h"
 
 #include <catch2/catch.hpp>
+#include <cstdint>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
@@ -78,6 +79,32 @@ View draw(const std::string& payload, double size, const Eigen::Isometry3d& X_WL
 double label_edge(double px_per_module) {
   const double px_per_m = 360.0 / std::tan(30.0 * kPi / 180.0) / (0.4 - 0.06);
   return px_per_module / px_per_m * 25.0;
+}
+
+// draw()'s cardboard made grainy: N(0, 12) grey levels per channel, from `seed`
+void add_grain(cv::Mat& img, std::uint64_t seed) {
+  cv::Mat grain(img.size(), CV_8UC3);
+  cv::theRNG().state = seed;
+  cv::randn(grain, cv::Scalar(0, 0, 0), cv::Scalar(12, 12, 12));
+  cv::Mat card1;
+  cv::cvtColor(img == cv::Scalar(80, 120, 160), card1, cv::COLOR_BGR2GRAY);
+  cv::add(img, grain, img, card1 == 255);
+}
+
+// a shadow, its edge jagged as a shadow map's (teeth 6 px long, 3 px either side of the line
+// through `cut` square to the unit vector `lit`): what lies behind the line, away from `lit`,
+// darkened to `factor`
+void shade(cv::Mat& img, const cv::Point2d& cut, const cv::Point2d& lit, double factor) {
+  const cv::Point2d along(-lit.y, lit.x);
+  cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(0));
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Point2d q = cv::Point2d(x, y) - cut;
+      const double tooth = (static_cast<int>(std::floor(q.dot(along) / 6.0)) % 2 ? 3.0 : -3.0);
+      if (q.dot(lit) < tooth) mask.at<uchar>(y, x) = 255;
+    }
+  cv::Mat dark = img * factor;
+  dark.copyTo(img, mask);
 }
 
 Eigen::Isometry3d label_pose(double yaw, double tilt, double z = 0.06) {
@@ -205,28 +232,13 @@ TEST_CASE("qr: a label in the arm's shadow, its edge across the paper, is read",
   params.label_size = size;
   const View v = draw("BIN:2;ID:P0010", size, label_pose(0.3, 0.15), 4);
   cv::Mat img = v.frame.bgr.clone();
-  cv::Mat grain(img.size(), CV_8UC3);
-  cv::theRNG().state = 777;
-  cv::randn(grain, cv::Scalar(0, 0, 0), cv::Scalar(12, 12, 12));
-  cv::Mat cardboard = img == cv::Scalar(80, 120, 160);
-  cv::Mat card1;
-  cv::cvtColor(cardboard, card1, cv::COLOR_BGR2GRAY);
-  cv::add(img, grain, img, card1 == 255);
+  add_grain(img, 777);
   // the shadow: everything but a corner beyond a sawtooth line across the paper's corner next
   // to the symbol's top-right corner
   cv::Point2d c(0, 0);
   for (const auto& p : v.symbol_px) c += p / 4.0;
-  const cv::Point2d diag = v.symbol_px[1] - c, cut = v.symbol_px[1] + 0.12 * diag;
-  const cv::Point2d along = cv::Point2d(-diag.y, diag.x) / std::hypot(diag.x, diag.y);
-  cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(0));
-  for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x) {
-      const cv::Point2d q = cv::Point2d(x, y) - cut;
-      const double t = q.dot(along), tooth = (static_cast<int>(std::floor(t / 6.0)) % 2 ? 3.0 : -3.0);
-      if (q.dot(diag) / std::hypot(diag.x, diag.y) < tooth) mask.at<uchar>(y, x) = 255;
-    }
-  cv::Mat dark = img * 0.45;
-  dark.copyTo(img, mask);
+  const cv::Point2d diag = v.symbol_px[1] - c;
+  shade(img, v.symbol_px[1] + 0.12 * diag, diag / std::hypot(diag.x, diag.y), 0.45);
   Frame f = v.frame;
   f.bgr = img;
   const auto labels = read_labels(f, params);
@@ -235,6 +247,45 @@ TEST_CASE("qr: a label in the arm's shadow, its edge across the paper, is read",
   // the contrast blobs alone find no candidate for it
   params.finder_patterns = false;
   CHECK(read_labels(f, params).empty());
+}
+
+TEST_CASE("qr: a label mostly in a shadow, lit along one side, is read by a look round its lit paper", "[qr]") {
+  // the wrist camera's view of a label, 5 px per module, on grainy cardboard, a neighbour's
+  // shadow over all of it but a strip along its right side (the default cell, seed 37): the
+  // lit strip is the only paper white enough for a candidate, and not square; the paper in
+  // shade is as grey as the cardboard in light. The label paper seen but not read gets one
+  // more look, at a window twice its longest side
+  const double size = label_edge(5.0);
+  QrParams params;
+  params.label_size = size;
+  // (the symbol's finder patterns, two of them in the shade, would locate it here; in the
+  // cell's clutter they pair with other squares)
+  params.finder_patterns = false;
+  const View v = draw("BIN:2;ID:P0012", size, label_pose(0.4, 0.1), 5);
+  cv::Mat img = v.frame.bgr.clone();
+  add_grain(img, 4242);
+  // the shadow: left of a sawtooth line parallel to the symbol's left side, `lit` of the
+  // symbol's width from its right side
+  const double lit = GENERATE(0.2, 0.3);
+  const cv::Point2d tl = v.symbol_px[0], tr = v.symbol_px[1];
+  shade(img, tr + lit * (tl - tr), (tr - tl) / std::hypot(tr.x - tl.x, tr.y - tl.y), 0.5);
+  Frame f = v.frame;
+  f.bgr = img;
+  INFO("lit " << lit);
+  const auto labels = read_labels(f, params);
+  REQUIRE(labels.size() == 1);
+  CHECK(labels[0].payload == "BIN:2;ID:P0012");
+  // on its own symbol, each corner within 3/4 of a module (the shadow's teeth cut into the
+  // paper that the corners are placed from)
+  for (int i = 0; i < 4; ++i) CHECK(cv::norm(cv::Point2d(labels[0].corners_px[i]) - v.symbol_px[i]) < 3.75);
+  // without the look it is lit paper not read
+  params.unread_looks = 0;
+  const auto without = read_labels(f, params);
+  CHECK(without.empty());
+  cv::Mat grey;
+  cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+  CHECK(find_unread_labels(grey, without).size() == 1);
+  CHECK(find_unread_labels(grey, labels).empty());
 }
 
 TEST_CASE("qr: crisp labels that a slant and a turn skew are read face-on", "[qr]") {

@@ -234,6 +234,7 @@ perception:
     finder_patterns: true
     finder_locate: true
     rectify: true
+    unread_looks: 3
     min_structure: 0.8
     max_reprojection_px: 3
   depth_clusters:
