@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "control/cartesian_path.h"
@@ -127,13 +128,21 @@ bool fits_tool(const perception::ParcelDetection& d, const CellConfig& c) {
   return short_side <= 0 || short_side >= c.min_face;
 }
 
-// Where the ray through pixel `px` of `frame` meets the face's plane (W); none behind the
-// camera or along the plane.
+// Where the ray through pixel `px` of `frame` (its lens distortion removed) meets the face's
+// plane (W); none behind the camera or along the plane.
 std::optional<Vector3d> on_face_plane(const perception::ParcelDetection& face, const perception::Frame& frame,
                                       const cv::Point2f& px) {
   const Vector3d n = face.grasp.normal_W.normalized();
   const cv::Matx33d& K = frame.model.K;
-  const Vector3d ray_C((px.x - K(0, 2)) / K(0, 0), (px.y - K(1, 2)) / K(1, 1), 1.0);
+  Vector3d ray_C((px.x - K(0, 2)) / K(0, 0), (px.y - K(1, 2)) / K(1, 1), 1.0);
+  // a lens that distorts: the ray the pixel was seen along (without distortion the pinhole's
+  // ray as it is, to the last bit)
+  const cv::Mat& dist = frame.model.dist;
+  if (!dist.empty() && dist.channels() == 1 && cv::countNonZero(dist) > 0) {
+    std::vector<cv::Point2d> undistorted;
+    cv::undistortPoints(std::vector<cv::Point2d>{cv::Point2d(px.x, px.y)}, undistorted, cv::Mat(K), dist);
+    ray_C = Vector3d(undistorted[0].x, undistorted[0].y, 1.0);
+  }
   const Vector3d ray_W = frame.X_WC.linear() * ray_C;
   const double den = ray_W.dot(n);
   if (std::abs(den) < 1e-9) return std::nullopt;

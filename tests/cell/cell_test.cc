@@ -679,6 +679,19 @@ TEST_CASE("cell: unread label paper counts for the face it lies on, by its area 
   CHECK(unread_label_on_face(target, {blob(Vector3d(0.6, 0.1, 0.12), 0.03, "wrist")}, frame, max_area) == 0.0);
   CHECK(unread_label_on_face(target, {blob(Vector3d(0.6, 0.1, 0.12), 0.09)}, frame, max_area) == 0.0);
   CHECK(unread_label_on_face(target, {}, frame, max_area) == 0.0);
+  SECTION("through a lens that distorts") {
+    // the camera_noise scenario's distortion (k1 -0.05, k2 0.01), a face out toward the
+    // image's corner, where the lens moves a point ~4 px: the blob is seen along the rays the
+    // lens bent, and its area on the face comes out as drawn
+    frame.model.dist = (cv::Mat_<double>(1, 5) << -0.05, 0.01, 0, 0, 0);
+    const perception::ParcelDetection far = face(0.85, 0.45, 0.12);
+    CHECK(unread_label_on_face(far, {blob(Vector3d(0.88, 0.44, 0.12), 0.03)}, frame, max_area) ==
+          Approx(9e-4).epsilon(0.01));
+    // and paper 4 mm beyond the face's far edge is not on it (the pinhole's rays, without the
+    // lens, put it 8 mm nearer the image's centre: on the face)
+    CHECK(unread_label_on_face(far, {blob(Vector3d(0.934, 0.44, 0.12), 0.008)}, frame, max_area) == 0.0);
+    CHECK(unread_label_on_face(far, {blob(Vector3d(0.926, 0.44, 0.12), 0.008)}, frame, max_area) > 0.0);
+  }
 }
 
 // LabelRig whose first `covered` captures of the label camera show the label at `p_W` with
