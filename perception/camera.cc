@@ -18,6 +18,16 @@ bool project(const CameraModel& model, const Eigen::Isometry3d& X_WC, const Eige
   return true;
 }
 
+Eigen::Vector3d pixel_ray(const CameraModel& model, const cv::Point2d& uv) {
+  const cv::Matx33d& K = model.K;
+  const cv::Mat& dist = model.dist;
+  if (dist.empty() || dist.channels() != 1 || cv::countNonZero(dist) == 0)
+    return Eigen::Vector3d((uv.x - K(0, 2)) / K(0, 0), (uv.y - K(1, 2)) / K(1, 1), 1.0);
+  std::vector<cv::Point2d> undistorted;
+  cv::undistortPoints(std::vector<cv::Point2d>{uv}, undistorted, cv::Mat(K), dist);
+  return Eigen::Vector3d(undistorted[0].x, undistorted[0].y, 1.0);
+}
+
 cv::Mat pose_matrix(const Eigen::Isometry3d& X) {
   cv::Mat m(4, 4, CV_64F);
   for (int r = 0; r < 4; ++r)

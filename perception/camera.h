@@ -47,6 +47,11 @@ struct CameraInfo {
 bool project(const CameraModel& model, const Eigen::Isometry3d& X_WC, const Eigen::Vector3d& p_WQ,
              cv::Point2d* uv);
 
+// The inverse of project: the ray (in C, z = 1) that pixel `uv` was seen along, the lens's
+// distortion removed. Without distortion the pinhole's ray, computed directly (to the last bit
+// ((u - cx) / fx, (v - cy) / fy, 1)).
+Eigen::Vector3d pixel_ray(const CameraModel& model, const cv::Point2d& uv);
+
 // A pose as a 4x4 CV_64F matrix (for FileStorage).
 cv::Mat pose_matrix(const Eigen::Isometry3d& X);
 

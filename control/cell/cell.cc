@@ -12,7 +12,6 @@
 #include <stdexcept>
 #include <type_traits>
 
-#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "control/cartesian_path.h"
@@ -20,6 +19,7 @@
 #include "control/control_loop.h"
 #include "control/ik.h"
 #include "control/ur_ik.h"
+#include "perception/camera.h"
 
 namespace twinpick::cell {
 
@@ -133,17 +133,7 @@ bool fits_tool(const perception::ParcelDetection& d, const CellConfig& c) {
 std::optional<Vector3d> on_face_plane(const perception::ParcelDetection& face, const perception::Frame& frame,
                                       const cv::Point2f& px) {
   const Vector3d n = face.grasp.normal_W.normalized();
-  const cv::Matx33d& K = frame.model.K;
-  Vector3d ray_C((px.x - K(0, 2)) / K(0, 0), (px.y - K(1, 2)) / K(1, 1), 1.0);
-  // a lens that distorts: the ray the pixel was seen along (without distortion the pinhole's
-  // ray as it is, to the last bit)
-  const cv::Mat& dist = frame.model.dist;
-  if (!dist.empty() && dist.channels() == 1 && cv::countNonZero(dist) > 0) {
-    std::vector<cv::Point2d> undistorted;
-    cv::undistortPoints(std::vector<cv::Point2d>{cv::Point2d(px.x, px.y)}, undistorted, cv::Mat(K), dist);
-    ray_C = Vector3d(undistorted[0].x, undistorted[0].y, 1.0);
-  }
-  const Vector3d ray_W = frame.X_WC.linear() * ray_C;
+  const Vector3d ray_W = frame.X_WC.linear() * perception::pixel_ray(frame.model, cv::Point2d(px.x, px.y));
   const double den = ray_W.dot(n);
   if (std::abs(den) < 1e-9) return std::nullopt;
   const double s = (face.grasp.p_WO - frame.X_WC.translation()).dot(n) / den;

@@ -322,9 +322,9 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
 
 // Label paper seen on a detection's face but not read (a neighbour lying across the label, a
 // shadow's edge through it): of the QR pipeline's `unread` blobs of `frame`, those whose
-// centroid's ray (through the frame's lens model, its distortion removed) meets the face's plane
-// inside its outline, each outline back-projected onto that plane. The largest one's area there (m^2) that is at most `max_area` (larger: not a
-// label), 0 for none.
+// centroid's ray (through the frame's lens model, its distortion removed) meets the face's
+// plane inside its outline, each outline back-projected onto that plane. The largest one's area
+// there (m^2) that is at most `max_area` (larger: not a label), 0 for none.
 double unread_label_on_face(const perception::ParcelDetection& face,
                             const std::vector<perception::UnreadLabel>& unread, const perception::Frame& frame,
                             double max_area);

@@ -64,5 +64,23 @@ TEST_CASE("project() is OpenCV's projection with the model's distortion", "[came
   CHECK_FALSE(project(c.model, c.X_WC, c.X_WC * Eigen::Vector3d(0, 0, -1), &uv));
 }
 
+TEST_CASE("pixel_ray() undoes project(), the lens's distortion removed", "[camera]") {
+  CameraInfo c = example();
+  c.X_WC = Eigen::Isometry3d::Identity();
+  // toward the image's corner, where the lens (k1 -0.12) moves the point most
+  for (const Eigen::Vector3d& p_CQ : {Eigen::Vector3d(0.21, -0.13, 0.9), Eigen::Vector3d(0.55, 0.3, 0.8)}) {
+    cv::Point2d uv;
+    REQUIRE(project(c.model, c.X_WC, p_CQ, &uv));
+    const Eigen::Vector3d ray = pixel_ray(c.model, uv);
+    CHECK(ray.z() == 1.0);
+    CHECK((ray - p_CQ / p_CQ.z()).norm() < 1e-6);
+  }
+  // no distortion: the pinhole's ray, exactly
+  c.model.dist = cv::Mat::zeros(1, 5, CV_64F);
+  const Eigen::Vector3d ray = pixel_ray(c.model, cv::Point2d(100.25, 600.5));
+  CHECK(ray.x() == (100.25 - 639.5) / 869.1);
+  CHECK(ray.y() == (600.5 - 359.5) / 869.1);
+}
+
 }  // namespace
 }  // namespace twinpick::perception
