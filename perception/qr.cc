@@ -611,6 +611,10 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
   }
   t0 = Clock::now();
   int tried = 0, ladders = 0;
+  // a point on a symbol already read
+  const auto on_a_reading = [&out](const cv::Point2f& q) {
+    return std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, q); });
+  };
   // decodes the region of one candidate and, where its symbol is placed and validated, adds
   // the reading to `out`
   const auto try_candidate = [&](const cv::RotatedRect& cand) {
@@ -777,8 +781,7 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
     }
     reading.center_px = quad_centre(reading.corners_px);
     // (a symbol already read, placed again from another candidate)
-    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, reading.center_px); }))
-      return;
+    if (on_a_reading(reading.center_px)) return;
     // pose of the symbol (x toward TR, y toward TL from BL, z toward the camera)
     if (p.label_size > 0.0) {
       const double s = p.label_size * modules / (modules + 2.0 * p.quiet_zone_modules);
@@ -823,8 +826,7 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
   for (const auto& cand : candidates) {
     if (tried >= p.max_candidates) break;
     // already read: a candidate inside a decoded symbol
-    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, cand.center); }))
-      continue;
+    if (on_a_reading(cand.center)) continue;
     ++tried;
     try_candidate(cand);
   }
@@ -839,8 +841,7 @@ std::vector<LabelReading> read_grey(const cv::Mat& gray, const Frame& frame, con
   int looks = 0;
   for (const UnreadLabel& u : blobs) {
     if (looks >= p.unread_looks) break;
-    if (std::any_of(out.begin(), out.end(), [&](const LabelReading& r) { return inside(r.corners_px, u.center_px); }))
-      continue;  // read by an earlier look
+    if (on_a_reading(u.center_px)) continue;  // read by an earlier look
     // too little paper to read, or paper that the image's border cuts (it goes on out of view)
     const cv::Rect box = cv::boundingRect(u.outline_px);
     if (u.area_px < kLookMinAreaPx || box.x <= 1 || box.y <= 1 || box.br().x >= gray.cols - 1 ||
