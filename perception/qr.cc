@@ -151,6 +151,10 @@ double refine_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& corners, 
 
 // grey level above which a pixel may be label paper (white, under the cells' lighting)
 constexpr int kPaperGrey = 190;
+// the most saturated label paper is (HSV saturation, 0-255): white or grey under the cells'
+// white lights, 2-9 in the default cell's stereo frames, where its grey table is 18-24 and
+// cardboard 140
+constexpr int kPaperSaturation = 12;
 // px^2: the least label paper seen but not read that gets another look (over 119 of the
 // default cell's wrist views the looks that read a label were at 2700-6000 px^2; the smaller
 // ones cost a decode each and read nothing)
@@ -883,11 +887,12 @@ QrPipeline::QrPipeline(QrParams params) : params_(std::move(params)) {
   }
 }
 
-std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vector<LabelReading>& read,
-                                            int quiet_zone_modules, double min_area_px) {
+namespace {
+
+// find_unread_labels with the paper's pixels given (`paper`, CV_8UC1 0/255, gray's size)
+std::vector<UnreadLabel> unread_paper(const cv::Mat& gray, const cv::Mat& paper, const std::vector<LabelReading>& read,
+                                      int quiet_zone_modules, double min_area_px) {
   std::vector<UnreadLabel> out;
-  if (gray.empty() || gray.type() != CV_8UC1) return out;
-  const cv::Mat paper = gray >= kPaperGrey;
   cv::Mat sheet;
   cv::morphologyEx(paper, sheet, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9}));
   std::vector<std::vector<cv::Point>> blobs;
@@ -934,6 +939,29 @@ std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vect
     out.push_back(std::move(u));
   }
   std::sort(out.begin(), out.end(), [](const UnreadLabel& a, const UnreadLabel& b) { return a.area_px > b.area_px; });
+  return out;
+}
+
+}  // namespace
+
+std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vector<LabelReading>& read,
+                                            int quiet_zone_modules, double min_area_px) {
+  if (gray.empty() || gray.type() != CV_8UC1) return {};
+  return unread_paper(gray, gray >= kPaperGrey, read, quiet_zone_modules, min_area_px);
+}
+
+std::vector<UnreadLabel> find_unread_labels(const Frame& frame, int paper_grey) {
+  const cv::Mat gray = grey_of(frame.bgr);
+  if (gray.empty()) return {};
+  cv::Mat paper = gray >= paper_grey;
+  if (frame.bgr.channels() == 3) {
+    cv::Mat hsv, channels[3];
+    cv::cvtColor(frame.bgr, hsv, cv::COLOR_BGR2HSV);
+    cv::split(hsv, channels);
+    paper &= channels[1] <= kPaperSaturation;
+  }
+  std::vector<UnreadLabel> out = unread_paper(gray, paper, {}, 2, 400.0);
+  for (UnreadLabel& u : out) u.camera = frame.camera;
   return out;
 }
 

@@ -102,6 +102,12 @@ double refine_symbol_corners(const cv::Mat& gray, std::array<cv::Point2f, 4>& co
 // grey 190 shows none. Empty for an empty or non-8-bit image.
 std::vector<UnreadLabel> find_unread_labels(const cv::Mat& gray, const std::vector<LabelReading>& read,
                                             int quiet_zone_modules = 2, double min_area_px = 400.0);
+// The same on a frame's image (8-bit BGR or grey) where nothing was read: all the label paper
+// it shows, each blob naming the frame's camera, with paper from grey `paper_grey` up and, in a
+// colour image, unsaturated (HSV saturation 12 of 255 or less). A fixed camera sees labels on
+// faces tilted away from the light dimmer than the reader's paper (grey 190): 150-195 on the
+// default cell's 45 deg faces, whose table is as bright (110-160) but bluish (saturation 18-24).
+std::vector<UnreadLabel> find_unread_labels(const Frame& frame, int paper_grey = 140);
 
 // Destination bin named by a payload "BIN:<id>;..." (fields separated by ';', the BIN field
 // anywhere, id a non-negative integer). nullopt when there is no valid BIN field.

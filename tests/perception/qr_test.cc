@@ -540,6 +540,53 @@ TEST_CASE("qr: bright paper without ink, and a dark image, show no unread label"
   CHECK(find_unread_labels(cv::Mat(10, 10, CV_32FC1, cv::Scalar(1.0f)), {}).empty());
 }
 
+TEST_CASE("qr: a fixed camera's frame shows label paper dimmer than the reader's, and never cardboard", "[qr]") {
+  // a label facing away from the light: its paper at grey 184, under the reader's 190
+  View v = draw("BIN:2;ID:P0002", label_edge(3.0), label_pose(0.3, 0.0));
+  Frame dim = v.frame;
+  dim.camera = "stereo_left";
+  // (a new image: the frame's copy shares its pixels)
+  const cv::Mat dimmed = v.frame.bgr * 0.72;
+  dim.bgr = dimmed;
+  cv::Mat grey;
+  cv::cvtColor(dim.bgr, grey, cv::COLOR_BGR2GRAY);
+  CHECK(find_unread_labels(grey, {}).empty());
+  const auto seen = find_unread_labels(dim);
+  REQUIRE(seen.size() == 1);
+  CHECK(seen[0].camera == "stereo_left");
+  std::vector<cv::Point2f> paper;
+  for (const auto& q : v.symbol_px) paper.emplace_back(cv::Point2f(q));
+  CHECK(cv::pointPolygonTest(paper, seen[0].center_px, false) >= 0);
+  CHECK(seen[0].area_px > cv::contourArea(paper));
+  CHECK(seen[0].area_px < 1.6 * cv::contourArea(paper));
+  // the same label printed on light cardboard (grey 206, but brown): paper to the reader's
+  // grey threshold, not to the frame's
+  Frame card = v.frame;
+  card.bgr = v.frame.bgr.clone();
+  const cv::Mat white = v.frame.bgr == cv::Scalar(255, 255, 255);
+  cv::Mat white1;
+  cv::cvtColor(white, white1, cv::COLOR_BGR2GRAY);
+  card.bgr.setTo(cv::Scalar(150, 200, 240), white1 == 255);
+  cv::cvtColor(card.bgr, grey, cv::COLOR_BGR2GRAY);
+  CHECK(find_unread_labels(grey, {}).size() == 1);
+  CHECK(find_unread_labels(card).empty());
+  // patches of a bluish grey table as bright as that paper (grey 144 and 178, saturation 20)
+  // between the cardboard, each with a dark shadow in it, show none; nor does an empty frame
+  Frame table = v.frame;
+  table.bgr = cv::Mat(table.model.size, CV_8UC3, cv::Scalar(80, 120, 160));
+  for (const auto& [x, grey] : {std::make_pair(300, cv::Scalar(150, 145, 138)), std::make_pair(900, cv::Scalar(184, 178, 170))}) {
+    cv::rectangle(table.bgr, cv::Rect(x, 200, 60, 60), grey, cv::FILLED);
+    cv::rectangle(table.bgr, cv::Rect(x + 10, 210, 20, 20), cv::Scalar(40, 40, 40), cv::FILLED);
+  }
+  // (a grey frame, which has no colour to tell them by, shows both as paper)
+  Frame grey_table = table;
+  cv::cvtColor(table.bgr, grey_table.bgr, cv::COLOR_BGR2GRAY);
+  CHECK(find_unread_labels(grey_table).size() == 2);
+  CHECK(find_unread_labels(table).empty());
+  table.bgr = cv::Mat();
+  CHECK(find_unread_labels(table).empty());
+}
+
 TEST_CASE("qr: labels side by side are each reported once, at their own symbol", "[qr]") {
   // two parcels' labels a few cm apart in the wrist camera's view: a candidate region holding
   // both can decode one and place the other (the default cell, seed 9, pick 7: the
