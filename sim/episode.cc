@@ -393,6 +393,7 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.label_distance = ep.label_distance;
   cc.label_margin = ep.label_margin;
   cc.second_view_tilt = ep.second_view_tilt_deg * M_PI / 180.0;
+  cc.second_view_paper = ep.second_view_paper;
   cc.scene_clearance = ep.scene_clearance;
   cc.label_follow = ep.label_follow;
   cc.split_merged_faces = ep.split_merged_faces;

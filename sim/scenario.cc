@@ -776,6 +776,7 @@ void visit(V& v, Episode& e) {
   v.field("label_distance", e.label_distance, closed(0.05, 1.0));
   v.field("label_margin", e.label_margin, closed(0.0, 0.2));
   v.field("second_view_tilt_deg", e.second_view_tilt_deg, closed(0.0, 90.0));
+  v.field("second_view_paper", e.second_view_paper, closed(0.0, 1.5));
   v.field("scene_clearance", e.scene_clearance, closed(-1.0, 0.2));
   v.field("label_follow", e.label_follow, closed(0.0, 0.5));
   v.field("split_merged_faces", e.split_merged_faces);

@@ -330,7 +330,8 @@ struct Episode {
   double transfer_margin = 0.03;    // m a hanging parcel keeps above faces higher than its own
   double label_distance = 0.25;     // m from the wrist camera to the face whose label it reads
   double label_margin = 0.03;       // m outside the target's outline its label may lie
-  double second_view_tilt_deg = 90.0;  // a face this tilted that read no label: a second view (90 = never)
+  double second_view_tilt_deg = 43.0;  // a face this tilted that read no label: a second view (90 = never)
+  double second_view_paper = 0.1;      // ...where the scene's frames show this much of a label on its upper side (0: always)
   double scene_clearance = 0.01;    // m the arm keeps off the other parcels seen on its way (< 0: unchecked)
   double label_follow = 0.07;       // m a failed grasp's label follows its parcel (see CellConfig)
   bool split_merged_faces = true;   // a face holding two labels: the cup onto the one it sorts by
@@ -355,7 +356,7 @@ struct Episode {
            approach_distance == o.approach_distance && clearance == o.clearance &&
            transfer_radius == o.transfer_radius && pile_fill == o.pile_fill && transfer_margin == o.transfer_margin &&
            label_distance == o.label_distance && label_margin == o.label_margin &&
-           second_view_tilt_deg == o.second_view_tilt_deg && scene_clearance == o.scene_clearance &&
+           second_view_tilt_deg == o.second_view_tilt_deg && second_view_paper == o.second_view_paper && scene_clearance == o.scene_clearance &&
            label_follow == o.label_follow && split_merged_faces == o.split_merged_faces &&
            defer_unread_labels == o.defer_unread_labels &&
            topple_narrow == o.topple_narrow &&

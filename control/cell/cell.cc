@@ -128,17 +128,25 @@ bool fits_tool(const perception::ParcelDetection& d, const CellConfig& c) {
   return short_side <= 0 || short_side >= c.min_face;
 }
 
-// Where the ray through pixel `px` of `frame` (its lens distortion removed) meets the face's
-// plane (W); none behind the camera or along the plane.
+// Where the ray through pixel `px` of `frame` (its lens distortion removed) meets the plane
+// through p0_W with normal n_W, and how far along the ray (m); none behind the camera or along
+// the plane.
+std::optional<std::pair<Vector3d, double>> on_plane(const Vector3d& p0_W, const Vector3d& n_W,
+                                                    const perception::Frame& frame, const cv::Point2f& px) {
+  const Vector3d ray_W = frame.X_WC.linear() * perception::pixel_ray(frame.model, cv::Point2d(px.x, px.y));
+  const double den = ray_W.dot(n_W);
+  if (std::abs(den) < 1e-9) return std::nullopt;
+  const double s = (p0_W - frame.X_WC.translation()).dot(n_W) / den;
+  if (s <= 0) return std::nullopt;
+  return std::make_pair(Vector3d(frame.X_WC.translation() + s * ray_W), s * ray_W.norm());
+}
+
+// the same on a face's plane
 std::optional<Vector3d> on_face_plane(const perception::ParcelDetection& face, const perception::Frame& frame,
                                       const cv::Point2f& px) {
-  const Vector3d n = face.grasp.normal_W.normalized();
-  const Vector3d ray_W = frame.X_WC.linear() * perception::pixel_ray(frame.model, cv::Point2d(px.x, px.y));
-  const double den = ray_W.dot(n);
-  if (std::abs(den) < 1e-9) return std::nullopt;
-  const double s = (face.grasp.p_WO - frame.X_WC.translation()).dot(n) / den;
-  if (s <= 0) return std::nullopt;
-  return Vector3d(frame.X_WC.translation() + s * ray_W);
+  const auto hit = on_plane(face.grasp.p_WO, face.grasp.normal_W.normalized(), frame, px);
+  if (!hit) return std::nullopt;
+  return hit->first;
 }
 
 // a point in the face polygon (corners counter-clockwise from above), with a margin (m)
@@ -265,6 +273,17 @@ UpperSide upper_side(const perception::ParcelDetection& face) {
   return s;
 }
 
+namespace {
+
+// a face seen is the upper side itself: on the side's plane through the edge
+bool is_side(const UpperSide& side, const perception::ParcelDetection& o) {
+  const Vector3d n_o = o.X_WP.linear().col(2);
+  return std::abs(n_o.dot(side.axis)) >= std::cos(kUpperSideTilt) &&
+         std::abs((side.edge_W - o.X_WP.translation()).dot(n_o)) <= kUpperSideEdge;
+}
+
+}  // namespace
+
 std::vector<LabelOnFace> labels_on_upper_side(const perception::ParcelDetection& face,
                                               const std::vector<perception::LabelReading>& labels,
                                               const std::vector<perception::ParcelDetection>& others) {
@@ -287,20 +306,56 @@ std::vector<LabelOnFace> labels_on_upper_side(const perception::ParcelDetection&
     if (depth < kUpperSideMinDepth || depth > kUpperSideMaxDepth) continue;
     if (across < -kUpperSideEdge || across > kUpperSideEdge) continue;
     if (std::abs(along) > side.half_along + kLabelOnOutline) continue;
-    // (the side itself, seen as a face of its own, is not another face: on the side's plane
-    // through the edge)
-    const auto is_the_side = [&](const perception::ParcelDetection& o) {
-      const Vector3d n_o = o.X_WP.linear().col(2);
-      return std::abs(n_o.dot(side.axis)) >= min_cos &&
-             std::abs((side.edge_W - o.X_WP.translation()).dot(n_o)) <= kUpperSideEdge;
-    };
-    if (on_another_face(face, p, others, is_the_side)) continue;
+    // (the side itself, seen as a face of its own, is not another face)
+    if (on_another_face(face, p, others, [&](const perception::ParcelDetection& o) { return is_side(side, o); }))
+      continue;
     out.push_back({l.payload, p, false});
   }
   std::stable_sort(out.begin(), out.end(), [&](const LabelOnFace& x, const LabelOnFace& y) {
     return (x.p_W - side.edge_W).norm() < (y.p_W - side.edge_W).norm();
   });
   return out;
+}
+
+double unread_label_on_upper_side(const perception::ParcelDetection& face,
+                                  const std::vector<perception::UnreadLabel>& unread, const perception::Frame& frame,
+                                  double max_area, const std::vector<perception::ParcelDetection>& others) {
+  double largest = 0.0;
+  const UpperSide side = upper_side(face);
+  // (a camera behind the side's plane sees its inside, if anything)
+  if (face.round || side.axis.z() <= 0.0 || (frame.X_WC.translation() - side.edge_W).dot(side.axis) <= 0.0)
+    return largest;
+  const Vector3d n = face.X_WP.linear().col(2), b = n.cross(side.axis);
+  for (const perception::UnreadLabel& u : unread) {
+    if (u.camera != frame.camera || u.outline_px.size() < 3) continue;
+    const auto hit = on_plane(side.edge_W, side.axis, frame, u.center_px);
+    if (!hit) continue;
+    const Vector3d r = hit->first - face.X_WP.translation();
+    const double depth = -r.dot(n), along = r.dot(b);
+    if (depth < kUpperSideMinDepth || depth > kUpperSideMaxDepth || std::abs(along) > side.half_along + kLabelOnOutline)
+      continue;
+    // paper on another face between the camera and the side is not the side's (the side, seen
+    // as a face of its own, is the side; paper on the face itself meets the side's plane in
+    // front of the face's)
+    const auto in_front = [&](const perception::ParcelDetection& o) {
+      if (is_side(side, o)) return false;
+      const auto h = on_plane(o.grasp.p_WO, o.grasp.normal_W.normalized(), frame, u.center_px);
+      return h && h->second < hit->second - kUpperSideMinDepth && in_face(o, h->first, 0.0);
+    };
+    if (std::any_of(others.begin(), others.end(), in_front)) continue;
+    // its area on the side's plane
+    std::vector<cv::Point2f> on_side;
+    for (const cv::Point2f& v : u.outline_px) {
+      const auto q = on_plane(side.edge_W, side.axis, frame, v);
+      if (!q) break;
+      const Vector3d d = q->first - side.edge_W;
+      on_side.emplace_back(static_cast<float>(d.dot(n)), static_cast<float>(d.dot(b)));
+    }
+    if (on_side.size() != u.outline_px.size()) continue;
+    const double area = cv::contourArea(on_side);
+    if (area <= max_area) largest = std::max(largest, area);
+  }
+  return largest;
 }
 
 std::vector<int> pick_order(const perception::PerceptionResult& result, const CellConfig& config) {
@@ -1844,6 +1899,20 @@ struct Cell::Impl {
     return on_face;
   }
 
+  // the label paper on a tilted face's upper side that the scene's frames show, in labels'
+  // areas: the most any frame of a camera other than the label camera shows
+  // (unread_label_on_upper_side over find_unread_labels with nothing read)
+  double paper_on_upper_side(const perception::ParcelDetection& d, const perception::PerceptionInput& input,
+                             const perception::PerceptionResult& seen) const {
+    double most = 0.0;
+    for (const perception::Frame& f : input.frames) {
+      if (f.camera == config.label_camera) continue;
+      most = std::max(most, unread_label_on_upper_side(d, perception::find_unread_labels(f), f,
+                                                       kMaxUnreadLabel * label_area(), seen.parcels));
+    }
+    return most / label_area();
+  }
+
   // m^2 of one label as printed
   double label_area() const {
     const double side = qr.params().label_size > 0 ? qr.params().label_size : kDefaultLabelSize;
@@ -2110,12 +2179,18 @@ struct Cell::Impl {
       if (pending && plan.label_view && config.second_view_tilt < M_PI / 2 - 1e-9 &&
           std::acos(std::clamp(target.grasp.normal_W.normalized().z(), -1.0, 1.0)) >= config.second_view_tilt) {
         VectorXd q_second;
-        // (the wait only where a second view is reachable)
-        const bool reachable = second_label_view(target, plan.q_label, q_second);
+        // (the wait only where a second view is reachable and the scene's frames show label
+        // paper on the upper side)
+        const double side_paper = config.second_view_paper > 0 ? paper_on_upper_side(target, input, seen) : 0.0;
+        const bool reachable = (config.second_view_paper <= 0 || side_paper >= config.second_view_paper) &&
+                               second_label_view(target, plan.q_label, q_second);
         if (reachable) settle_label();
         if (reachable && !rec.label) {
           timed("approach", [&] { play(control::plan_joint_move(plan.q_label, q_second, limits), open, 0.0); },
-                "to a second label view, over the face's upper edge");
+                "to a second label view, over the face's upper edge" +
+                    (config.second_view_paper > 0
+                         ? " (the scene's frames show label paper there: " + percent(side_paper) + " % of a label)"
+                         : std::string()));
           if (faulted) break;
           pending = start_label_read();
           pending->second_view = true;

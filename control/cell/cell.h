@@ -168,9 +168,13 @@ struct CellConfig {
   // face's normal halfway toward its upper side's (the side through its upper edge, which
   // faces the sky about as much and may carry the parcel's label: labels_on_upper_side), aimed
   // at that edge. The arm waits for the first view's decode on such faces where a second view
-  // is reachable. pi/2 = never (the default: over the 20 default seeds at 35 deg it read 3
-  // labels more and cost 0.13 s of mean cycle)
-  double second_view_tilt = M_PI / 2;
+  // is reachable (and second_view_paper asks). pi/2 = never; 43 deg by default: over seeds 1-40
+  // of the default cell 5 views, 2 labels read, 1 mis-sort mended (README, Measured, session 20)
+  double second_view_tilt = 43.0 * M_PI / 180.0;
+  // and only where the scene's frames (the fixed cameras' that found the parcels) show label
+  // paper on that upper side, this fraction of a label's area or more
+  // (unread_label_on_upper_side); 0 = without looking (every such face's view waits)
+  double second_view_paper = 0.1;
   // a target whose label view saw label paper on it but read no label (a neighbour lying across
   // the label, a shadow's edge through it: QR pipeline's unread_labels, from a tenth of a label
   // on the face to under 85 % of one: more is a whole label that does not read, damaged, which
@@ -348,6 +352,16 @@ UpperSide upper_side(const perception::ParcelDetection& face);
 std::vector<LabelOnFace> labels_on_upper_side(const perception::ParcelDetection& face,
                                               const std::vector<perception::LabelReading>& labels,
                                               const std::vector<perception::ParcelDetection>& others = {});
+// Label paper on that side in a frame of another camera (a fixed one, which sees the side from
+// above): of the `unread` blobs of `frame` (find_unread_labels with nothing read), those whose
+// centroid's ray meets the side's plane through the edge 5 mm to 25 cm behind the face's plane,
+// no farther along the edge than the face's outline (1 cm margin), and passes through neither
+// the face nor one of the `others` on its way there (the face's own label, a neighbour's), each
+// outline back-projected onto the side's plane. The largest one's area there (m^2) that is at
+// most `max_area`, 0 for none (a round face, a side the camera sees from behind).
+double unread_label_on_upper_side(const perception::ParcelDetection& face,
+                                  const std::vector<perception::UnreadLabel>& unread, const perception::Frame& frame,
+                                  double max_area, const std::vector<perception::ParcelDetection>& others = {});
 
 // The tool pose E at a detection's grasp point, origin at O: z along the approach (into the
 // face). Suction: x as close as possible to `x_hint_W` (projected onto the face). Jaw: y along

@@ -998,6 +998,83 @@ TEST_CASE("cell: a tilted face's label may be on its parcel's upper side, never 
   }
 }
 
+TEST_CASE("cell: label paper a fixed camera sees on a tilted face's upper side counts by its area there", "[cell]") {
+  // the face of the upper-side test, seen by the top camera (500 px per m at 1 m) from above its
+  // upper side; blobs of paper drawn where the camera sees squares on a plane
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
+  const Vector3d O(0.6, 0.1, 0.12);
+  const perception::ParcelDetection target = turned_face(O, R, 0.16, 0.1);
+  const Vector3d n = R.col(2), a = -R.col(1);
+  const UpperSide side = upper_side(target);
+  perception::Frame frame;
+  frame.camera = "top";
+  frame.model = top_camera().cameras[0].model;
+  frame.X_WC = top_camera().cameras[0].X_WC;
+  // a square of `edge` m about c_W with sides along e1 and e2
+  const auto blob = [&](const Vector3d& c_W, const Vector3d& e1, const Vector3d& e2, double edge,
+                        const std::string& camera = "top") {
+    perception::UnreadLabel u;
+    u.camera = camera;
+    for (const auto& d : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)}) {
+      cv::Point2d uv;
+      REQUIRE(perception::project(frame.model, frame.X_WC, c_W + (d.x() * e1 + d.y() * e2) * edge / 2, &uv));
+      u.outline_px.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    }
+    cv::Point2d uv;
+    REQUIRE(perception::project(frame.model, frame.X_WC, c_W, &uv));
+    u.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    u.area_px = cv::contourArea(u.outline_px);
+    return u;
+  };
+  const Vector3d along = Vector3d::UnitX(), on_side = side.edge_W - 0.04 * n;
+  const double max_area = 1.5 * 0.05 * 0.05;
+  // 3 x 3 cm of paper on the side, 4 cm in from the edge: its area on the side's plane
+  CHECK(unread_label_on_upper_side(target, {blob(on_side, n, along, 0.03)}, frame, max_area) ==
+        Approx(9e-4).epsilon(0.01));
+  // the largest of two, one of them 6 cm along the edge
+  CHECK(unread_label_on_upper_side(
+            target, {blob(on_side, n, along, 0.02), blob(on_side + 0.06 * along, n, along, 0.04)}, frame, max_area) ==
+        Approx(16e-4).epsilon(0.01));
+  // on the face itself (the face's own label), past the side's end along the edge, deeper than
+  // a parcel, from another camera, larger than a label: none
+  CHECK(unread_label_on_upper_side(target, {blob(O, R.col(0), R.col(1), 0.03)}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_upper_side(target, {blob(on_side + 0.12 * along, n, along, 0.03)}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_upper_side(target, {blob(side.edge_W - 0.3 * n, n, along, 0.03)}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_upper_side(target, {blob(on_side, n, along, 0.03, "wrist")}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_upper_side(target, {blob(on_side, n, along, 0.09)}, frame, max_area) == 0.0);
+  CHECK(unread_label_on_upper_side(target, {}, frame, max_area) == 0.0);
+  // a neighbour's level face between the camera and the side: the paper is the neighbour's
+  const Vector3d above = on_side + 0.1 * Vector3d::UnitZ();
+  const perception::ParcelDetection neighbour = turned_face(above, Eigen::Matrix3d::Identity(), 0.1, 0.1);
+  const perception::UnreadLabel on_neighbour = blob(above, Vector3d::UnitX(), Vector3d::UnitY(), 0.03);
+  CHECK(unread_label_on_upper_side(target, {on_neighbour}, frame, max_area, {target, neighbour}) == 0.0);
+  // the side itself, seen as a face of its own 2 cm off the side's plane through the face's
+  // edge (the two are measured apart), does not hide it
+  Eigen::Matrix3d R_side;
+  R_side.col(0) = along;
+  R_side.col(2) = a;
+  R_side.col(1) = a.cross(along);
+  const perception::ParcelDetection upper = turned_face(side.edge_W - 0.05 * n + 0.02 * a, R_side, 0.16, 0.1);
+  CHECK(unread_label_on_upper_side(target, {blob(on_side, n, along, 0.03)}, frame, max_area, {target, upper}) ==
+        Approx(9e-4).epsilon(0.01));
+  // a camera on the far side of the side's plane sees none of it; nor has a round face a side
+  perception::Frame behind = frame;
+  behind.X_WC.translation() = Vector3d(0.6, 0.6, 0.3);
+  behind.X_WC.linear() = Eigen::Quaterniond::FromTwoVectors(Vector3d::UnitZ(), (on_side - Vector3d(0.6, 0.6, 0.3)).normalized())
+                             .toRotationMatrix();
+  perception::UnreadLabel seen_behind = blob(on_side, n, along, 0.03);
+  {
+    cv::Point2d uv;
+    REQUIRE(perception::project(behind.model, behind.X_WC, on_side, &uv));
+    seen_behind.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
+  }
+  CHECK((Vector3d(0.6, 0.6, 0.3) - side.edge_W).dot(a) < 0);
+  CHECK(unread_label_on_upper_side(target, {seen_behind}, behind, max_area) == 0.0);
+  perception::ParcelDetection disc = target;
+  disc.round = true;
+  CHECK(unread_label_on_upper_side(disc, {blob(on_side, n, along, 0.03)}, frame, max_area) == 0.0);
+}
+
 TEST_CASE("cell: pick order and the detections it refuses", "[cell]") {
   CellConfig cfg = config();
   perception::PerceptionResult r;
@@ -1683,21 +1760,33 @@ TEST_CASE("cell: a wrist-camera pipeline gets its frames from a scan along a lin
     if (e.kind == "perceive") CHECK(e.duration > cfg.perception_latency + 3 * cfg.scan_settle);
 }
 
-// The wrist camera's frame wherever the arm stands: the labels (payload, centre, normal; 7 cm
-// edges with their quiet zone) it faces within 60 deg, drawn flat on the cardboard
+// The wrist camera's frame wherever the arm stands, and fixed cameras' frames: the labels
+// (payload, centre, normal; 7 cm edges with their quiet zone) each faces within 60 deg, drawn
+// flat on the cardboard
 class WristLabelRig : public CameraRig {
  public:
   struct Label {
     std::string payload;
     Vector3d p_W, normal_W;
   };
-  WristLabelRig(control::IdealArm& arm, const perception::CalibratedCamera& cam, std::vector<Label> labels)
-      : arm_(arm), cam_(cam), labels_(std::move(labels)) {}
+  // the wrist camera `cam` on the arm; the fixed cameras of `fixed` where they are seen from
+  WristLabelRig(control::IdealArm& arm, const perception::CalibratedCamera& cam, std::vector<Label> labels,
+                std::vector<perception::CalibratedCamera> fixed = {})
+      : arm_(arm), cam_(cam), labels_(std::move(labels)), fixed_(std::move(fixed)) {}
   cv::Mat capture(const std::string& camera) override {
-    if (camera != cam_.name) return cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
-    control::ChainData kin(chain_);
-    const Eigen::Isometry3d X_WC = control::tip_pose(chain_, arm_.read().q, kin) * cam_.X_LC;
-    cv::Mat img(cam_.model.size, CV_8UC3, cv::Scalar(70, 110, 150));
+    if (camera == cam_.name) {
+      control::ChainData kin(chain_);
+      return draw(cam_.model, control::tip_pose(chain_, arm_.read().q, kin) * cam_.X_LC);
+    }
+    for (const auto& f : fixed_)
+      if (f.name == camera) return draw(f.model, f.X_WC);
+    return cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  }
+
+ private:
+  // cardboard, with each label that faces the camera drawn where it lies
+  cv::Mat draw(const perception::CameraModel& model, const Eigen::Isometry3d& X_WC) const {
+    cv::Mat img(model.size, CV_8UC3, cv::Scalar(70, 110, 150));
     for (const Label& l : labels_) {
       if (l.normal_W.dot((X_WC.translation() - l.p_W).normalized()) < 0.5) continue;
       cv::QRCodeEncoder::Params qp;
@@ -1715,7 +1804,7 @@ class WristLabelRig : public CameraRig {
       for (const auto& [x, y] : {std::make_pair(0, 0), std::make_pair(1, 0), std::make_pair(1, 1), std::make_pair(0, 1)}) {
         from.emplace_back(400.0f * x, 400.0f * y);
         cv::Point2d uv;
-        REQUIRE(perception::project(cam_.model, X_WC, l.p_W + 0.07 * ((x - 0.5) * u - (y - 0.5) * w), &uv));
+        REQUIRE(perception::project(model, X_WC, l.p_W + 0.07 * ((x - 0.5) * u - (y - 0.5) * w), &uv));
         to.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
       }
       cv::Mat mask(400, 400, CV_8U, cv::Scalar(255)), mask_img;
@@ -1728,15 +1817,16 @@ class WristLabelRig : public CameraRig {
     return img;
   }
 
- private:
   control::IdealArm& arm_;
   control::Chain chain_{ur5e(), "tool0"};
   perception::CalibratedCamera cam_;
   std::vector<Label> labels_;
+  std::vector<perception::CalibratedCamera> fixed_;
 };
 
 // the cell (cfg, its label camera the wrist camera of with_wrist_camera) on an IdealArm, seeing
-// `target` once, its wrist frames drawn by WristLabelRig with `label` (7 cm labels)
+// `target` once, its wrist frames (and the top camera's) drawn by WristLabelRig with `label` (7
+// cm labels)
 CellResult run_wrist_cell(CellConfig cfg, const perception::ParcelDetection& target, const WristLabelRig::Label& label) {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;
@@ -1750,7 +1840,7 @@ CellResult run_wrist_cell(CellConfig cfg, const perception::ParcelDetection& tar
   const perception::QrPipeline qr(qp);
   Eigen::Isometry3d X_LC;
   const perception::RigCalibration cal = with_wrist_camera(&X_LC);
-  WristLabelRig rig(arm, cal.cameras.back(), {label});
+  WristLabelRig rig(arm, cal.cameras.back(), {label}, {cal.cameras.front()});
   Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
   return cell.run();
 }
@@ -1797,6 +1887,52 @@ TEST_CASE("cell: a tilted face that shows no label gets a second view, which rea
   REQUIRE(read.picks.size() == 1);
   CHECK(read.picks[0].label == "BIN:1;ID:P0001");
   CHECK(events(read, "second label view") == 0);
+}
+
+TEST_CASE("cell: the second view is taken only where the scene's frames show label paper on the upper side",
+          "[cell]") {
+  // the face of the second-view test; the top camera, which found it, sees the parcel's label
+  // on its upper side (as paper) and never the label on its lower side, facing the table
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
+  const perception::ParcelDetection target = turned_face(Vector3d(0.6, 0.1, 0.12), R, 0.16, 0.1);
+  const UpperSide side = upper_side(target);
+  const Vector3d n = target.grasp.normal_W;
+  const WristLabelRig::Label on_side{"BIN:2;ID:P0002", side.edge_W - 0.04 * n, side.axis};
+  const WristLabelRig::Label below{"BIN:3;ID:P0003", side.edge_W - 0.1 * side.axis - 0.04 * n, -side.axis};
+  const auto run = [&](double second_view_paper, const WristLabelRig::Label& label) {
+    CellConfig cfg = config();
+    cfg.second_view_tilt = 35.0 * M_PI / 180.0;
+    cfg.second_view_paper = second_view_paper;
+    return run_wrist_cell(cfg, target, label);
+  };
+  const auto events = [](const CellResult& r, const std::string& text) {
+    int n = 0;
+    for (const auto& e : r.events) n += e.detail.find(text) != std::string::npos;
+    return n;
+  };
+  // paper on the side: the second view, which reads it
+  const CellResult seen = run(0.1, on_side);
+  REQUIRE(seen.picks.size() == 1);
+  CHECK(seen.picks[0].label == on_side.payload);
+  CHECK(events(seen, "to a second label view, over the face's upper edge (the scene's frames show label paper "
+                     "there: ") == 1);
+  // more paper asked for than a label shows: none
+  const CellResult too_little = run(1.5, on_side);
+  REQUIRE(too_little.picks.size() == 1);
+  CHECK(too_little.picks[0].bin == 4);
+  CHECK(events(too_little, "second label view") == 0);
+  // no paper on the side: no second view, and the arm does not wait for the first decode
+  const CellResult none = run(0.1, below);
+  REQUIRE(none.picks.size() == 1);
+  CHECK(none.picks[0].bin == 4);
+  CHECK(events(none, "second label view") == 0);
+  CHECK(events(none, "decoded while the arm went on") == 1);
+  // without looking (0), every such face gets its second view, reading nothing here
+  const CellResult blind = run(0.0, below);
+  REQUIRE(blind.picks.size() == 1);
+  CHECK(blind.picks[0].bin == 4);
+  CHECK(events(blind, "to a second label view, over the face's upper edge") == 1);
+  CHECK(events(blind, "label paper there") == 0);
 }
 
 TEST_CASE("cell: a suction label view out of reach along the grasp's yaw is taken turned about the face's normal",

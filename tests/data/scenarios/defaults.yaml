@@ -298,7 +298,8 @@ episode:
   transfer_margin: 0.03
   label_distance: 0.25
   label_margin: 0.03
-  second_view_tilt_deg: 90
+  second_view_tilt_deg: 43
+  second_view_paper: 0.1
   scene_clearance: 0.01
   label_follow: 0.07
   split_merged_faces: true

@@ -131,7 +131,7 @@ perception:
   qr: {cameras: [top, wrist], payload_regex: "BIN:[0-9]+;ID:P[0-9]+", scale_ladder: 2, finder_patterns: false, finder_locate: false, rectify: false, unread_looks: 1}
   depth_clusters: {downscale: 2, faces_downscale: 1, median: 3, round_faces: false}
 episode: {velocity_scale: 0.5, acceleration_scale: 1.5, time_profile: cycloidal, tool_speed: 0.8, tool_acceleration: 3,
-          approach_distance: 0.12, clearance: 0.35, transfer_radius: 0.4, label_distance: 0.2, label_margin: 0.05, second_view_tilt_deg: 40, scene_clearance: 0.02, label_follow: 0.06, split_merged_faces: false, defer_unread_labels: true, topple_narrow: false,
+          approach_distance: 0.12, clearance: 0.35, transfer_radius: 0.4, label_distance: 0.2, label_margin: 0.05, second_view_tilt_deg: 40, second_view_paper: 0.2, scene_clearance: 0.02, label_follow: 0.06, split_merged_faces: false, defer_unread_labels: true, topple_narrow: false,
           drop_height: 0.05, seal_timeout: 0.5,
           release_time: 0.3, max_attempts_per_parcel: 3, max_picks: 30, time_budget: 300,
           perception_latency: 0.3, planning_latency: 0.05,
