@@ -98,11 +98,24 @@ void BM_UnreadLabels(benchmark::State& state) {
   state.counters["found"] = static_cast<double>(found);
 }
 
+// all the label paper the left stereo frame shows, by grey and colour (find_unread_labels on a
+// frame): what the cell looks for on a leaning face's upper side before its second label view
+void BM_LabelPaper(benchmark::State& state) {
+  const perception::Frame* left = fixture().input.frame("stereo_left");
+  std::size_t found = 0;
+  for (auto _ : state) {
+    found = perception::find_unread_labels(*left).size();
+    benchmark::DoNotOptimize(found);
+  }
+  state.counters["found"] = static_cast<double>(found);
+}
+
 BENCHMARK(BM_StereoQuad)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_MonoPlane)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DepthClusters)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_QrTop)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_UnreadLabels)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_LabelPaper)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
