@@ -169,7 +169,7 @@ struct CellConfig {
   // faces the sky about as much and may carry the parcel's label: labels_on_upper_side), aimed
   // at that edge. The arm waits for the first view's decode on such faces where a second view
   // is reachable (and second_view_paper asks). pi/2 = never; 43 deg by default: over seeds 1-40
-  // of the default cell 5 views, 2 labels read, 1 mis-sort mended (README, Measured, session 20)
+  // of the default cell 9 views read 5 labels and mend 2 mis-sorts (README, Measured, session 20)
   double second_view_tilt = 43.0 * M_PI / 180.0;
   // and only where the scene's frames (the fixed cameras' that found the parcels) show label
   // paper on that upper side, this fraction of a label's area or more
