@@ -1596,7 +1596,8 @@ struct Cell::Impl {
     const double above = drop.place.base + height_of(target, config.table_z) - bin.size.z();
     if (above <= 0) return "";
     return "; bin " + std::to_string(bin.id) + " is full: the parcel may stand up to " + mm(above) +
-           " mm above its rim (empty it, or give the cell a larger bin)";
+           " mm above its rim (each parcel taken as tall as its face stood over the table, which a "
+           "parcel picked off another is not; empty it, or give the cell a larger bin)";
   }
 
   // the drop for the parcel the tool holds, at the transfer height: over the place the bin's
