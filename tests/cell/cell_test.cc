@@ -645,6 +645,24 @@ TEST_CASE("cell: the fallback pipeline picks what the pipeline cannot, and keeps
   CHECK(kept);
 }
 
+// label paper as `frame` sees it (find_unread_labels' blob, named for `camera`): a square of
+// `edge` m about c_W with sides along e1 and e2
+perception::UnreadLabel paper_seen(const perception::Frame& frame, const Vector3d& c_W, const Vector3d& e1,
+                                   const Vector3d& e2, double edge, const std::string& camera) {
+  perception::UnreadLabel u;
+  u.camera = camera;
+  for (const auto& d : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)}) {
+    cv::Point2d uv;
+    REQUIRE(perception::project(frame.model, frame.X_WC, c_W + (d.x() * e1 + d.y() * e2) * edge / 2, &uv));
+    u.outline_px.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
+  }
+  cv::Point2d uv;
+  REQUIRE(perception::project(frame.model, frame.X_WC, c_W, &uv));
+  u.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
+  u.area_px = cv::contourArea(u.outline_px);
+  return u;
+}
+
 TEST_CASE("cell: unread label paper counts for the face it lies on, by its area on that face", "[cell]") {
   // the top camera (500 px per m at 1 m) over a 16 x 10 cm face 12 cm up: a blob of paper
   // 3 x 3 cm around a point of the table, drawn where the camera sees it
@@ -654,18 +672,7 @@ TEST_CASE("cell: unread label paper counts for the face it lies on, by its area 
   frame.model = top_camera().cameras[0].model;
   frame.X_WC = top_camera().cameras[0].X_WC;
   const auto blob = [&](const Vector3d& c_W, double side, const std::string& camera = "top") {
-    perception::UnreadLabel u;
-    u.camera = camera;
-    for (const auto& d : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)}) {
-      cv::Point2d uv;
-      REQUIRE(perception::project(frame.model, frame.X_WC, c_W + Vector3d(d.x(), d.y(), 0) * side / 2, &uv));
-      u.outline_px.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
-    }
-    cv::Point2d uv;
-    REQUIRE(perception::project(frame.model, frame.X_WC, c_W, &uv));
-    u.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
-    u.area_px = cv::contourArea(u.outline_px);
-    return u;
+    return paper_seen(frame, c_W, Vector3d::UnitX(), Vector3d::UnitY(), side, camera);
   };
   const double max_area = 1.5 * 0.05 * 0.05;
   // on the face: its area there (9 cm^2)
@@ -933,12 +940,17 @@ perception::ParcelDetection turned_face(const Vector3d& O, const Eigen::Matrix3d
   return d;
 }
 
+// a 16 x 10 cm face 12 cm up, leaning 45 deg about its long side (x): its -y edge is the
+// upper one, and the side through that edge faces up as much as the face
+perception::ParcelDetection leaning_face() {
+  return turned_face(Vector3d(0.6, 0.1, 0.12), Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix(),
+                     0.16, 0.1);
+}
+
 TEST_CASE("cell: a tilted face's label may be on its parcel's upper side, never on a neighbour's face", "[cell]") {
-  // a 16 x 10 cm face leaning 45 deg about its long side: its -y edge is the upper one, and
-  // the side through that edge faces up as much as the face
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
-  const Vector3d O(0.6, 0.1, 0.12);
-  const perception::ParcelDetection target = turned_face(O, R, 0.16, 0.1);
+  const perception::ParcelDetection target = leaning_face();
+  const Eigen::Matrix3d R = target.X_WP.linear();
+  const Vector3d O = target.X_WP.translation();
   const Vector3d n = R.col(2), a = -R.col(1);
   const UpperSide side = upper_side(target);
   CHECK(side.axis.isApprox(a, 1e-9));
@@ -999,33 +1011,19 @@ TEST_CASE("cell: a tilted face's label may be on its parcel's upper side, never 
 }
 
 TEST_CASE("cell: label paper a fixed camera sees on a tilted face's upper side counts by its area there", "[cell]") {
-  // the face of the upper-side test, seen by the top camera (500 px per m at 1 m) from above its
-  // upper side; blobs of paper drawn where the camera sees squares on a plane
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
-  const Vector3d O(0.6, 0.1, 0.12);
-  const perception::ParcelDetection target = turned_face(O, R, 0.16, 0.1);
+  // the leaning face, seen by the top camera (500 px per m at 1 m) from above its upper side;
+  // blobs of paper drawn where the camera sees squares on a plane
+  const perception::ParcelDetection target = leaning_face();
+  const Eigen::Matrix3d R = target.X_WP.linear();
+  const Vector3d O = target.X_WP.translation();
   const Vector3d n = R.col(2), a = -R.col(1);
   const UpperSide side = upper_side(target);
   perception::Frame frame;
   frame.camera = "top";
   frame.model = top_camera().cameras[0].model;
   frame.X_WC = top_camera().cameras[0].X_WC;
-  // a square of `edge` m about c_W with sides along e1 and e2
   const auto blob = [&](const Vector3d& c_W, const Vector3d& e1, const Vector3d& e2, double edge,
-                        const std::string& camera = "top") {
-    perception::UnreadLabel u;
-    u.camera = camera;
-    for (const auto& d : {Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, -1), Eigen::Vector2d(1, 1), Eigen::Vector2d(-1, 1)}) {
-      cv::Point2d uv;
-      REQUIRE(perception::project(frame.model, frame.X_WC, c_W + (d.x() * e1 + d.y() * e2) * edge / 2, &uv));
-      u.outline_px.emplace_back(static_cast<float>(uv.x), static_cast<float>(uv.y));
-    }
-    cv::Point2d uv;
-    REQUIRE(perception::project(frame.model, frame.X_WC, c_W, &uv));
-    u.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
-    u.area_px = cv::contourArea(u.outline_px);
-    return u;
-  };
+                        const std::string& camera = "top") { return paper_seen(frame, c_W, e1, e2, edge, camera); };
   const Vector3d along = Vector3d::UnitX(), on_side = side.edge_W - 0.04 * n;
   const double max_area = 1.5 * 0.05 * 0.05;
   // 3 x 3 cm of paper on the side, 4 cm in from the edge: its area on the side's plane
@@ -1845,23 +1843,24 @@ CellResult run_wrist_cell(CellConfig cfg, const perception::ParcelDetection& tar
   return cell.run();
 }
 
+// how many of the episode's events say `text`
+int events(const CellResult& r, const std::string& text) {
+  int n = 0;
+  for (const auto& e : r.events) n += e.detail.find(text) != std::string::npos;
+  return n;
+}
+
 TEST_CASE("cell: a tilted face that shows no label gets a second view, which reads it on the parcel's upper side",
           "[cell]") {
-  // a 16 x 10 cm face leaning 45 deg; its parcel's label is on the side through its upper
-  // edge, 4 cm in from it: edge-on to a view along the face's normal
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
-  const perception::ParcelDetection target = turned_face(Vector3d(0.6, 0.1, 0.12), R, 0.16, 0.1);
+  // the leaning face; its parcel's label is on the side through its upper edge, 4 cm in from
+  // it: edge-on to a view along the face's normal
+  const perception::ParcelDetection target = leaning_face();
   const UpperSide side = upper_side(target);
   const WristLabelRig::Label on_side{"BIN:2;ID:P0002", side.edge_W - 0.04 * target.grasp.normal_W, side.axis};
   const auto run = [&](double second_view_tilt, const WristLabelRig::Label& label) {
     CellConfig cfg = config();
     cfg.second_view_tilt = second_view_tilt;
     return run_wrist_cell(cfg, target, label);
-  };
-  const auto events = [](const CellResult& r, const std::string& text) {
-    int n = 0;
-    for (const auto& e : r.events) n += e.detail.find(text) != std::string::npos;
-    return n;
   };
   const CellResult second = run(35.0 * M_PI / 180.0, on_side);
   INFO(second.message);
@@ -1891,10 +1890,9 @@ TEST_CASE("cell: a tilted face that shows no label gets a second view, which rea
 
 TEST_CASE("cell: the second view is taken only where the scene's frames show label paper on the upper side",
           "[cell]") {
-  // the face of the second-view test; the top camera, which found it, sees the parcel's label
-  // on its upper side (as paper) and never the label on its lower side, facing the table
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(-M_PI / 4, Vector3d::UnitX()).toRotationMatrix();
-  const perception::ParcelDetection target = turned_face(Vector3d(0.6, 0.1, 0.12), R, 0.16, 0.1);
+  // the leaning face; the top camera, which found it, sees the parcel's label on its upper
+  // side (as paper) and never the label on its lower side, facing the table
+  const perception::ParcelDetection target = leaning_face();
   const UpperSide side = upper_side(target);
   const Vector3d n = target.grasp.normal_W;
   const WristLabelRig::Label on_side{"BIN:2;ID:P0002", side.edge_W - 0.04 * n, side.axis};
@@ -1904,11 +1902,6 @@ TEST_CASE("cell: the second view is taken only where the scene's frames show lab
     cfg.second_view_tilt = 35.0 * M_PI / 180.0;
     cfg.second_view_paper = second_view_paper;
     return run_wrist_cell(cfg, target, label);
-  };
-  const auto events = [](const CellResult& r, const std::string& text) {
-    int n = 0;
-    for (const auto& e : r.events) n += e.detail.find(text) != std::string::npos;
-    return n;
   };
   // paper on the side: the second view, which reads it
   const CellResult seen = run(0.1, on_side);
