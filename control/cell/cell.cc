@@ -2182,11 +2182,12 @@ struct Cell::Impl {
         VectorXd q_second;
         // (the wait only where a second view is reachable and the scene's frames show label
         // paper on the upper side)
-        const double side_paper = config.second_view_paper > 0 ? paper_on_upper_side(target, input, seen) : 0.0;
-        const bool reachable = (config.second_view_paper <= 0 || side_paper >= config.second_view_paper) &&
-                               second_label_view(target, plan.q_label, q_second);
-        if (reachable) settle_label();
-        if (reachable && !rec.label) {
+        const bool reachable = second_label_view(target, plan.q_label, q_second);
+        const double side_paper =
+            reachable && config.second_view_paper > 0 ? paper_on_upper_side(target, input, seen) : 0.0;
+        const bool second_view = reachable && (config.second_view_paper <= 0 || side_paper >= config.second_view_paper);
+        if (second_view) settle_label();
+        if (second_view && !rec.label) {
           timed("approach", [&] { play(control::plan_joint_move(plan.q_label, q_second, limits), open, 0.0); },
                 "to a second label view, over the face's upper edge" +
                     (config.second_view_paper > 0

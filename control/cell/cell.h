@@ -354,10 +354,11 @@ std::vector<LabelOnFace> labels_on_upper_side(const perception::ParcelDetection&
                                               const std::vector<perception::ParcelDetection>& others = {});
 // Label paper on that side in a frame of another camera (a fixed one, which sees the side from
 // above): of the `unread` blobs of `frame` (find_unread_labels with nothing read), those whose
-// centroid's ray meets the side's plane through the edge 5 mm to 25 cm behind the face's plane,
-// no farther along the edge than the face's outline (1 cm margin), and passes through neither
-// the face nor one of the `others` on its way there (the face's own label, a neighbour's), each
-// outline back-projected onto the side's plane. The largest one's area there (m^2) that is at
+// centroid's ray meets the side's plane through the edge 5 mm to 25 cm behind the face's plane
+// (the face's own label meets it in front), no farther along the edge than the face's outline
+// (1 cm margin), and passes through none of the `others` on its way there (a neighbour's label;
+// the side itself, seen as a face, does not count), each outline back-projected onto the side's
+// plane. The largest one's area there (m^2) that is at
 // most `max_area`, 0 for none (a round face, a side the camera sees from behind).
 double unread_label_on_upper_side(const perception::ParcelDetection& face,
                                   const std::vector<perception::UnreadLabel>& unread, const perception::Frame& frame,
