@@ -13,7 +13,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "perception/edge_image.h"
 #include "perception/grasp.h"
+#include "perception/tape.h"
 
 namespace twinpick::perception {
 
@@ -656,114 +658,6 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
 
 namespace {
 
-// A face's edges as one camera sees them: W points projected into its raw image, and that
-// image smoothed and differentiated over the region round the face only.
-class EdgeImage {
- public:
-  EdgeImage(const CameraModel& model, const Eigen::Isometry3d& X_WC)
-      : model_(model), X_CW_(X_WC.inverse()), K_(model.K) {}
-
-  bool project(const std::vector<Eigen::Vector3d>& pts_W, std::vector<cv::Point2d>* img) const {
-    std::vector<cv::Point3d> obj;
-    obj.reserve(pts_W.size());
-    for (const auto& p : pts_W) {
-      const Eigen::Vector3d q = X_CW_ * p;
-      if (q.z() <= 1e-6) return false;
-      obj.emplace_back(q.x(), q.y(), q.z());
-    }
-    cv::projectPoints(obj, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K_, model_.dist, *img);
-    return true;
-  }
-
-  // the region round `reach_W` (its points' bounding box in the image, a few px of margin) of
-  // `image` (CV_8UC1, or CV_8UC3 BGR: then two channels, grey and colour R - B)
-  bool load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& reach_W) {
-    std::vector<cv::Point2d> img;
-    if (!project(reach_W, &img)) return false;
-    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-    for (const auto& p : img) {
-      x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
-    }
-    if (!(x1 - x0 < 4 * image.cols && y1 - y0 < 4 * image.rows)) return false;
-    box_ = cv::Rect(cv::Point(static_cast<int>(x0) - 4, static_cast<int>(y0) - 4),
-                    cv::Point(static_cast<int>(x1) + 6, static_cast<int>(y1) + 6)) &
-           cv::Rect(0, 0, image.cols, image.rows);
-    if (box_.width < 16 || box_.height < 16) return false;
-    std::vector<cv::Mat> channels;
-    if (image.channels() == 3) {
-      cv::Mat grey, bgr[3], chroma;
-      cv::cvtColor(image(box_), grey, cv::COLOR_BGR2GRAY);
-      cv::split(image(box_), bgr);
-      cv::subtract(bgr[2], bgr[0], chroma);  // saturates at 0
-      channels = {grey, chroma};
-    } else {
-      channels = {image(box_)};
-    }
-    smooth_.assign(channels.size(), cv::Mat());
-    gx_.assign(channels.size(), cv::Mat());
-    gy_.assign(channels.size(), cv::Mat());
-    for (size_t k = 0; k < channels.size(); ++k) {
-      channels[k].convertTo(smooth_[k], CV_32F);
-      cv::GaussianBlur(smooth_[k], smooth_[k], cv::Size(5, 5), 1.0);
-      cv::Sobel(smooth_[k], gx_[k], CV_32F, 1, 0, 3, 1.0 / 8.0);
-      cv::Sobel(smooth_[k], gy_[k], CV_32F, 0, 1, 3, 1.0 / 8.0);
-    }
-    return true;
-  }
-
-  float value(size_t channel, const cv::Point2d& uv) const { return at(smooth_[channel], uv); }
-
-  // gradient magnitude along the image direction from `in` to `out` at `uv`, the strongest over
-  // the channels (NaN off the region)
-  float across(const cv::Point2d& uv, const cv::Point2d& in, const cv::Point2d& out) const {
-    const cv::Point2d d = out - in;
-    const double dl = std::hypot(d.x, d.y);
-    if (dl <= 0) return std::numeric_limits<float>::quiet_NaN();
-    float best = std::numeric_limits<float>::quiet_NaN();
-    for (size_t k = 0; k < smooth_.size(); ++k) {
-      const float vx = at(gx_[k], uv), vy = at(gy_[k], uv);
-      if (std::isnan(vx) || std::isnan(vy)) return std::numeric_limits<float>::quiet_NaN();
-      const float g = std::abs(static_cast<float>((vx * d.x + vy * d.y) / dl));
-      best = std::isnan(best) ? g : std::max(best, g);
-    }
-    return best;
-  }
-
-  // the face's own level in one channel: a quartile over sample points of it, the lower one
-  // (`upper` false) where its label and tape lie above the face (grey: they are lighter), the
-  // upper one where they lie below (colour: they are neutral), for they may cover most of a
-  // small face's middle; NaN with fewer than 20 samples
-  float face_level(size_t channel, const std::vector<Eigen::Vector3d>& samples_W, bool upper) const {
-    std::vector<cv::Point2d> img;
-    if (!project(samples_W, &img)) return std::numeric_limits<float>::quiet_NaN();
-    std::vector<float> g;
-    for (const auto& uv : img) {
-      const float v = value(channel, uv);
-      if (!std::isnan(v)) g.push_back(v);
-    }
-    if (g.size() < 20) return std::numeric_limits<float>::quiet_NaN();
-    const size_t q = upper ? g.size() - 1 - g.size() / 4 : g.size() / 4;
-    std::nth_element(g.begin(), g.begin() + static_cast<long>(q), g.end());
-    return g[q];
-  }
-
- private:
-  float at(const cv::Mat& m, const cv::Point2d& uv) const {
-    const double x = uv.x - box_.x, y = uv.y - box_.y;
-    const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
-    if (ix < 0 || iy < 0 || ix + 1 >= m.cols || iy + 1 >= m.rows) return std::numeric_limits<float>::quiet_NaN();
-    const float fx = static_cast<float>(x - ix), fy = static_cast<float>(y - iy);
-    const float* r0 = m.ptr<float>(iy);
-    const float* r1 = m.ptr<float>(iy + 1);
-    return (1 - fy) * ((1 - fx) * r0[ix] + fx * r0[ix + 1]) + fy * ((1 - fx) * r1[ix] + fx * r1[ix + 1]);
-  }
-
-  const CameraModel& model_;
-  Eigen::Isometry3d X_CW_;
-  cv::Mat K_;
-  cv::Rect box_;
-  std::vector<cv::Mat> smooth_, gx_, gy_;
-};
 
 constexpr double kEdgeStep = 0.0005;  // m between the offsets searched across an edge
 constexpr double kEdgeSide = 0.0015;  // m either side of an edge where its two surfaces are seen
@@ -903,6 +797,8 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
   c = moved_c;
   return moved;
 }
+
+
 
 namespace {
 
@@ -1297,23 +1193,42 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   }
   result.timings_ms["faces"] = ms_since(t);
   t = std::chrono::steady_clock::now();
-  // a face about as wide as long is a disc where the image shows one circle for its rim
-  for (auto& det : result.parcels) {
+  // a face about as wide as long is a disc where the image shows one circle for its rim; the
+  // others' sides move onto their edges, and across packing tape at an end. A side may move
+  // onto an edge inside the face (a strip of tape, a parcel lying on it): what that leaves is
+  // held to the sizes the face stage accepts (a label or a sliver is no face; a disc was
+  // checked by its own fit)
+  std::vector<ParcelDetection> kept;
+  kept.reserve(result.parcels.size());
+  for (ParcelDetection& det : result.parcels) {
     std::array<Eigen::Vector3d, 4> corners = det.corners_W;
     bool round = false;
     if (params_.round_faces && det.size.y() >= kRoundAspect * det.size.x())
       round = refine_disc(f_l->bgr, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
-    if (!round && refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) == 0) continue;
-    try {
-      ParcelDetection refined = detection_from_corners(corners, nadir);
-      refined.size.z() = table.height(refined.X_WP.translation());
-      refined.score = det.score;
-      refined.fully_exposed = det.fully_exposed;
-      refined.round = round;
-      det = refined;
-    } catch (const std::invalid_argument&) {
+    bool moved = round;
+    if (!round) {
+      moved = refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
+      moved = extend_across_tape(f_l->bgr, cam_l->model, cam_l->X_WC, params_.tape, &corners) || moved;
     }
+    if (moved) {
+      try {
+        ParcelDetection refined = detection_from_corners(corners, nadir);
+        refined.size.z() = table.height(refined.X_WP.translation());
+        refined.score = det.score;
+        refined.fully_exposed = det.fully_exposed;
+        refined.round = round;
+        det = refined;
+      } catch (const std::invalid_argument&) {
+      }
+    }
+    const double short_side = std::min(det.size.x(), det.size.y());
+    const double long_side = std::max(det.size.x(), det.size.y());
+    if (!det.round &&
+        (short_side < params_.min_side || long_side < params_.min_long_side || long_side > params_.max_side))
+      continue;
+    kept.push_back(std::move(det));
   }
+  result.parcels = std::move(kept);
   result.timings_ms["sides"] = ms_since(t);
   const Eigen::Isometry3d X_CW = cam_l->X_WC.inverse();
   for (auto& det : result.parcels) {

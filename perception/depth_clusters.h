@@ -19,6 +19,7 @@
 
 #include "perception/pipeline.h"
 #include "perception/stereo.h"
+#include "perception/tape.h"
 
 namespace twinpick::perception {
 
@@ -98,6 +99,9 @@ struct DepthClustersParams {
   double edge_face_grey = 20.0;   // grey levels: the image just inside an edge is within this of
                                   // the face's own grey (the lower quartile over the face: its
                                   // label and tape are lighter); a label's edge is not
+  // packing tape across a face's end, and the face beyond it (perception/tape.h): after the
+  // sides are refined, one side moves past them
+  TapeParams tape;
 
   // light
   double min_mean_grey = 18.0;      // below: "underexposed" (empty result)

@@ -10,6 +10,7 @@
 #include "perception/grasp.h"
 #include "perception/regions.h"
 #include "perception/stereo.h"
+#include "perception/tape.h"
 
 namespace twinpick::perception {
 namespace {
@@ -1020,6 +1021,18 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
           joined = true;
         }
       }
+    }
+  }
+  // beyond the paper: a face that ends at its tape (the sliver beyond closes no quad) goes on
+  // across the tape to its end, where the left image shows one (perception/tape.h)
+  if (params_.tape.extend) {
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      Corners c = kept[i].W;
+      if (!extend_across_tape(left->bgr, left_cam->model, left_cam->X_WC, params_.tape, &c)) continue;
+      auto det = plausible(c, result.parcels[i].score);
+      if (!det) continue;
+      result.parcels[i] = std::move(*det);
+      kept[i].W = c;
     }
   }
   result.timings_ms["match"] = ms_since(t0);

@@ -21,6 +21,7 @@
 
 #include "perception/pipeline.h"
 #include "perception/stereo.h"
+#include "perception/tape.h"
 
 namespace twinpick::perception {
 
@@ -71,6 +72,9 @@ struct StereoQuadParams {
   // piece is a face)
   bool join_across_tape = true;
   double max_tape_width = 0.07;
+  // a face that stops at packing tape across its end, the sliver beyond too small to close a
+  // quad of its own, goes on across the tape to its end on the left image (perception/tape.h)
+  TapeParams tape;
 };
 
 // A quadrilateral found in one rectified image (exposed for tests and overlays).

@@ -530,6 +530,21 @@ std::vector<std::string> scene_names(const Camera& cam) {
 namespace twinpick::perception {
 
 template <class V>
+void visit(V& v, TapeParams& p) {
+  using sim::closed;
+  v.field("extend", p.extend);
+  v.field("width_min", p.width_min, closed(0.0, 0.5));
+  v.field("width_max", p.width_max, closed(0.0, 0.5));
+  v.field("sliver", p.sliver, closed(0.0, 0.5));
+  v.field("texture", p.texture, closed(0.0, 10.0));
+  v.field("lighter", p.lighter, closed(-255.0, 255.0));
+  v.field("face_tolerance", p.face_tolerance, closed(0.0, 255.0));
+  v.check([&](auto& c) {
+    if (p.width_min > p.width_max) c.fail("width_max", "must be at least width_min");
+  });
+}
+
+template <class V>
 void visit(V& v, StereoQuadParams& p) {
   using sim::closed;
   using sim::open_closed;
@@ -561,6 +576,7 @@ void visit(V& v, StereoQuadParams& p) {
   v.field("depth_from_pixels", p.depth_from_pixels);
   v.field("join_across_tape", p.join_across_tape);
   v.field("max_tape_width", p.max_tape_width, closed(0.0, 0.5));
+  v.field("tape", p.tape);
 }
 
 template <class V>
@@ -686,6 +702,7 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("edge_quantile", p.edge_quantile, closed(0.0, 1.0));
   v.field("edge_min_contrast", p.edge_min_contrast, closed(0.0, 255.0));
   v.field("edge_face_grey", p.edge_face_grey, closed(0.0, 255.0));
+  v.field("tape", p.tape);
   v.field("min_mean_grey", p.min_mean_grey, closed(0.0, 255.0));
   v.field("max_saturated", p.max_saturated, closed(0.0, 1.0));
   v.field("min_valid_fraction", p.min_valid_fraction, closed(0.0, 1.0));

@@ -180,6 +180,14 @@ perception:
     depth_from_pixels: true
     join_across_tape: true
     max_tape_width: 0.07
+    tape:
+      extend: true
+      width_min: 0.035
+      width_max: 0.065
+      sliver: 0.03
+      texture: 0.5
+      lighter: 3
+      face_tolerance: 20
   mono_plane:
     camera: "top"
     top_height: 0
@@ -282,6 +290,14 @@ perception:
     edge_quantile: 0.5
     edge_min_contrast: 3
     edge_face_grey: 20
+    tape:
+      extend: true
+      width_min: 0.035
+      width_max: 0.065
+      sliver: 0.03
+      texture: 0.5
+      lighter: 3
+      face_tolerance: 20
     min_mean_grey: 18
     max_saturated: 0.4
     min_valid_fraction: 0.2

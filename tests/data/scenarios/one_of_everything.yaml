@@ -123,13 +123,15 @@ perception:
   stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4, guided_match: false,
                 min_zncc: 0.8, corner_subsets: false, min_plane_zncc: 0.9, max_plane_offset_px: 1.5,
                 depth_from_pixels: false,
-                join_across_tape: false, max_tape_width: 0.05}
+                join_across_tape: false, max_tape_width: 0.05,
+                tape: {extend: false, width_min: 0.03, width_max: 0.06}}
   mono_plane: {binarization: adaptive, channel: gray, refine_top_face: false, split_touching: false,
                top_height: 0.06, roi_height: 0.02}
   motion_stereo: {matcher: sgbm, mode: monocular, pairs: consecutive, parallax: dense_median,
                   size: enclosing_circle, known_size: 0.06, target: parcels}
   qr: {cameras: [top, wrist], payload_regex: "BIN:[0-9]+;ID:P[0-9]+", scale_ladder: 2, finder_patterns: false, finder_locate: false, rectify: false, unread_looks: 1}
-  depth_clusters: {downscale: 2, faces_downscale: 1, median: 3, round_faces: false}
+  depth_clusters: {downscale: 2, faces_downscale: 1, median: 3, round_faces: false,
+                   tape: {extend: false, sliver: 0.02, texture: 0.4, lighter: 5, face_tolerance: 25}}
 episode: {velocity_scale: 0.5, acceleration_scale: 1.5, time_profile: cycloidal, tool_speed: 0.8, tool_acceleration: 3,
           approach_distance: 0.12, clearance: 0.35, transfer_radius: 0.4, label_distance: 0.2, label_margin: 0.05, second_view_tilt_deg: 40, second_view_paper: 0.2, scene_clearance: 0.02, label_follow: 0.06, split_merged_faces: false, defer_unread_labels: true, topple_narrow: false,
           drop_height: 0.05, seal_timeout: 0.5,
