@@ -76,6 +76,17 @@ void run_pipeline(benchmark::State& state, const std::string& name, perception::
 void BM_StereoQuad(benchmark::State& state) { run_pipeline(state, "stereo_quad", {}); }
 void BM_MonoPlane(benchmark::State& state) { run_pipeline(state, "mono_plane", {}); }
 void BM_DepthClusters(benchmark::State& state) { run_pipeline(state, "depth_clusters", {}); }
+// the same two with faces stopped at their tape (perception/tape.h): the tape test's share
+void BM_StereoQuadNoTape(benchmark::State& state) {
+  perception::PipelineSettings s;
+  s.stereo_quad.tape.extend = false;
+  run_pipeline(state, "stereo_quad", s);
+}
+void BM_DepthClustersNoTape(benchmark::State& state) {
+  perception::PipelineSettings s;
+  s.depth_clusters.tape.extend = false;
+  run_pipeline(state, "depth_clusters", s);
+}
 void BM_QrTop(benchmark::State& state) {
   perception::PipelineSettings s;
   s.qr.cameras = {"top"};
@@ -113,6 +124,8 @@ void BM_LabelPaper(benchmark::State& state) {
 BENCHMARK(BM_StereoQuad)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_MonoPlane)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DepthClusters)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StereoQuadNoTape)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DepthClustersNoTape)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_QrTop)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_UnreadLabels)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_LabelPaper)->Unit(benchmark::kMillisecond)->MinTime(2.0);

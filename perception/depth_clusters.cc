@@ -1200,6 +1200,7 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   // checked by its own fit)
   std::vector<ParcelDetection> kept;
   kept.reserve(result.parcels.size());
+  double tape_ms = 0.0;  // of the sides stage
   for (ParcelDetection& det : result.parcels) {
     std::array<Eigen::Vector3d, 4> corners = det.corners_W;
     bool round = false;
@@ -1208,7 +1209,9 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
     bool moved = round;
     if (!round) {
       moved = refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
+      const auto t_tape = std::chrono::steady_clock::now();
       moved = extend_across_tape(f_l->bgr, cam_l->model, cam_l->X_WC, params_.tape, &corners) || moved;
+      tape_ms += ms_since(t_tape);
     }
     if (moved) {
       try {
@@ -1230,6 +1233,7 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   }
   result.parcels = std::move(kept);
   result.timings_ms["sides"] = ms_since(t);
+  result.timings_ms["tape"] = tape_ms;
   const Eigen::Isometry3d X_CW = cam_l->X_WC.inverse();
   for (auto& det : result.parcels) {
     det.camera = pair->left;

@@ -1023,8 +1023,10 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       }
     }
   }
+  result.timings_ms["match"] = ms_since(t0);
   // beyond the paper: a face that ends at its tape (the sliver beyond closes no quad) goes on
   // across the tape to its end, where the left image shows one (perception/tape.h)
+  t0 = Clock::now();
   if (params_.tape.extend) {
     for (std::size_t i = 0; i < kept.size(); ++i) {
       Corners c = kept[i].W;
@@ -1035,7 +1037,7 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
       kept[i].W = c;
     }
   }
-  result.timings_ms["match"] = ms_since(t0);
+  result.timings_ms["tape"] = ms_since(t0);
   if (result.parcels.empty()) result.flags.push_back("empty_scene: no closed quadrilateral matched in both views");
   result.timings_ms["total"] = ms_since(t_start);
   return result;

@@ -77,49 +77,61 @@ bool extend_across_tape(const cv::Mat& image, const CameraModel& model, const Ei
     if (len < 0.02) continue;
     Eigen::Vector3d w = n.cross(b - a).normalized();
     if (w.dot(0.5 * (a + b) - o) < 0) w = -w;
-    // the side's middle (its ends meet the neighbouring sides' edges), at each offset outward
+    // the side's middle (its ends meet the neighbouring sides' edges), offset by offset outward
+    // as far as the tests below need (most sides end at a few millimetres: no tape there)
     const int n_along = std::max(8, static_cast<int>(0.7 * len / 0.002));
-    std::vector<Eigen::Vector3d> pts;
-    pts.reserve(static_cast<size_t>(n_along * n_off));
-    for (int j = 0; j < n_off; ++j)
-      for (int k = 0; k < n_along; ++k)
-        pts.push_back(a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along) + w * ((j + 0.5) * kStep));
+    std::vector<Eigen::Vector3d> pts(static_cast<size_t>(n_along));
     std::vector<cv::Point2d> px;
-    if (!img.project(pts, &px)) continue;
-    std::vector<Seen> seen(static_cast<size_t>(n_off), Seen::kOther);
-    int n_seen = n_off;  // offsets on the image
-    std::vector<float> grey_at(static_cast<size_t>(n_off), 0.0f), grad_at(static_cast<size_t>(n_off), 0.0f);
-    for (int j = 0; j < n_off; ++j) {
-      std::vector<float> g, t, col;
-      for (int k = 0; k < n_along; ++k) {
-        const cv::Point2d& uv = px[static_cast<size_t>(j * n_along + k)];
-        const float vg = img.value(0, uv), vt = img.gradient(0, uv);
-        if (std::isnan(vg) || std::isnan(vt)) continue;
-        g.push_back(vg);
-        t.push_back(vt);
-        if (colour) col.push_back(img.value(1, uv));
+    std::vector<Seen> seen;
+    std::vector<float> grey_at, grad_at, g, t, col;
+    bool off_image = false;
+    // whether offset j is measured (false: it lies off the image or past the band)
+    const auto at = [&](int j) {
+      while (!off_image && static_cast<int>(seen.size()) <= j && static_cast<int>(seen.size()) < n_off) {
+        const int jj = static_cast<int>(seen.size());
+        for (int k = 0; k < n_along; ++k)
+          pts[static_cast<size_t>(k)] = a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along) + w * ((jj + 0.5) * kStep);
+        if (!img.project(pts, &px)) {
+          off_image = true;
+          break;
+        }
+        g.clear();
+        t.clear();
+        col.clear();
+        for (const auto& uv : px) {
+          const float vg = img.value(0, uv), vt = img.gradient(0, uv);
+          if (std::isnan(vg) || std::isnan(vt)) continue;
+          g.push_back(vg);
+          t.push_back(vt);
+          if (colour) col.push_back(img.value(1, uv));
+        }
+        const size_t want = static_cast<size_t>(n_along);
+        const float mg = median_of(&g, want), mt = median_of(&t, want);
+        const float mc = colour ? median_of(&col, want) : face_colour;
+        if (std::isnan(mg) || std::isnan(mt) || std::isnan(mc)) {
+          off_image = true;
+          break;
+        }
+        Seen v = Seen::kOther;
+        if (std::abs(mc - face_colour) <= tol) {
+          if (mt < params.texture * face_texture && mg >= face_grey - 0.25 * tol && mg <= face_grey + 3.0 * tol)
+            v = Seen::kTape;
+          else if (std::abs(mg - face_grey) <= tol)
+            v = Seen::kFace;
+        }
+        seen.push_back(v);
+        grey_at.push_back(mg);
+        grad_at.push_back(mt);
       }
-      const size_t want = static_cast<size_t>(n_along);
-      const float mg = median_of(&g, want), mt = median_of(&t, want);
-      const float mc = colour ? median_of(&col, want) : face_colour;
-      if (std::isnan(mg) || std::isnan(mt) || std::isnan(mc)) {  // off the image
-        n_seen = j;
-        break;
-      }
-      grey_at[static_cast<size_t>(j)] = mg;
-      grad_at[static_cast<size_t>(j)] = mt;
-      if (std::abs(mc - face_colour) > tol) continue;
-      if (mt < params.texture * face_texture && mg >= face_grey - 0.25 * tol && mg <= face_grey + 3.0 * tol)
-        seen[static_cast<size_t>(j)] = Seen::kTape;
-      else if (std::abs(mg - face_grey) <= tol)
-        seen[static_cast<size_t>(j)] = Seen::kFace;
-    }
+      return j < static_cast<int>(seen.size());
+    };
     // the strip of tape from the side out
     int first = 0;
-    while (first <= kNearSide && seen[static_cast<size_t>(first)] != Seen::kTape) ++first;
-    if (first > kNearSide) continue;
+    while (first <= kNearSide && at(first) && seen[static_cast<size_t>(first)] != Seen::kTape) ++first;
+    if (first > kNearSide || !at(first)) continue;
+    const int widest = static_cast<int>(std::lround(params.width_max / kStep));
     int tape_end = first, gaps = 0;
-    for (int j = first; j < n_seen && gaps <= 2; ++j) {
+    for (int j = first; j <= widest + 2 && gaps <= 2 && at(j); ++j) {
       if (seen[static_cast<size_t>(j)] == Seen::kTape) {
         tape_end = j + 1;
         gaps = 0;
@@ -128,28 +140,28 @@ bool extend_across_tape(const cv::Mat& image, const CameraModel& model, const Ei
       }
     }
     const double width = tape_end * kStep;  // from the side, which may lie on the tape's blurred edge
-    if (tape_end <= first || width < params.width_min || width > params.width_max) continue;
+    if (width < params.width_min || width > params.width_max) continue;
     // tape is lighter than the face (a smooth side of a neighbour in the face's shade is not)
     double strip_grey = 0.0;
     for (int j = first; j < tape_end; ++j) strip_grey += grey_at[static_cast<size_t>(j)];
     if (strip_grey / (tape_end - first) < face_grey + params.lighter) continue;
     // the face beyond, to where neither face nor tape shows for more than kEdgeBlur offsets
-    const int sliver_end = std::min(n_seen, tape_end + static_cast<int>(std::lround(params.sliver / kStep)));
+    const int sliver_end = tape_end + static_cast<int>(std::lround(params.sliver / kStep));
     int end = tape_end;
-    for (int j = tape_end; j < sliver_end; ++j) {
+    for (int j = tape_end; j < sliver_end && at(j); ++j) {
       if (seen[static_cast<size_t>(j)] != Seen::kOther)
         end = j + 1;
       else if (j + 1 - end > kEdgeBlur)
         break;
     }
     // the face's end must show within `sliver` (a longer face beyond is another surface)
-    if (end + kEndShows > n_seen ||
+    if (!at(end + kEndShows - 1) ||
         std::any_of(seen.begin() + end, seen.begin() + end + kEndShows, [](Seen v) { return v != Seen::kOther; }))
       continue;
     // the end itself: the strongest gradient about where face (or tape) stops showing (it stops
     // a few offsets short of the edge, whose blur is no longer smooth or of its grey)
     int edge = end;
-    for (int j = std::max(tape_end, end - 2); j < std::min(n_seen, end + kEdgeBlur); ++j)
+    for (int j = std::max(tape_end, end - 2); j < end + kEdgeBlur && at(j); ++j)
       if (grad_at[static_cast<size_t>(j)] > grad_at[static_cast<size_t>(edge)]) edge = j;
     if (best_side < 0 || width > best_width) {
       best_side = s;
