@@ -27,7 +27,7 @@ bool EdgeImage::project(const std::vector<Eigen::Vector3d>& pts_W, std::vector<c
   return true;
 }
 
-bool EdgeImage::load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& reach_W) {
+bool EdgeImage::load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& reach_W, bool colour_gradients) {
   std::vector<cv::Point2d> img;
   if (!project(reach_W, &img)) return false;
   double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
@@ -50,11 +50,13 @@ bool EdgeImage::load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& r
     channels = {image(box_)};
   }
   smooth_.assign(channels.size(), cv::Mat());
-  gx_.assign(channels.size(), cv::Mat());
-  gy_.assign(channels.size(), cv::Mat());
+  const size_t gradients = colour_gradients ? channels.size() : 1;
+  gx_.assign(gradients, cv::Mat());
+  gy_.assign(gradients, cv::Mat());
   for (size_t k = 0; k < channels.size(); ++k) {
     channels[k].convertTo(smooth_[k], CV_32F);
     cv::GaussianBlur(smooth_[k], smooth_[k], cv::Size(5, 5), 1.0);
+    if (k >= gradients) continue;
     cv::Sobel(smooth_[k], gx_[k], CV_32F, 1, 0, 3, 1.0 / 8.0);
     cv::Sobel(smooth_[k], gy_[k], CV_32F, 0, 1, 3, 1.0 / 8.0);
   }
@@ -62,7 +64,8 @@ bool EdgeImage::load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& r
 }
 
 float EdgeImage::gradient(size_t channel, const cv::Point2d& uv) const {
-  return std::hypot(at(gx_[channel], uv), at(gy_[channel], uv));
+  const double vx = at(gx_[channel], uv), vy = at(gy_[channel], uv);
+  return static_cast<float>(std::sqrt(vx * vx + vy * vy));  // (std::hypot is several times slower)
 }
 
 float EdgeImage::across(const cv::Point2d& uv, const cv::Point2d& in, const cv::Point2d& out) const {
@@ -70,7 +73,7 @@ float EdgeImage::across(const cv::Point2d& uv, const cv::Point2d& in, const cv::
   const double dl = std::hypot(d.x, d.y);
   if (dl <= 0) return kNaN;
   float best = kNaN;
-  for (size_t k = 0; k < smooth_.size(); ++k) {
+  for (size_t k = 0; k < gx_.size(); ++k) {
     const float vx = at(gx_[k], uv), vy = at(gy_[k], uv);
     if (std::isnan(vx) || std::isnan(vy)) return kNaN;
     const float g = std::abs(static_cast<float>((vx * d.x + vy * d.y) / dl));

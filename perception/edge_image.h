@@ -24,8 +24,9 @@ class EdgeImage {
 
   // the region round `reach_W` (its points' bounding box in the image, a few px of margin) of
   // `image` (CV_8UC1, or CV_8UC3 BGR: then two channels, grey and colour R - B); false when the
-  // region is off the image or too small
-  bool load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& reach_W);
+  // region is off the image or too small. `colour_gradients` false: the colour channel has values
+  // only (across() and gradient() then read the grey channel alone).
+  bool load(const cv::Mat& image, const std::vector<Eigen::Vector3d>& reach_W, bool colour_gradients = true);
 
   size_t channels() const { return smooth_.size(); }
   float value(size_t channel, const cv::Point2d& uv) const { return at(smooth_[channel], uv); }

@@ -16,6 +16,10 @@ constexpr int kNearSide = 6;     // offsets from the side to the tape, at most (
                                  // a few millimetres short of it, and its edge is blurred)
 constexpr int kEdgeBlur = 5;     // offsets of neither across the tape's far edge
 constexpr int kEndShows = 3;     // offsets of something else where the face ends
+constexpr int kProjectBatch = 8;  // offsets projected at once
+constexpr double kSmoothing = 0.001;  // m beyond the last offset an image must reach (with the 4 px
+                                      // EdgeImage::load adds round it, its values there are those
+                                      // of the whole image: each is smoothed from pixels within 3 px)
 
 // the median of the values in v (NaN when it holds fewer than half of `expected`)
 float median_of(std::vector<float>* v, size_t expected) {
@@ -38,13 +42,26 @@ bool extend_across_tape(const cv::Mat& image, const CameraModel& model, const Ei
   if (n.norm() < 1e-12) return false;
   n.normalize();
   const int n_off = static_cast<int>(std::lround((params.width_max + params.sliver) / kStep)) + kEndShows;
-  EdgeImage img(model, X_WC);
-  {
+  // the outward normal of side s (from corner s to s + 1), in the face's plane
+  const auto outward = [&](int s) {
+    const Eigen::Vector3d a = c[s], b = c[(s + 1) % 4];
+    Eigen::Vector3d w = n.cross(b - a).normalized();
+    return w.dot(0.5 * (a + b) - o) < 0 ? Eigen::Vector3d(-w) : w;
+  };
+  // the image of the face grown by `reach` on every side (corner i lies on sides i - 1 and i)
+  const auto load = [&](EdgeImage* img, double reach) {
     std::vector<Eigen::Vector3d> ends;
-    const double reach = n_off * kStep;
-    for (int i = 0; i < 4; ++i) ends.push_back(c[i] + (c[i] - o).normalized() * (1.5 * reach));
-    if (!img.load(image, ends)) return false;
-  }
+    for (int i = 0; i < 4; ++i) ends.push_back(c[i] + reach * (outward((i + 3) % 4) + outward(i)));
+    return img->load(image, ends, false);
+  };
+  // Most sides show no tape next to them: a first look at the face and the few offsets next to
+  // each side needs only the image just round the face, and the band outward of a side that may
+  // have tape is loaded for that side alone. (The values are the same in both: each is smoothed
+  // from pixels within 3 px, and both images reach kSmoothing past what they serve.)
+  EdgeImage near(model, X_WC), whole(model, X_WC);
+  const bool near_loaded = load(&near, (kNearSide + 1) * kStep + kSmoothing);
+  if (!near_loaded && !load(&whole, n_off * kStep + kSmoothing)) return false;
+  const EdgeImage& img = near_loaded ? near : whole;
   const bool colour = img.channels() > 1;
 
   // the face's own grey (the lower quartile: its label and tape are lighter), colour (the upper
@@ -75,50 +92,78 @@ bool extend_across_tape(const cv::Mat& image, const CameraModel& model, const Ei
     const Eigen::Vector3d a = c[s], b = c[(s + 1) % 4];
     const double len = (b - a).norm();
     if (len < 0.02) continue;
-    Eigen::Vector3d w = n.cross(b - a).normalized();
-    if (w.dot(0.5 * (a + b) - o) < 0) w = -w;
+    const Eigen::Vector3d w = outward(s);
     // the side's middle (its ends meet the neighbouring sides' edges), offset by offset outward
     // as far as the tests below need (most sides end at a few millimetres: no tape there)
     const int n_along = std::max(8, static_cast<int>(0.7 * len / 0.002));
-    std::vector<Eigen::Vector3d> pts(static_cast<size_t>(n_along));
-    std::vector<cv::Point2d> px;
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<cv::Point2d> px;  // offsets px_from.. projected, n_along points each
+    int px_from = 0, px_offsets = 0;
     std::vector<Seen> seen;
     std::vector<float> grey_at, grad_at, g, t, col;
+    std::vector<int> valid(static_cast<size_t>(n_along));  // the samples on the image
+    g.reserve(static_cast<size_t>(n_along));
+    t.reserve(static_cast<size_t>(n_along));
+    col.reserve(static_cast<size_t>(n_along));
     bool off_image = false;
+    const EdgeImage* im = &img;
     // whether offset j is measured (false: it lies off the image or past the band)
     const auto at = [&](int j) {
       while (!off_image && static_cast<int>(seen.size()) <= j && static_cast<int>(seen.size()) < n_off) {
         const int jj = static_cast<int>(seen.size());
-        for (int k = 0; k < n_along; ++k)
-          pts[static_cast<size_t>(k)] = a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along) + w * ((jj + 0.5) * kStep);
-        if (!img.project(pts, &px)) {
-          off_image = true;
-          break;
+        if (jj < px_from || jj >= px_from + px_offsets) {
+          // a few offsets at a time (a projection call costs more than its points), one at a
+          // time where a point of them lies behind the camera
+          const auto project = [&](int count) {
+            pts.clear();
+            for (int q = jj; q < jj + count; ++q)
+              for (int k = 0; k < n_along; ++k)
+                pts.push_back(a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along) + w * ((q + 0.5) * kStep));
+            px_from = jj;
+            px_offsets = count;
+            return im->project(pts, &px);
+          };
+          if (!project(std::min(kProjectBatch, n_off - jj)) && !project(1)) {
+            off_image = true;
+            break;
+          }
         }
-        g.clear();
-        t.clear();
-        col.clear();
-        for (const auto& uv : px) {
-          const float vg = img.value(0, uv), vt = img.gradient(0, uv);
-          if (std::isnan(vg) || std::isnan(vt)) continue;
-          g.push_back(vg);
-          t.push_back(vt);
-          if (colour) col.push_back(img.value(1, uv));
-        }
+        const cv::Point2d* row = px.data() + static_cast<size_t>((jj - px_from) * n_along);
+        // the medians of colour, texture and grey over the side, each only where the ones
+        // before it leave the offset undecided: the first look asks only whether it is tape
+        const bool tape_only = im == &near;
         const size_t want = static_cast<size_t>(n_along);
-        const float mg = median_of(&g, want), mt = median_of(&t, want);
-        const float mc = colour ? median_of(&col, want) : face_colour;
-        if (std::isnan(mg) || std::isnan(mt) || std::isnan(mc)) {
+        g.clear();
+        for (int k = 0; k < n_along; ++k) {
+          const float vg = im->value(0, row[k]);
+          if (std::isnan(vg)) continue;
+          g.push_back(vg);
+          valid[static_cast<size_t>(g.size() - 1)] = k;
+        }
+        if (g.size() * 2 < want || g.empty()) {  // off the image
           off_image = true;
           break;
         }
-        Seen v = Seen::kOther;
-        if (std::abs(mc - face_colour) <= tol) {
-          if (mt < params.texture * face_texture && mg >= face_grey - 0.25 * tol && mg <= face_grey + 3.0 * tol)
-            v = Seen::kTape;
-          else if (std::abs(mg - face_grey) <= tol)
-            v = Seen::kFace;
+        const size_t n_valid = g.size();
+        float mc = face_colour, mt = 0.0f, mg = 0.0f;
+        if (colour) {
+          col.clear();
+          for (size_t q = 0; q < n_valid; ++q) col.push_back(im->value(1, row[valid[q]]));
+          mc = median_of(&col, want);
         }
+        const bool face_hue = std::abs(mc - face_colour) <= tol;
+        if (face_hue || !tape_only) {
+          t.clear();
+          for (size_t q = 0; q < n_valid; ++q) t.push_back(im->gradient(0, row[valid[q]]));
+          mt = median_of(&t, want);
+        }
+        const bool smooth = face_hue && mt < params.texture * face_texture;
+        if (smooth || !tape_only) mg = median_of(&g, want);
+        Seen v = Seen::kOther;
+        if (smooth && mg >= face_grey - 0.25 * tol && mg <= face_grey + 3.0 * tol)
+          v = Seen::kTape;
+        else if (face_hue && !tape_only && std::abs(mg - face_grey) <= tol)
+          v = Seen::kFace;
         seen.push_back(v);
         grey_at.push_back(mg);
         grad_at.push_back(mt);
@@ -128,6 +173,21 @@ bool extend_across_tape(const cv::Mat& image, const CameraModel& model, const Ei
     // the strip of tape from the side out
     int first = 0;
     while (first <= kNearSide && at(first) && seen[static_cast<size_t>(first)] != Seen::kTape) ++first;
+    EdgeImage band(model, X_WC);
+    if (im == &near && (first <= kNearSide || off_image)) {
+      // tape may start here: the side's whole band, measured again from the side
+      const Eigen::Vector3d along = (b - a) / len * kSmoothing, out = w * kSmoothing;
+      const double reach = n_off * kStep + kSmoothing;
+      if (!band.load(image, {a - along - out, b + along - out, b + along + w * reach, a - along + w * reach}, false))
+        continue;
+      im = &band;
+      seen.clear();
+      grey_at.clear();
+      grad_at.clear();
+      off_image = false;
+      first = 0;
+      while (first <= kNearSide && at(first) && seen[static_cast<size_t>(first)] != Seen::kTape) ++first;
+    }
     if (first > kNearSide || !at(first)) continue;
     const int widest = static_cast<int>(std::lround(params.width_max / kStep));
     int tape_end = first, gaps = 0;
@@ -170,9 +230,7 @@ bool extend_across_tape(const cv::Mat& image, const CameraModel& model, const Ei
     }
   }
   if (best_side < 0) return false;
-  const Eigen::Vector3d a = c[best_side], b = c[(best_side + 1) % 4];
-  Eigen::Vector3d w = n.cross(b - a).normalized();
-  if (w.dot(0.5 * (a + b) - o) < 0) w = -w;
+  const Eigen::Vector3d w = outward(best_side);
   c[best_side] += w * best_reach;
   c[(best_side + 1) % 4] += w * best_reach;
   return true;
