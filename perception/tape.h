@@ -32,7 +32,7 @@ struct TapeParams {
 //    the face's upper quartile), is smoother than `texture` of the face's median gradient, and
 //    is no darker than a quarter of face_tolerance under the face's grey (its lower quartile);
 //  - it is face where it has the face's colour and grey;
-//  - the tape must start within 3 mm of the side and end width_min to width_max from it, and
+//  - the tape must start within 6 mm of the side and end width_min to width_max from it, and
 //    lie on average `lighter` above the face's grey;
 //  - beyond it, face (or tape: its edge is not straight on the image) may follow across gaps of
 //    up to 5 offsets (the tape's far edge, blurred), for at most `sliver`, and then 3 offsets

@@ -288,6 +288,7 @@ const std::vector<BadCase>& bad_cases() {
       {"invalid_yaml.yaml", {"5: invalid YAML: end of sequence flow not found"}},
       {"top_level_list.yaml", {"1: expected a mapping, got a list of 2 items"}},
       {"range_min_max.yaml", {"3: parcels.size.x: min 0.3 > max 0.2"}},
+      {"tape_widths.yaml", {"3: perception.depth_clusters.tape.width_max: must be at least width_min"}},
       {"duplicate_camera.yaml",
        {"4: cameras[1].name: duplicate camera name 'top' (also cameras[0])",
         "7: cameras[3].name: camera name 'cam_left' clashes with stereo pair cameras[2] 'cam' "
