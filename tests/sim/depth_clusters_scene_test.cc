@@ -189,6 +189,28 @@ TEST_CASE("depth_clusters finds the parcels of a cluttered 20-parcel scene", "[d
   CHECK(s.median_error() <= 0.0040);
 }
 
+TEST_CASE("depth_clusters reports no face smaller than a face once its sides are refined",
+          "[depth_clusters][slow]") {
+  // a side can move onto an edge inside the face (a strip of tape, a parcel lying on it) and
+  // leave a sliver: those are dropped, as the face stage drops them on the cloud (without that,
+  // seed 3 gives a face 69 x 4 mm, seed 19 one 111 x 18 mm and a label 49 x 49 mm)
+  const perception::DepthClustersParams params;
+  int checked = 0;
+  for (std::uint64_t seed : {3, 19}) {
+    const testing::RenderedScene rs = default_scene(seed);
+    const PerceptionResult r = DepthClustersPipeline(params).run(rs.input());
+    for (const auto& d : r.parcels) {
+      if (d.round) continue;
+      INFO("seed " << seed << ": a face " << d.size.x() << " x " << d.size.y() << " m");
+      CHECK(std::min(d.size.x(), d.size.y()) >= params.min_side);
+      CHECK(std::max(d.size.x(), d.size.y()) >= params.min_long_side);
+      CHECK(std::max(d.size.x(), d.size.y()) <= params.max_side);
+      ++checked;
+    }
+  }
+  CHECK(checked >= 10);
+}
+
 TEST_CASE("depth_clusters over several seeds", "[depth_clusters][slow]") {
   Score all;
   double worst_ms = 0.0;
