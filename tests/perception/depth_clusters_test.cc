@@ -8,6 +8,8 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "tests/support/down_camera.h"
+
 namespace twinpick::perception {
 namespace {
 
@@ -223,29 +225,16 @@ TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
   CHECK(hi.size.x() == Approx(0.07 - 0.009).margin(0.006));
 }
 
-// a downward camera at kViewer, 1280x720, f = 868 px, image x along -y W, image y along -x W
-CameraModel down_camera(Eigen::Isometry3d* X_WC) {
-  CameraModel m;
-  m.size = cv::Size(1280, 720);
-  m.K = cv::Matx33d(868, 0, 639.5, 0, 868, 359.5, 0, 0, 1);
-  X_WC->setIdentity();
-  X_WC->linear() << 0, -1, 0, -1, 0, 0, 0, 0, -1;
-  X_WC->translation() = kViewer;
-  return m;
-}
-
 // what that camera sees of a top face at height `h` (grey 140, a faint texture) on a table
 // (grey 90): `paint(x, y)` may give another grey for a point of the face's plane (a label, a
 // strip of a neighbour at the face's height), or -1 for the default
 template <typename Paint>
 cv::Mat face_image(const Box& b, const Paint& paint) {
-  Eigen::Isometry3d X_WC;
-  const CameraModel m = down_camera(&X_WC);
-  cv::Mat img(m.size, CV_8UC1);
+  const testing::DownCamera cam = testing::down_camera(kViewer);
+  cv::Mat img(cam.model.size, CV_8UC1);
   for (int v = 0; v < img.rows; ++v) {
     for (int u = 0; u < img.cols; ++u) {
-      const Eigen::Vector3d dir = X_WC.linear() * Eigen::Vector3d((u - 639.5) / 868, (v - 359.5) / 868, 1);
-      const Eigen::Vector3d p = kViewer + dir * ((b.h - kViewer.z()) / dir.z());
+      const Eigen::Vector3d p = cam.on_plane(u, v, b.h);
       const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
       double g = 90;
       if (std::abs(p.x() - b.x) < b.sx / 2 && std::abs(p.y() - b.y) < b.sy / 2) g = 140 + texture;
@@ -274,8 +263,9 @@ double worst_corner_error(const std::array<Eigen::Vector3d, 4>& a, const std::ar
 
 TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[depth_clusters]") {
   const Box b{0.52, 0.03, 0.16, 0.11, 0.08};
-  Eigen::Isometry3d X_WC;
-  const CameraModel cam = down_camera(&X_WC);
+  const testing::DownCamera down = testing::down_camera(kViewer);
+  const CameraModel& cam = down.model;
+  const Eigen::Isometry3d& X_WC = down.X_WC;
   const DepthClustersParams params;
   const auto truth = face_corners(b, {0, 0, 0, 0});
 
@@ -324,14 +314,12 @@ TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[d
 // faint texture) with a white label square turned 45 deg on it, off its centre, on a neutral
 // table of the cardboard's own grey level (BGR)
 cv::Mat disc_image(double x, double y, double r, double h) {
-  Eigen::Isometry3d X_WC;
-  const CameraModel m = down_camera(&X_WC);
-  cv::Mat img(m.size, CV_8UC3);
+  const testing::DownCamera cam = testing::down_camera(kViewer);
+  cv::Mat img(cam.model.size, CV_8UC3);
   const double lx = x + 0.004, ly = y - 0.003, half = 0.018;  // the label
   for (int v = 0; v < img.rows; ++v) {
     for (int u = 0; u < img.cols; ++u) {
-      const Eigen::Vector3d dir = X_WC.linear() * Eigen::Vector3d((u - 639.5) / 868, (v - 359.5) / 868, 1);
-      const Eigen::Vector3d p = kViewer + dir * ((h - kViewer.z()) / dir.z());
+      const Eigen::Vector3d p = cam.on_plane(u, v, h);
       const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
       cv::Vec3d bgr(149, 149, 149);  // grey 149, as the cardboard's
       if (std::hypot(p.x() - x, p.y() - y) < r) {
@@ -353,8 +341,9 @@ std::array<Eigen::Vector3d, 4> disc_square(double x, double y, double r, double 
 
 TEST_CASE("depth_clusters: a disc's rim is found on the image, and a square face is no disc",
           "[depth_clusters]") {
-  Eigen::Isometry3d X_WC;
-  const CameraModel cam = down_camera(&X_WC);
+  const testing::DownCamera down = testing::down_camera(kViewer);
+  const CameraModel& cam = down.model;
+  const Eigen::Isometry3d& X_WC = down.X_WC;
   const DepthClustersParams params;
   const double x = 0.52, y = 0.03, r = 0.03, h = 0.025;
   const cv::Mat img = disc_image(x, y, r, h);

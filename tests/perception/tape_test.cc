@@ -6,21 +6,12 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
+#include "tests/support/down_camera.h"
+
 namespace twinpick::perception {
 namespace {
 
 const Eigen::Vector3d kViewer(0.5, 0.0, 1.15);
-
-// a downward camera at kViewer, 1280x720, f = 868 px, image x along -y W, image y along -x W
-CameraModel down_camera(Eigen::Isometry3d* X_WC) {
-  CameraModel m;
-  m.size = cv::Size(1280, 720);
-  m.K = cv::Matx33d(868, 0, 639.5, 0, 868, 359.5, 0, 0, 1);
-  X_WC->setIdentity();
-  X_WC->linear() << 0, -1, 0, -1, 0, 0, 0, 0, -1;
-  X_WC->translation() = kViewer;
-  return m;
-}
 
 // the face: x in [x0, x1], y in [y0, y1] at height h; a strip at x in [tape0, tape1] (tape0 =
 // tape1: none); beyond x1 on the face's plane, up to `beyond` further, more cardboard (another
@@ -36,14 +27,12 @@ struct Scene {
 constexpr unsigned kGrain = 11;  // the cardboard's grain: +-5 grey levels per pixel
 
 cv::Mat draw(const Scene& s) {
-  Eigen::Isometry3d X_WC;
-  const CameraModel m = down_camera(&X_WC);
-  cv::Mat img(m.size, CV_8UC3);
+  const testing::DownCamera cam = testing::down_camera(kViewer);
+  cv::Mat img(cam.model.size, CV_8UC3);
   const cv::Vec3b cardboard(70, 110, 150), table = s.table;
   for (int v = 0; v < img.rows; ++v) {
     for (int u = 0; u < img.cols; ++u) {
-      const Eigen::Vector3d dir = X_WC.linear() * Eigen::Vector3d((u - 639.5) / 868, (v - 359.5) / 868, 1);
-      const Eigen::Vector3d p = kViewer + dir * ((s.h - kViewer.z()) / dir.z());
+      const Eigen::Vector3d p = cam.on_plane(u, v, s.h);
       const int grain = static_cast<int>((u * 7919u + v * 104729u) % kGrain) - 5;
       cv::Vec3b c = table;
       int g = 0;
@@ -78,8 +67,9 @@ double worst_corner_error(const std::array<Eigen::Vector3d, 4>& a, const std::ar
 }  // namespace
 
 TEST_CASE("tape: a face cut at its tape goes on to its end", "[tape]") {
-  Eigen::Isometry3d X_WC;
-  const CameraModel cam = down_camera(&X_WC);
+  const testing::DownCamera down = testing::down_camera(kViewer);
+  const CameraModel& cam = down.model;
+  const Eigen::Isometry3d& X_WC = down.X_WC;
   const TapeParams params;
   Scene s;
 
@@ -139,8 +129,9 @@ TEST_CASE("tape: a face cut at its tape goes on to its end", "[tape]") {
 }
 
 TEST_CASE("tape: what is not tape leaves the face as it is", "[tape]") {
-  Eigen::Isometry3d X_WC;
-  const CameraModel cam = down_camera(&X_WC);
+  const testing::DownCamera down = testing::down_camera(kViewer);
+  const CameraModel& cam = down.model;
+  const Eigen::Isometry3d& X_WC = down.X_WC;
   const TapeParams params;
   Scene s;
   s.tape0 = s.x1 - 0.018 - 0.048;
