@@ -727,12 +727,7 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     for (int i = 0; i < 4; ++i) ends.push_back(c[i] + (c[i] - o).normalized() * (1.5 * reach));
     if (!image.load(grey, ends)) return 0;
   }
-  std::vector<Eigen::Vector3d> grid;
-  for (int i = 0; i < 11; ++i)
-    for (int j = 0; j < 11; ++j) {
-      const double u = 0.08 + 0.84 * i / 10.0, v = 0.08 + 0.84 * j / 10.0;
-      grid.push_back(c[0] + u * (c[1] - c[0]) + v * (c[3] - c[0]));
-    }
+  const std::vector<Eigen::Vector3d> grid = inner_grid(c);
   const float face_grey = image.face_level(0, grid, false);
   if (std::isnan(face_grey)) return 0;
 

@@ -106,4 +106,15 @@ float EdgeImage::at(const cv::Mat& m, const cv::Point2d& uv) const {
   return (1 - fy) * ((1 - fx) * r0[ix] + fx * r0[ix + 1]) + fy * ((1 - fx) * r1[ix] + fx * r1[ix + 1]);
 }
 
+std::vector<Eigen::Vector3d> inner_grid(const std::array<Eigen::Vector3d, 4>& c) {
+  std::vector<Eigen::Vector3d> grid;
+  grid.reserve(121);
+  for (int i = 0; i < 11; ++i)
+    for (int j = 0; j < 11; ++j) {
+      const double u = 0.08 + 0.84 * i / 10.0, v = 0.08 + 0.84 * j / 10.0;
+      grid.push_back(c[0] + u * (c[1] - c[0]) + v * (c[3] - c[0]));
+    }
+  return grid;
+}
+
 }  // namespace twinpick::perception

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <array>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -53,5 +54,9 @@ class EdgeImage {
   cv::Rect box_;
   std::vector<cv::Mat> smooth_, gx_, gy_;
 };
+
+// Points over a face's inner part, clear of its edges: 11 x 11 from 8 % to 92 % along each side
+// of its rectangle (corners in W, in order round it). Where EdgeImage::face_level measures it.
+std::vector<Eigen::Vector3d> inner_grid(const std::array<Eigen::Vector3d, 4>& corners_W);
 
 }  // namespace twinpick::perception

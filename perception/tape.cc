@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "perception/edge_image.h"
@@ -30,6 +31,164 @@ float median_of(std::vector<float>* v, size_t expected) {
 }
 
 enum class Seen { kTape, kFace, kOther };
+
+// the face's own look, which its tape is told against
+struct FaceLook {
+  float grey = 0.0f;     // the lower quartile (its label and tape are lighter)
+  float colour = 0.0f;   // R - B, the upper quartile (they are neutral); unused without colour
+  float texture = 0.0f;  // the median gradient (cardboard is grainy)
+  bool has_colour = false;
+};
+
+// What the band outward of one side (from corner a to b, outward w in the face's plane) shows,
+// 1 mm offset by 1 mm, each measured when first asked for: the medians of colour, texture and
+// grey over the side's middle (its ends meet the neighbouring sides' edges). `tape_only`: only
+// whether an offset is tape is asked (a face offset reads as other), and each median is taken
+// only where the ones before it leave that undecided.
+class SideBand {
+ public:
+  SideBand(const EdgeImage& image, const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& w,
+           int offsets, const FaceLook& face, const TapeParams& params, bool tape_only)
+      : image_(image), a_(a), b_(b), w_(w), offsets_(offsets), face_(face), params_(params), tape_only_(tape_only),
+        n_along_(std::max(8, static_cast<int>(0.7 * (b - a).norm() / 0.002))),
+        valid_(static_cast<size_t>(n_along_)) {}
+
+  // whether offsets 0..j are measured (false: j lies off the image or past the band)
+  bool at(int j) {
+    while (!off_image_ && static_cast<int>(seen_.size()) <= j && static_cast<int>(seen_.size()) < offsets_)
+      measure(static_cast<int>(seen_.size()));
+    return j < static_cast<int>(seen_.size());
+  }
+  bool off_image() const { return off_image_; }
+  Seen seen(int j) const { return seen_[static_cast<size_t>(j)]; }
+  float grey(int j) const { return grey_[static_cast<size_t>(j)]; }
+  float gradient(int j) const { return gradient_[static_cast<size_t>(j)]; }
+  bool all_other(int from, int count) const {
+    return std::all_of(seen_.begin() + from, seen_.begin() + from + count, [](Seen v) { return v == Seen::kOther; });
+  }
+
+ private:
+  // a few offsets are projected at a time (a projection call costs more than its points), one
+  // at a time where a point of them lies behind the camera
+  bool project(int from, int count) {
+    pts_.clear();
+    for (int q = from; q < from + count; ++q)
+      for (int k = 0; k < n_along_; ++k)
+        pts_.push_back(a_ + (b_ - a_) * (0.15 + 0.7 * (k + 0.5) / n_along_) + w_ * ((q + 0.5) * kStep));
+    px_from_ = from;
+    px_offsets_ = count;
+    return image_.project(pts_, &px_);
+  }
+
+  void measure(int j) {
+    if ((j < px_from_ || j >= px_from_ + px_offsets_) && !project(j, std::min(kProjectBatch, offsets_ - j)) &&
+        !project(j, 1)) {
+      off_image_ = true;
+      return;
+    }
+    const cv::Point2d* row = px_.data() + static_cast<size_t>((j - px_from_) * n_along_);
+    const size_t want = static_cast<size_t>(n_along_);
+    grey_samples_.clear();
+    for (int k = 0; k < n_along_; ++k) {
+      const float v = image_.value(0, row[k]);
+      if (std::isnan(v)) continue;
+      valid_[grey_samples_.size()] = k;
+      grey_samples_.push_back(v);
+    }
+    if (grey_samples_.empty() || grey_samples_.size() * 2 < want) {
+      off_image_ = true;
+      return;
+    }
+    const size_t n_valid = grey_samples_.size();
+    const auto median_over_valid = [&](auto value) {
+      samples_.clear();
+      for (size_t q = 0; q < n_valid; ++q) samples_.push_back(value(row[valid_[q]]));
+      return median_of(&samples_, want);
+    };
+    float colour = face_.colour, texture = 0.0f, grey = 0.0f;
+    if (face_.has_colour) colour = median_over_valid([&](const cv::Point2d& uv) { return image_.value(1, uv); });
+    const double tol = params_.face_tolerance;
+    const bool face_hue = std::abs(colour - face_.colour) <= tol;
+    if (face_hue || !tape_only_)
+      texture = median_over_valid([&](const cv::Point2d& uv) { return image_.gradient(0, uv); });
+    const bool smooth = face_hue && texture < params_.texture * face_.texture;
+    if (smooth || !tape_only_) grey = median_of(&grey_samples_, want);
+    Seen v = Seen::kOther;
+    if (smooth && grey >= face_.grey - 0.25 * tol && grey <= face_.grey + 3.0 * tol)
+      v = Seen::kTape;
+    else if (face_hue && !tape_only_ && std::abs(grey - face_.grey) <= tol)
+      v = Seen::kFace;
+    seen_.push_back(v);
+    grey_.push_back(grey);
+    gradient_.push_back(texture);
+  }
+
+  const EdgeImage& image_;
+  const Eigen::Vector3d a_, b_, w_;
+  const int offsets_;
+  const FaceLook& face_;
+  const TapeParams& params_;
+  const bool tape_only_;
+  const int n_along_;
+  std::vector<int> valid_;  // the samples of the offset being measured that lie on the image
+  std::vector<float> grey_samples_, samples_;
+  std::vector<Eigen::Vector3d> pts_;
+  std::vector<cv::Point2d> px_;  // offsets px_from_.. projected, n_along_ points each
+  int px_from_ = 0, px_offsets_ = 0;
+  bool off_image_ = false;
+  std::vector<Seen> seen_;
+  std::vector<float> grey_, gradient_;
+};
+
+// The first offset within kNearSide of the side that is tape (past kNearSide: none)
+int first_tape(SideBand* band) {
+  int first = 0;
+  while (first <= kNearSide && band->at(first) && band->seen(first) != Seen::kTape) ++first;
+  return first;
+}
+
+struct Crossing {
+  double width = 0.0;  // m from the side to the tape's far edge
+  double reach = 0.0;  // m from the side to the face's end
+};
+
+// The tape from offset `first` out and the face beyond it, if they are there
+std::optional<Crossing> across_tape(SideBand* band, int first, double face_grey, const TapeParams& params) {
+  if (first > kNearSide || !band->at(first)) return std::nullopt;
+  const int widest = static_cast<int>(std::lround(params.width_max / kStep));
+  int tape_end = first, gaps = 0;
+  for (int j = first; j <= widest + 2 && gaps <= 2 && band->at(j); ++j) {
+    if (band->seen(j) == Seen::kTape) {
+      tape_end = j + 1;
+      gaps = 0;
+    } else {
+      ++gaps;
+    }
+  }
+  const double width = tape_end * kStep;  // from the side, which may lie on the tape's blurred edge
+  if (width < params.width_min || width > params.width_max) return std::nullopt;
+  // tape is lighter than the face (a smooth side of a neighbour in the face's shade is not)
+  double strip_grey = 0.0;
+  for (int j = first; j < tape_end; ++j) strip_grey += band->grey(j);
+  if (strip_grey / (tape_end - first) < face_grey + params.lighter) return std::nullopt;
+  // the face beyond, to where neither face nor tape shows for more than kEdgeBlur offsets
+  const int sliver_end = tape_end + static_cast<int>(std::lround(params.sliver / kStep));
+  int end = tape_end;
+  for (int j = tape_end; j < sliver_end && band->at(j); ++j) {
+    if (band->seen(j) != Seen::kOther)
+      end = j + 1;
+    else if (j + 1 - end > kEdgeBlur)
+      break;
+  }
+  // the face's end must show within `sliver` (a longer face beyond is another surface)
+  if (!band->at(end + kEndShows - 1) || !band->all_other(end, kEndShows)) return std::nullopt;
+  // the end itself: the strongest gradient about where face (or tape) stops showing (it stops
+  // a few offsets short of the edge, whose blur is no longer smooth or of its grey)
+  int edge = end;
+  for (int j = std::max(tape_end, end - 2); j < end + kEdgeBlur && band->at(j); ++j)
+    if (band->gradient(j) > band->gradient(edge)) edge = j;
+  return Crossing{width, (edge + 0.5) * kStep};
+}
 
 }  // namespace
 
@@ -62,177 +221,55 @@ bool extend_across_tape(const cv::Mat& image, const CameraModel& model, const Ei
   const bool near_loaded = load(&near, (kNearSide + 1) * kStep + kSmoothing);
   if (!near_loaded && !load(&whole, n_off * kStep + kSmoothing)) return false;
   const EdgeImage& img = near_loaded ? near : whole;
-  const bool colour = img.channels() > 1;
 
-  // the face's own grey (the lower quartile: its label and tape are lighter), colour (the upper
-  // quartile: they are neutral) and texture (the median gradient: cardboard is grainy), over its
-  // inner part
-  std::vector<Eigen::Vector3d> grid;
-  for (int i = 0; i < 11; ++i)
-    for (int j = 0; j < 11; ++j) {
-      const double u = 0.08 + 0.84 * i / 10.0, v = 0.08 + 0.84 * j / 10.0;
-      grid.push_back(c[0] + u * (c[1] - c[0]) + v * (c[3] - c[0]));
-    }
-  const float face_grey = img.face_level(0, grid, false);
-  const float face_colour = colour ? img.face_level(1, grid, true) : 0.0f;
+  // the face's own look, over its inner part
+  const std::vector<Eigen::Vector3d> grid = inner_grid(c);
+  FaceLook face;
+  face.has_colour = img.channels() > 1;
+  face.grey = img.face_level(0, grid, false);
+  face.colour = face.has_colour ? img.face_level(1, grid, true) : 0.0f;
   std::vector<cv::Point2d> grid_px;
-  if (std::isnan(face_grey) || std::isnan(face_colour) || !img.project(grid, &grid_px)) return false;
+  if (std::isnan(face.grey) || std::isnan(face.colour) || !img.project(grid, &grid_px)) return false;
   std::vector<float> grain;
   for (const auto& uv : grid_px) {
     const float g = img.gradient(0, uv);
     if (!std::isnan(g)) grain.push_back(g);
   }
-  const float face_texture = median_of(&grain, grid_px.size());
-  if (std::isnan(face_texture) || face_texture <= 0.0f) return false;
-  const double tol = params.face_tolerance;
+  face.texture = median_of(&grain, grid_px.size());
+  if (std::isnan(face.texture) || face.texture <= 0.0f) return false;
 
   int best_side = -1;
-  double best_reach = 0.0, best_width = 0.0;
+  Crossing best;
   for (int s = 0; s < 4; ++s) {
     const Eigen::Vector3d a = c[s], b = c[(s + 1) % 4];
     const double len = (b - a).norm();
     if (len < 0.02) continue;
     const Eigen::Vector3d w = outward(s);
-    // the side's middle (its ends meet the neighbouring sides' edges), offset by offset outward
-    // as far as the tests below need (most sides end at a few millimetres: no tape there)
-    const int n_along = std::max(8, static_cast<int>(0.7 * len / 0.002));
-    std::vector<Eigen::Vector3d> pts;
-    std::vector<cv::Point2d> px;  // offsets px_from.. projected, n_along points each
-    int px_from = 0, px_offsets = 0;
-    std::vector<Seen> seen;
-    std::vector<float> grey_at, grad_at, g, t, col;
-    std::vector<int> valid(static_cast<size_t>(n_along));  // the samples on the image
-    g.reserve(static_cast<size_t>(n_along));
-    t.reserve(static_cast<size_t>(n_along));
-    col.reserve(static_cast<size_t>(n_along));
-    bool off_image = false;
-    const EdgeImage* im = &img;
-    // whether offset j is measured (false: it lies off the image or past the band)
-    const auto at = [&](int j) {
-      while (!off_image && static_cast<int>(seen.size()) <= j && static_cast<int>(seen.size()) < n_off) {
-        const int jj = static_cast<int>(seen.size());
-        if (jj < px_from || jj >= px_from + px_offsets) {
-          // a few offsets at a time (a projection call costs more than its points), one at a
-          // time where a point of them lies behind the camera
-          const auto project = [&](int count) {
-            pts.clear();
-            for (int q = jj; q < jj + count; ++q)
-              for (int k = 0; k < n_along; ++k)
-                pts.push_back(a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along) + w * ((q + 0.5) * kStep));
-            px_from = jj;
-            px_offsets = count;
-            return im->project(pts, &px);
-          };
-          if (!project(std::min(kProjectBatch, n_off - jj)) && !project(1)) {
-            off_image = true;
-            break;
-          }
-        }
-        const cv::Point2d* row = px.data() + static_cast<size_t>((jj - px_from) * n_along);
-        // the medians of colour, texture and grey over the side, each only where the ones
-        // before it leave the offset undecided: the first look asks only whether it is tape
-        const bool tape_only = im == &near;
-        const size_t want = static_cast<size_t>(n_along);
-        g.clear();
-        for (int k = 0; k < n_along; ++k) {
-          const float vg = im->value(0, row[k]);
-          if (std::isnan(vg)) continue;
-          g.push_back(vg);
-          valid[static_cast<size_t>(g.size() - 1)] = k;
-        }
-        if (g.size() * 2 < want || g.empty()) {  // off the image
-          off_image = true;
-          break;
-        }
-        const size_t n_valid = g.size();
-        float mc = face_colour, mt = 0.0f, mg = 0.0f;
-        if (colour) {
-          col.clear();
-          for (size_t q = 0; q < n_valid; ++q) col.push_back(im->value(1, row[valid[q]]));
-          mc = median_of(&col, want);
-        }
-        const bool face_hue = std::abs(mc - face_colour) <= tol;
-        if (face_hue || !tape_only) {
-          t.clear();
-          for (size_t q = 0; q < n_valid; ++q) t.push_back(im->gradient(0, row[valid[q]]));
-          mt = median_of(&t, want);
-        }
-        const bool smooth = face_hue && mt < params.texture * face_texture;
-        if (smooth || !tape_only) mg = median_of(&g, want);
-        Seen v = Seen::kOther;
-        if (smooth && mg >= face_grey - 0.25 * tol && mg <= face_grey + 3.0 * tol)
-          v = Seen::kTape;
-        else if (face_hue && !tape_only && std::abs(mg - face_grey) <= tol)
-          v = Seen::kFace;
-        seen.push_back(v);
-        grey_at.push_back(mg);
-        grad_at.push_back(mt);
-      }
-      return j < static_cast<int>(seen.size());
-    };
-    // the strip of tape from the side out
-    int first = 0;
-    while (first <= kNearSide && at(first) && seen[static_cast<size_t>(first)] != Seen::kTape) ++first;
-    EdgeImage band(model, X_WC);
-    if (im == &near && (first <= kNearSide || off_image)) {
-      // tape may start here: the side's whole band, measured again from the side
+    SideBand first_look(img, a, b, w, n_off, face, params, near_loaded);
+    SideBand* band = &first_look;
+    int first = first_tape(band);
+    // tape may start here: the side's whole band, measured again from the side
+    EdgeImage band_image(model, X_WC);
+    std::optional<SideBand> whole_band;
+    if (near_loaded && (first <= kNearSide || first_look.off_image())) {
       const Eigen::Vector3d along = (b - a) / len * kSmoothing, out = w * kSmoothing;
       const double reach = n_off * kStep + kSmoothing;
-      if (!band.load(image, {a - along - out, b + along - out, b + along + w * reach, a - along + w * reach}, false))
+      if (!band_image.load(image, {a - along - out, b + along - out, b + along + w * reach, a - along + w * reach},
+                           false))
         continue;
-      im = &band;
-      seen.clear();
-      grey_at.clear();
-      grad_at.clear();
-      off_image = false;
-      first = 0;
-      while (first <= kNearSide && at(first) && seen[static_cast<size_t>(first)] != Seen::kTape) ++first;
+      band = &whole_band.emplace(band_image, a, b, w, n_off, face, params, false);
+      first = first_tape(band);
     }
-    if (first > kNearSide || !at(first)) continue;
-    const int widest = static_cast<int>(std::lround(params.width_max / kStep));
-    int tape_end = first, gaps = 0;
-    for (int j = first; j <= widest + 2 && gaps <= 2 && at(j); ++j) {
-      if (seen[static_cast<size_t>(j)] == Seen::kTape) {
-        tape_end = j + 1;
-        gaps = 0;
-      } else {
-        ++gaps;
-      }
-    }
-    const double width = tape_end * kStep;  // from the side, which may lie on the tape's blurred edge
-    if (width < params.width_min || width > params.width_max) continue;
-    // tape is lighter than the face (a smooth side of a neighbour in the face's shade is not)
-    double strip_grey = 0.0;
-    for (int j = first; j < tape_end; ++j) strip_grey += grey_at[static_cast<size_t>(j)];
-    if (strip_grey / (tape_end - first) < face_grey + params.lighter) continue;
-    // the face beyond, to where neither face nor tape shows for more than kEdgeBlur offsets
-    const int sliver_end = tape_end + static_cast<int>(std::lround(params.sliver / kStep));
-    int end = tape_end;
-    for (int j = tape_end; j < sliver_end && at(j); ++j) {
-      if (seen[static_cast<size_t>(j)] != Seen::kOther)
-        end = j + 1;
-      else if (j + 1 - end > kEdgeBlur)
-        break;
-    }
-    // the face's end must show within `sliver` (a longer face beyond is another surface)
-    if (!at(end + kEndShows - 1) ||
-        std::any_of(seen.begin() + end, seen.begin() + end + kEndShows, [](Seen v) { return v != Seen::kOther; }))
-      continue;
-    // the end itself: the strongest gradient about where face (or tape) stops showing (it stops
-    // a few offsets short of the edge, whose blur is no longer smooth or of its grey)
-    int edge = end;
-    for (int j = std::max(tape_end, end - 2); j < end + kEdgeBlur && at(j); ++j)
-      if (grad_at[static_cast<size_t>(j)] > grad_at[static_cast<size_t>(edge)]) edge = j;
-    if (best_side < 0 || width > best_width) {
+    const std::optional<Crossing> crossing = across_tape(band, first, face.grey, params);
+    if (crossing && (best_side < 0 || crossing->width > best.width)) {
       best_side = s;
-      best_reach = (edge + 0.5) * kStep;
-      best_width = width;
+      best = *crossing;
     }
   }
   if (best_side < 0) return false;
   const Eigen::Vector3d w = outward(best_side);
-  c[best_side] += w * best_reach;
-  c[(best_side + 1) % 4] += w * best_reach;
+  c[best_side] += w * best.reach;
+  c[(best_side + 1) % 4] += w * best.reach;
   return true;
 }
 
