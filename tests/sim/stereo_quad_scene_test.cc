@@ -100,14 +100,7 @@ TEST_CASE("stereo_quad: faces closed in one view only, or joined to a sliver, ar
 TEST_CASE("stereo_quad: a face cut in two by packing tape is found whole", "[stereo_quad]") {
   // long parcels, apart and flat, each with its tape across and its label beside the tape: the
   // tape's edges close a quad on each side of it, and its glossy strip is no face
-  sim::Scenario s = testing::small_scenario(3, 5, 1280, 720);
-  s.parcels.size.x = {0.22, 0.26};
-  s.parcels.size.y = {0.10, 0.14};
-  s.parcels.size.z = {0.05, 0.08};
-  s.parcels.drop.min_gap = 0.02;
-  s.parcels.drop.tilt_max_deg = 0.0;
-  s.parcels.drop.height = {0.01, 0.02};
-  auto rs = testing::render_scene(s);
+  auto rs = testing::render_scene(testing::flat_parcels(3, 5, {{0.22, 0.26}, {0.10, 0.14}, {0.05, 0.08}}, 0.02));
   sim::EvalOptions opt;
   opt.cameras = perception::StereoQuadPipeline().cameras();
   opt.exposed_only = true;

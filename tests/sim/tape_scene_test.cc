@@ -14,14 +14,7 @@ namespace {
 // parcels of the default cell's lengths, flat and apart: the tape, centred a quarter of the
 // length from one end, leaves 11-21 mm of face beyond it
 testing::RenderedScene tape_scene(std::uint64_t seed) {
-  sim::Scenario s = testing::small_scenario(5, seed, 1280, 720);
-  s.parcels.size.x = {0.14, 0.18};
-  s.parcels.size.y = {0.08, 0.11};
-  s.parcels.size.z = {0.05, 0.08};
-  s.parcels.drop.min_gap = 0.03;
-  s.parcels.drop.tilt_max_deg = 0.0;
-  s.parcels.drop.height = {0.01, 0.02};
-  return testing::render_scene(s);
+  return testing::render_scene(testing::flat_parcels(5, seed, {{0.14, 0.18}, {0.08, 0.11}, {0.05, 0.08}}, 0.03));
 }
 
 // expected faces found within 3 mm of their centre, and the expected faces

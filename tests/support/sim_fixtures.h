@@ -23,6 +23,17 @@ inline sim::Scenario small_scenario(int parcels, std::uint64_t seed = 1, int wid
   return s;
 }
 
+// `parcels` parcels of `size`, dropped flat from 1-2 cm and at least `min_gap` apart, seen at
+// 1280x720: every top face whole and alone, for tests of how a face's outline is found.
+inline sim::Scenario flat_parcels(int parcels, std::uint64_t seed, const sim::ParcelSize& size, double min_gap) {
+  sim::Scenario s = small_scenario(parcels, seed, 1280, 720);
+  s.parcels.size = size;
+  s.parcels.drop.min_gap = min_gap;
+  s.parcels.drop.tilt_max_deg = 0.0;
+  s.parcels.drop.height = {0.01, 0.02};
+  return s;
+}
+
 // Inserts extra MJCF into the scene's worldbody and asset sections (test-only props).
 inline sim::SceneSpec with_world_xml(sim::SceneSpec spec, const std::string& xml,
                                      const std::string& asset_xml = "") {
