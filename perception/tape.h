@@ -30,7 +30,8 @@ struct TapeParams {
 // colour test; `model` with its distortion) along each side's middle, 1 mm offsets outward:
 //  - an offset is tape where the image has the face's colour (R - B within face_tolerance of
 //    the face's upper quartile), is smoother than `texture` of the face's median gradient, and
-//    is no darker than a quarter of face_tolerance under the face's grey (its lower quartile);
+//    lies between a quarter of face_tolerance under the face's grey (its lower quartile) and
+//    3 face_tolerance over it;
 //  - it is face where it has the face's colour and grey;
 //  - the tape must start within 6 mm of the side and end width_min to width_max from it, and
 //    lie on average `lighter` above the face's grey;
