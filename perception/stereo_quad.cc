@@ -910,8 +910,11 @@ PerceptionResult StereoQuadPipeline::run(const PerceptionInput& input) const {
     auto det = plausible(*corners_W, score);
     if (!det || !pixel_checks) return det;
     PlaneFit fit = plane_fit(rig, vl, vr, *corners_W, det->X_WP.linear().col(2), det->X_WP.translation());
-    if (params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
-    if (params_.depth_from_pixels && fit.offset_px <= kMaxRefitPx) {
+    // (a face refitted is checked as refitted: the plane of its corners' own depths may lie up
+    // to kMaxRefitPx off its pixels, which then correlate less along it)
+    const bool refit = params_.depth_from_pixels && fit.offset_px <= kMaxRefitPx;
+    if (!refit && params_.min_plane_zncc > -1.0 && fit.zncc < params_.min_plane_zncc) return std::nullopt;
+    if (refit) {
       for (int k = 0; k < 4; ++k) {
         if (fit.corner_disparity[k] <= 0) return std::nullopt;
         (*corners_W)[k] = triangulate_W(rig, fit.corners_px[k], fit.corner_disparity[k]);

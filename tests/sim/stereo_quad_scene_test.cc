@@ -59,10 +59,10 @@ TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[ster
     const auto score = run_seed(seed, {}, std::getenv("TWINPICK_TEST_VERBOSE") != nullptr);
     INFO("seed " << seed);
     // what the method achieves today (README "Perception"): the centre median holds; recall
-    // (0.60-0.64 of the exposed faces of seeds 1-3; the paper's matching alone: 0.25-0.55) is
+    // (0.60-0.75 of the exposed faces of seeds 1-3; the paper's matching alone: 0.25-0.55) is
     // far from the 95 % target
     CHECK(score.precision >= 0.75);
-    CHECK(score.recall >= 0.55);
+    CHECK(score.recall >= 0.58);
     CHECK(score.center_mm.median <= 2.0);
     // at most two faces far off: seed 3 has two, both faces that another parcel partly covers
     // (not counted as exposed), 5.6 and 11 mm off
