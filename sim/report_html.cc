@@ -37,8 +37,7 @@ constexpr std::array<Swatch, 4> kOutcomes = {{{"sorted", "sorted", "#1a9850"},
                                               {"dropped", "dropped", "#d73027"},
                                               {"left", "left", "#7b8794"}}};
 // event kinds in the order of one pick (docs/episode_report.md), then the exceptional ones
-constexpr std::array<Swatch, 15> kKinds = {{{"perceive", "perceive", "#4e79a7"},
-                                            {"measure", "measure", "#bab0ac"},
+constexpr std::array<Swatch, 14> kKinds = {{{"perceive", "perceive", "#4e79a7"},
                                             {"plan", "plan", "#76b7b2"},
                                             {"approach", "approach", "#59a14f"},
                                             {"read_label", "read label", "#d4a800"},

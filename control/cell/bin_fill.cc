@@ -107,21 +107,9 @@ void BinFill::for_cells_under(const Eigen::Vector2d& p_W, double yaw, double len
   }
 }
 
-void BinFill::raise(const Drop& d) {
-  for_cells_under(d.place.p_W, d.place.yaw, d.length, d.width,
-                  [&](std::size_t i) { h_[i] = std::max(h_[i], d.place.base + d.height); });
-}
-
-std::size_t BinFill::add(const Place& place, double length, double width, double height) {
-  drops_.push_back({place, length, width, height});
-  raise(drops_.back());
-  return drops_.size() - 1;
-}
-
-void BinFill::set_height(std::size_t drop, double height) {
-  drops_.at(drop).height = height;
-  std::fill(h_.begin(), h_.end(), 0.0);
-  for (const Drop& d : drops_) raise(d);
+void BinFill::add(const Place& place, double length, double width, double height) {
+  for_cells_under(place.p_W, place.yaw, length, width,
+                  [&](std::size_t i) { h_[i] = std::max(h_[i], place.base + height); });
 }
 
 double BinFill::rest_height(const Eigen::Vector2d& p_W, double yaw, double length, double width) const {

@@ -9,7 +9,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <cstddef>
 #include <optional>
 #include <vector>
 
@@ -40,16 +39,8 @@ class BinFill {
   std::vector<Place> places(double length, double width, double prefer_yaw = 0.0) const;
 
   // records a parcel length x width x height (m) lying at place.p_W, its long side at
-  // place.yaw (any angle: the cells whose centres its outline covers rise to place.base + height);
-  // returns its index among the drops recorded
-  std::size_t add(const Place& place, double length, double width, double height);
-
-  // a drop's height measured after it was recorded (a parcel picked off another is less tall
-  // than its face stood over the table): the floor is made again from every drop, each at the
-  // base it was recorded with. Throws std::out_of_range for an index add() never returned.
-  void set_height(std::size_t drop, double height);
-  double height_of(std::size_t drop) const { return drops_.at(drop).height; }
-  std::size_t drops() const { return drops_.size(); }
+  // place.yaw (any angle: the cells whose centres its outline covers rise to place.base + height)
+  void add(const Place& place, double length, double width, double height);
 
   // m above the floor: the highest cell under an outline length x width (m) centred at p_W
   // (W xy), its long side at W yaw
@@ -72,12 +63,6 @@ class BinFill {
   Eigen::Vector2d corner_W_;  // the fill corner
   int nx_ = 0, ny_ = 0;
   std::vector<double> h_;  // m, (ny x nx), row-major in y
-  struct Drop {
-    Place place;
-    double length, width, height;
-  };
-  std::vector<Drop> drops_;  // in the order they were recorded
-  void raise(const Drop& d);
 };
 
 }  // namespace twinpick::cell

@@ -41,14 +41,6 @@ constexpr double kMinUnreadLabel = 0.1;
 constexpr double kWholeUnreadLabel = 0.85;
 // m, the label's edge where the label reader does not know it (QrParams::label_size 0)
 constexpr double kDefaultLabelSize = 0.05;
-// m: a face seen where a sorted parcel lay, lower than its face by at least kMinParcelHeight,
-// is what it lay on (a thinner parcel is a sheet, not one of the cell's); a height measured so
-// counts where it is at least kMeasuredHeightStep under the face's height over the table
-constexpr double kMinParcelHeight = 0.02;
-constexpr double kMeasuredHeightStep = 0.005;
-// rad: the most the face of a parcel sorted, and the face it lay on, may tilt for its height to
-// be measured so (a parcel that leans on another rests on the table as well)
-constexpr double kLevelTilt = 10.0 * M_PI / 180.0;
 
 // a label on a tilted face's upper side (labels_on_upper_side): its normal within this of the
 // side's (rad); its centre this far behind the face's plane at least and at most (m: half a
@@ -1552,74 +1544,19 @@ struct Cell::Impl {
     return h / std::max(0.5, std::abs(n.z()));
   }
 
-  // what the cell has dropped into each bin (no camera sees the bins): each parcel's footprint
-  // and height, for the height its pile may reach (the parcels' volume, the tallest)
+  // what the cell has dropped into each bin (no camera sees the bins): the parcels' volume and
+  // the tallest, for the height its pile may reach
   struct Pile {
-    std::vector<double> area, height;  // m^2, m: per parcel, in the order dropped
-    double volume() const {
-      double v = 0.0;
-      for (std::size_t i = 0; i < area.size(); ++i) v += area[i] * height[i];
-      return v;
-    }
-    double tallest() const { return height.empty() ? 0.0 : *std::max_element(height.begin(), height.end()); }
+    double volume = 0.0;   // m^3, of the parcels' boxes
+    double tallest = 0.0;  // m
   };
   std::map<int, Pile> piles;
 
   void add_to_pile(const BinPlace& b, const perception::ParcelDetection& d) {
+    const double h = hang_of(d, config.table_z);
     Pile& p = piles[b.id];
-    p.area.push_back(std::max(0.0, d.size.x()) * std::max(0.0, d.size.y()));
-    p.height.push_back(hang_of(d, config.table_z));
-  }
-
-  // The last parcel sorted, until the table is seen without it: its height was taken as its
-  // face's over the table, and what it lay on shows once it is gone.
-  struct Unmeasured {
-    int pick = -1;
-    int bin = 0;
-    std::size_t fill_index = 0;  // in the bin's fill, and (the same order) its pile
-    perception::ParcelDetection target;
-  };
-  std::optional<Unmeasured> unmeasured;
-
-  // the height of the parcel sorted last, from the first trusted look at the table after it
-  // left: its face's height over the highest face seen under its centre (lower than the face
-  // by at least kMinParcelHeight), both faces level (within kLevelTilt: a parcel that leaned on
-  // another rested on the table too), else over the table. A parcel that was picked off another
-  // stands less high in its bin than its face stood over the table: its bin's fill and pile are
-  // corrected (never raised), so the next drops and transfers need not clear a pile that is
-  // not there. Logs what it found as a "measure" event of the parcel's pick.
-  void measure_sorted(const perception::PerceptionResult& seen) {
-    if (!unmeasured) return;
-    const Unmeasured u = std::move(*unmeasured);
-    unmeasured.reset();
-    const Vector3d top = u.target.grasp.p_WO;
-    const double level = std::cos(kLevelTilt);
-    if (std::abs(u.target.X_WP.linear()(2, 2)) < level) return;
-    double support = config.table_z;
-    const perception::ParcelDetection* under = nullptr;
-    for (const auto& d : seen.parcels) {
-      const Vector3d n = d.X_WP.linear().col(2), o = d.X_WP.translation();
-      if (std::abs(n.z()) < level) continue;
-      const double z = o.z() - (n.x() * (top.x() - o.x()) + n.y() * (top.y() - o.y())) / n.z();
-      if (z > top.z() - kMinParcelHeight || z <= support) continue;
-      if (!in_face(d, Vector3d(top.x(), top.y(), z), 0.0)) continue;
-      support = z;
-      under = &d;
-    }
-    const double before = height_of(u.target, config.table_z);
-    const double height = top.z() - support;
-    if (!under || height > before - kMeasuredHeightStep) return;
-    const auto fill = fills.find(u.bin);
-    const auto pile = piles.find(u.bin);
-    if (fill == fills.end() || pile == piles.end() || u.fill_index >= fill->second.drops() ||
-        u.fill_index >= pile->second.height.size())
-      return;
-    fill->second.set_height(u.fill_index, height);
-    const Vector3d n = u.target.grasp.normal_W.normalized();
-    pile->second.height[u.fill_index] = height / std::max(0.5, std::abs(n.z()));
-    event("measure", now(), u.pick,
-          "it lay on a face " + mm(support - config.table_z) + " mm over the table: it is " + mm(height) +
-              " mm tall, not " + mm(before) + " (bin " + std::to_string(u.bin) + ")");
+    p.volume += std::max(0.0, d.size.x()) * std::max(0.0, d.size.y()) * h;
+    p.tallest = std::max(p.tallest, h);
   }
 
   // W z of a bin's rim, or (with_piles) of the pile in it where that may reach higher: the
@@ -1629,7 +1566,7 @@ struct Cell::Impl {
     const auto it = piles.find(b.id);
     if (with_piles && it != piles.end() && config.pile_fill > 0) {
       const double floor = std::max(1e-4, (b.size.x() - 2 * b.wall) * (b.size.y() - 2 * b.wall));
-      top = std::max({top, it->second.tallest(), it->second.volume() / (config.pile_fill * floor)});
+      top = std::max({top, it->second.tallest, it->second.volume / (config.pile_fill * floor)});
     }
     return b.p_W.z() + top;
   }
@@ -1654,14 +1591,13 @@ struct Cell::Impl {
   };
 
   // "" or, where the fill has no place for the parcel below the bin's rim, what says so (the
-  // heights are the faces' over the table, so a parcel picked off another stands less high,
-  // until measure_sorted sees what it lay on)
+  // heights are the faces' over the table, so a parcel picked off another stands less high)
   std::string full_note(const BinPlace& bin, const Drop& drop, const perception::ParcelDetection& target) const {
     const double above = drop.place.base + height_of(target, config.table_z) - bin.size.z();
     if (above <= 0) return "";
     return "; bin " + std::to_string(bin.id) + " is full: the parcel may stand up to " + mm(above) +
-           " mm above its rim (each parcel taken as tall as its face stood over the table, unless "
-           "the table then showed what it lay on; empty it, or give the cell a larger bin)";
+           " mm above its rim (each parcel taken as tall as its face stood over the table, which a "
+           "parcel picked off another is not; empty it, or give the cell a larger bin)";
   }
 
   // the drop for the parcel the tool holds, at the transfer height: over the place the bin's
@@ -2062,12 +1998,6 @@ struct Cell::Impl {
       }
       const double perception_s = now() - cycle_start;
       if (faulted) break;
-      // the table without the parcel sorted last: what it lay on (an untrusted look, none)
-      if (seen.flags.empty()) {
-        measure_sorted(seen);
-      } else {
-        unmeasured.reset();
-      }
 
       const std::vector<int> order = pick_order(seen, config);
       if (order.empty()) {
@@ -2524,9 +2454,7 @@ struct Cell::Impl {
         if (lost) rec.reason = "the tool lost its hold during the transfer";
         if (!lost) {
           add_to_pile(*bin, target);
-          const std::size_t i =
-              fill_of(*bin).add(drop.place, target.size.x(), target.size.y(), height_of(target, config.table_z));
-          unmeasured = Unmeasured{pick, bin->id, i, target};
+          fill_of(*bin).add(drop.place, target.size.x(), target.size.y(), height_of(target, config.table_z));
         }
       }
       // a label gone to a bin is no longer on the table for another parcel to inherit

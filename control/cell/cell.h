@@ -199,9 +199,8 @@ struct CellConfig {
 struct CellEvent {
   double t = 0.0;         // s on the Clock, from the episode start
   double duration = 0.0;  // s
-  // perceive | measure | plan | approach | read_label | grasp | lift | transfer | release | retry
-  // | skip | topple | fault | home (a perceive with a scan includes its motion; a measure, the
-  // height of the parcel sorted last, takes no time)
+  // perceive | plan | approach | read_label | grasp | lift | transfer | release | retry | skip
+  // | topple | fault | home (a perceive with a scan includes its motion)
   std::string kind;
   int pick = -1;  // the pick it belongs to (-1: none)
   std::string detail;

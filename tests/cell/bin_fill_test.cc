@@ -107,38 +107,5 @@ TEST_CASE("bin fill: a floor or cell that is not positive is refused with its si
                   std::invalid_argument);
 }
 
-
-TEST_CASE("bin fill: a drop measured less tall after it was recorded lowers the floor under it alone", "[unit]") {
-  BinFill fill = reject_bin();
-  // a parcel taken as 0.22 m tall (its face's height over the table: it lay on another)
-  const BinFill::Place first = fill.places(0.17, 0.12).front();
-  const std::size_t a = fill.add(first, 0.17, 0.12, 0.22);
-  CHECK(a == 0);
-  CHECK(fill.top() == Approx(0.22));
-  // a second one beside it, on the floor, 0.06 m tall
-  const BinFill::Place second = fill.places(0.12, 0.09).front();
-  REQUIRE(second.base == 0.0);
-  const std::size_t b = fill.add(second, 0.12, 0.09, 0.06);
-  CHECK(b == 1);
-  CHECK(fill.drops() == 2);
-  // the first, measured: 0.08 m
-  fill.set_height(a, 0.08);
-  CHECK(fill.height_of(a) == Approx(0.08));
-  CHECK(fill.top() == Approx(0.08));
-  CHECK(fill.rest_height(first.p_W, first.yaw, 0.17, 0.12) == Approx(0.08));
-  CHECK(fill.rest_height(second.p_W, second.yaw, 0.12, 0.09) == Approx(0.06));
-  // a parcel that lies on the first keeps its base: the floor is made again from the drops as
-  // they were recorded
-  BinFill::Place on_top = first;
-  on_top.base = 0.22;
-  const std::size_t c = fill.add(on_top, 0.17, 0.12, 0.05);
-  fill.set_height(a, 0.07);
-  CHECK(fill.rest_height(first.p_W, first.yaw, 0.17, 0.12) == Approx(0.27));
-  fill.set_height(c, 0.04);
-  CHECK(fill.top() == Approx(0.26));
-  CHECK_THROWS_AS(fill.set_height(3, 0.1), std::out_of_range);
-  CHECK_THROWS_AS(fill.height_of(7), std::out_of_range);
-}
-
 }  // namespace
 }  // namespace twinpick::cell

@@ -1370,51 +1370,6 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
   }
 }
 
-TEST_CASE("cell: a parcel sorted off another counts as tall as it was once the table shows what it lay on",
-          "[cell]") {
-  // a 16 x 10 cm face 22 cm over the table, and, once it is gone, the 20 x 14 cm face 14 cm over
-  // the table it lay on (`under`: false, the table is all there is under it); both to the
-  // reject bin 4, made 22 x 22 cm and 25 cm deep: the second goes on the first. `tilt`: the
-  // first face's, about W x (a parcel leaning on another rests on the table too)
-  auto run = [](bool under, double tilt = 0.0) {
-    CellConfig cfg = config();
-    cfg.bins[2].size = Vector3d(0.22, 0.22, 0.25);
-    ScriptedPipeline pipeline([under, tilt](int call) {
-      perception::ParcelDetection first = face(0.6, 0.1, 0.22);
-      first.X_WP.linear() = Eigen::AngleAxisd(tilt, Vector3d::UnitX()).toRotationMatrix();
-      if (call == 0) return std::vector<perception::ParcelDetection>{first};
-      if (call == 1) return std::vector<perception::ParcelDetection>{under ? face(0.6, 0.1, 0.14, 0.2, 0.14)
-                                                                           : face(0.6, -0.2, 0.14, 0.2, 0.14)};
-      return std::vector<perception::ParcelDetection>{};
-    });
-    std::vector<std::string> transfers, measures;
-    run_cell(cfg, pipeline, {}, [&](control::IdealArm&, const CellEvent& e) {
-      if (e.kind == "transfer") transfers.push_back(e.detail);
-      // (the event of the pick that sorted it)
-      if (e.kind == "measure") measures.push_back(std::to_string(e.pick) + ": " + e.detail);
-    });
-    return std::make_pair(transfers, measures);
-  };
-  const auto [transfers, measures] = run(true);
-  REQUIRE(transfers.size() == 2);
-  REQUIRE(measures.size() == 1);
-  CHECK(measures[0] == "0: it lay on a face 140 mm over the table: it is 80 mm tall, not 220 (bin 4)");
-  CHECK_THAT(transfers[0], !Contains("full"));
-  // the second (14 cm) on the first's 8 cm, not on its 22: within the rim
-  CHECK_THAT(transfers[1], !Contains("full"));
-  // nothing seen where it lay: it stood on the table, as tall as its face
-  const auto [beside_transfers, beside_measures] = run(false);
-  REQUIRE(beside_transfers.size() == 2);
-  CHECK(beside_measures.empty());
-  CHECK_THAT(beside_transfers[1], Contains("bin 4 is full: the parcel may stand up to 110 mm above its rim"));
-  // a face tilted 15 deg was no parcel lying flat on the one under it: no measure
-  const auto [leaning_transfers, leaning_measures] = run(true, 15.0 * M_PI / 180.0);
-  REQUIRE(leaning_transfers.size() == 2);
-  CHECK(leaning_measures.empty());
-  // 8 deg is level enough
-  CHECK(run(true, 8.0 * M_PI / 180.0).second.size() == 1);
-}
-
 TEST_CASE("cell: transfers rise over a bin as its pile may rise over the rim", "[cell]") {
   // six parcels 16 x 10 x 12 cm, all to bin 1 (15 cm walls, 0.13 m^2 of floor): from the
   // fifth on, their volume at a third's fill piles higher than the rim
