@@ -82,6 +82,14 @@ void BM_StereoQuadNoTape(benchmark::State& state) {
   s.stereo_quad.tape.extend = false;
   run_pipeline(state, "stereo_quad", s);
 }
+// stereo_quad at lower Canny thresholds (low, high) than its default 20/50: more faces close
+// (perception/stereo_quad.h), at the cost of more regions to follow
+void BM_StereoQuadCanny(benchmark::State& state) {
+  perception::PipelineSettings s;
+  s.stereo_quad.canny_low = static_cast<double>(state.range(0));
+  s.stereo_quad.canny_high = static_cast<double>(state.range(1));
+  run_pipeline(state, "stereo_quad", s);
+}
 void BM_DepthClustersNoTape(benchmark::State& state) {
   perception::PipelineSettings s;
   s.depth_clusters.tape.extend = false;
@@ -125,6 +133,7 @@ BENCHMARK(BM_StereoQuad)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_MonoPlane)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DepthClusters)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StereoQuadNoTape)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StereoQuadCanny)->Args({8, 30})->Args({10, 30})->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DepthClustersNoTape)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_QrTop)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_UnreadLabels)->Unit(benchmark::kMillisecond)->MinTime(2.0);

@@ -31,9 +31,10 @@ struct StereoQuadParams {
   int harris_block = 5;           // px, Harris neighbourhood
   double harris_k = 0.04;         // Harris k
   double harris_quality = 0.005;  // a corner's response must exceed this fraction of the maximum
-  double canny_low = 8.0;         // Canny hysteresis thresholds (8-bit gradient units). On the
-  double canny_high = 30.0;       // default scene's seeds 1-20: 120 of 178 exposed faces found
-                                  // at 8/30, 116 at 10/30, 114 at 20/50, 107 at 6/18
+  double canny_low = 20.0;        // Canny hysteresis thresholds (8-bit gradient units). On the
+  double canny_high = 50.0;       // default scene's seeds 1-20: 114 of 178 exposed faces found
+                                  // at 20/50, 119 at 10/30, 120 at 8/30, but those take ~2 ms
+                                  // more per pair (BM_StereoQuadCanny), over the 60 ms budget
   double min_area_px = 900.0;         // smallest face region, px^2
   double max_area_fraction = 0.2;     // largest face region, fraction of the image
   double fill_ratio = 0.88;           // region area / quadrilateral area, at least

@@ -157,8 +157,8 @@ perception:
     harris_block: 5
     harris_k: 0.04
     harris_quality: 0.005
-    canny_low: 8
-    canny_high: 30
+    canny_low: 20
+    canny_high: 50
     min_area_px: 900
     max_area_fraction: 0.2
     fill_ratio: 0.88
