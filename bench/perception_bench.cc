@@ -82,8 +82,8 @@ void BM_StereoQuadNoTape(benchmark::State& state) {
   s.stereo_quad.tape.extend = false;
   run_pipeline(state, "stereo_quad", s);
 }
-// stereo_quad at lower Canny thresholds (low, high) than its default 20/50: more faces close
-// (perception/stereo_quad.h), at the cost of more regions to follow
+// stereo_quad at lower Canny thresholds (low, high) than its default 20/50, which close more
+// faces (perception/stereo_quad.h): their cost against BM_StereoQuad
 void BM_StereoQuadCanny(benchmark::State& state) {
   perception::PipelineSettings s;
   s.stereo_quad.canny_low = static_cast<double>(state.range(0));

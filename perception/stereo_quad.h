@@ -33,8 +33,9 @@ struct StereoQuadParams {
   double harris_quality = 0.005;  // a corner's response must exceed this fraction of the maximum
   double canny_low = 20.0;        // Canny hysteresis thresholds (8-bit gradient units). On the
   double canny_high = 50.0;       // default scene's seeds 1-20: 114 of 178 exposed faces found
-                                  // at 20/50, 119 at 10/30, 120 at 8/30, but those take ~2 ms
-                                  // more per pair (BM_StereoQuadCanny), over the 60 ms budget
+                                  // at 20/50, 119 at 10/30, 120 at 8/30, but those take 2-3 ms
+                                  // more per pair (BM_StereoQuadCanny) of a 60 ms budget that
+                                  // 20/50 already fills
   double min_area_px = 900.0;         // smallest face region, px^2
   double max_area_fraction = 0.2;     // largest face region, fraction of the image
   double fill_ratio = 0.88;           // region area / quadrilateral area, at least
