@@ -240,6 +240,16 @@ std::vector<LabelOnFace> labels_on_face(const perception::ParcelDetection& face,
       // back-project the centre onto the face plane
       const auto on_plane = on_face_plane(face, frame, l.center_px);
       if (!on_plane) continue;
+      // a symbol the reader could not place fits no square of the label's size: a part of it
+      // is hidden, and a lower neighbour's label that the target itself half covers projects
+      // onto the target's plane inside its outline (the default cell, seed 45, pick 1). It
+      // counts only where the whole symbol lies on the face: every corner's ray meets the
+      // face's plane within label_margin of its outline
+      const bool whole = std::all_of(l.corners_px.begin(), l.corners_px.end(), [&](const cv::Point2f& c) {
+        const auto q = on_face_plane(face, frame, c);
+        return q && in_face(face, *q, label_margin);
+      });
+      if (!whole) continue;
       p = *on_plane;
     }
     if (!in_face(face, p, label_margin)) continue;

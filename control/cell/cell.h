@@ -313,7 +313,10 @@ struct LabelOnFace {
 // first is the one the cell sorts by): among `labels` read in `frame`, those whose centre lies
 // on the face (within label_margin m outside its outline, and beyond 1 cm of it only where it
 // lies on none of the `others` seen (1 cm margin); and within 20 mm of its plane; a label the
-// reader could not place in W is placed where its centre's ray meets the face's plane), and
+// reader could not place in W is placed where its centre's ray meets the face's plane, and
+// counts only where each of its corners' rays meets that plane within label_margin of the
+// outline: a symbol whose corners fit no square is partly hidden, perhaps by the target lying
+// across a lower neighbour's label), and
 // whose normal, when placed, is within 25 deg of the face's in its pose or in its mirror pose
 // (LabelReading::X_WL_mirror: a small label's pose can come out as the wrong one of its two
 // solutions). A label beside the face is a

@@ -874,14 +874,24 @@ TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's
     l.X_WL = X;
     return l;
   };
+  // a symbol the reader could not place in W (its corners fit no square of the label's size):
+  // its centre and corners as the frame sees a square of `side` m lying flat at p_W
+  const auto unplaced = [&](const std::string& payload, const Vector3d& p_W, double side) {
+    perception::LabelReading l;
+    l.payload = payload;
+    const auto px = [&](const Vector3d& q) {
+      cv::Point2d uv;
+      REQUIRE(perception::project(frame.model, frame.X_WC, q, &uv));
+      return cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
+    };
+    l.center_px = px(p_W);
+    const double sx[4] = {-1, 1, 1, -1}, sy[4] = {1, 1, -1, -1};
+    for (int i = 0; i < 4; ++i) l.corners_px[i] = px(p_W + Vector3d(sx[i], sy[i], 0.0) * side / 2);
+    return l;
+  };
   SECTION("on the face, placed in W or not") {
     CHECK(label_on_face(target, {placed("A", Vector3d(0.64, 0.1, 0.121))}, frame) == "A");
-    perception::LabelReading unplaced;
-    unplaced.payload = "B";
-    cv::Point2d uv;
-    REQUIRE(perception::project(frame.model, frame.X_WC, Vector3d(0.57, 0.11, 0.12), &uv));
-    unplaced.center_px = cv::Point2f(static_cast<float>(uv.x), static_cast<float>(uv.y));
-    CHECK(label_on_face(target, {unplaced}, frame) == "B");
+    CHECK(label_on_face(target, {unplaced("B", Vector3d(0.57, 0.11, 0.12), 0.04)}, frame) == "B");
     // two on it (a misread face holding two parcels' labels): the one nearer its centre
     CHECK(label_on_face(target, {placed("far", Vector3d(0.67, 0.1, 0.12)), placed("near", Vector3d(0.61, 0.1, 0.12))},
                         frame) == "near");
@@ -895,6 +905,14 @@ TEST_CASE("cell: a label counts for the face it lies on, never for a neighbour's
     // on it but on a side face
     CHECK_FALSE(label_on_face(target, {placed("side", Vector3d(0.6, 0.1, 0.12), 1.2)}, frame));
     CHECK_FALSE(label_on_face(target, {}, frame));
+  }
+  SECTION("a symbol not placed in W counts only where all of it lies on the face") {
+    // its centre 1.5 cm inside the +y side, but a 6 cm symbol reaches 1.5 cm past it: a lower
+    // neighbour's label half under the target's edge (the default cell, seed 45, pick 1)
+    CHECK_FALSE(label_on_face(target, {unplaced("half under", Vector3d(0.6, 0.135, 0.12), 0.06)}, frame));
+    // the same symbol whole on the face, and one whose corners reach within the 1 cm margin
+    CHECK(label_on_face(target, {unplaced("whole", Vector3d(0.6, 0.11, 0.12), 0.06)}, frame) == "whole");
+    CHECK(label_on_face(target, {unplaced("edge", Vector3d(0.6, 0.125, 0.12), 0.06)}, frame) == "edge");
   }
   SECTION("a label on the face whose pose came out tilted, its mirror solution flat, is its label") {
     // the default cell, seed 17, pick 4: P0006's label 33 deg off its flat face, on its plane;
