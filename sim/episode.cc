@@ -25,6 +25,7 @@
 #include "sim/settle.h"
 #include "sim/sim_arm.h"
 #include "sim/stopwatch.h"
+#include "sim/suction.h"
 #include "sim/world.h"
 
 namespace twinpick::sim {
@@ -280,7 +281,12 @@ class Evaluator : public cell::CellObserver {
 
   void on_grasped(const cell::PickRecord& rec) override {
     const GroundTruth truth = compute_ground_truth(world_, scenario_);
-    const int p = parcel_under(truth, site_pose(world_, "tcp").translation());
+    // the parcel a cup sealed on (not always the one whose top face lies under the tool
+    // point: a leaning parcel is picked by the face it shows, which may not be the one that
+    // faces most up; held-out seed 55, pick 7, read as a wrong label); a jaw's, by the face
+    // under the tool point
+    const int sealed = sealed_parcel(world_);
+    const int p = sealed >= 0 ? sealed : parcel_under(truth, site_pose(world_, "tcp").translation());
     held_[rec.pick] = p;
     places_.start_carrying(p, rec.pick);
     if (p >= 0) label_up_when_picked_[p] = truth.parcels[static_cast<std::size_t>(p)].label_up;

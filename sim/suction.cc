@@ -22,6 +22,15 @@ constexpr double kOverloadTime = 0.05;
 
 }  // namespace
 
+int sealed_parcel(const World& world) {
+  const mjModel* m = world.model();
+  for (const ParcelSpec& p : world.spec().parcels) {
+    const int eq = mj_name2id(m, mjOBJ_EQUALITY, ("suction_" + std::to_string(p.index)).c_str());
+    if (eq >= 0 && m->eq_active[eq]) return p.index;
+  }
+  return -1;
+}
+
 SuctionTool::SuctionTool(World& world) : world_(world) {
   const mjModel* m = world.model();
   actuator_ = mj_name2id(m, mjOBJ_ACTUATOR, "suction");

@@ -30,6 +30,11 @@
 
 namespace twinpick::sim {
 
+// The parcel (index) whose suction weld is on in `world`: what a cup holds, read from the
+// simulation's state (for the evaluator, which may know what the tool's own signal does not
+// say: which parcel). -1 when none is, or the robot has no suction tool.
+int sealed_parcel(const World& world);
+
 class SuctionTool {
  public:
   // Throws std::invalid_argument if the world's robot has no suction tool.

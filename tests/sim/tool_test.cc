@@ -115,6 +115,7 @@ TEST_CASE("suction holds a 2 kg parcel within 2 mm through 5 s of motion", "[too
       [&] { cup.update(); });
   REQUIRE(cup.sealed());
   CHECK(cup.held_parcel() == 0);
+  CHECK(sealed_parcel(world) == 0);
   const Hold h = follow(world, "suction_cup", 5.0, motion, [&] { cup.update(); });
   INFO("drift " << h.drift * 1000 << " mm, lifted " << h.lifted << " m, peak tool speed "
                 << h.peak_speed << " m/s");
@@ -140,6 +141,7 @@ TEST_CASE("without vacuum the parcel stays behind, and too heavy a parcel breaks
         // 12 kg weighs 118 N > 75 N: the seal breaks and the parcel stays down
         CHECK(cup.seal_breaks() == 1);
         CHECK_FALSE(cup.sealed());
+        CHECK(sealed_parcel(world) == -1);
         CHECK(h.lifted < 0.05);
       } else {
         CHECK(vacuum == (h.lifted > 0.15));
