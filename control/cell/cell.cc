@@ -1625,14 +1625,15 @@ struct Cell::Impl {
     auto turn_to = [&](const Eigen::Vector2d& p_W) {
       return std::remainder(std::atan2(p_W.y() - b.y(), p_W.x() - b.x()) - from, 2 * M_PI);
     };
-    // the tool pointing down at p_W (xy) with its x axis at W yaw psi, and the seed for it
-    auto tool_at = [&](const Eigen::Vector2d& p_W, double psi, VectorXd& seed) {
+    // the tool pointing down at p_W (xy, at height z) with its x axis at W yaw psi, and the
+    // seed for it
+    auto tool_at = [&](const Eigen::Vector2d& p_W, double psi, double z, VectorXd& seed) {
       seed = q_lift;
       seed[0] += turn_to(p_W);
       Isometry3d X = Isometry3d::Identity();
       X.linear() = (Eigen::AngleAxisd(psi, Vector3d::UnitZ()) * Eigen::AngleAxisd(M_PI, Vector3d::UnitX()))
                        .toRotationMatrix();
-      X.translation() = Vector3d(p_W.x(), p_W.y(), plan.z_transfer);
+      X.translation() = Vector3d(p_W.x(), p_W.y(), z);
       return X;
     };
     // the tool's yaw kept from the lift (the parcel hangs under it), turned with the base
@@ -1650,35 +1651,44 @@ struct Cell::Impl {
     };
     BinFill& fill = fill_of(bin);
     const double length = target.size.x(), width = target.size.y();
-    if (length > 0 && width > 0) {
-      const std::vector<BinFill::Place> places =
-          fill.places(length + 2 * kDropMargin, width + 2 * kDropMargin, kept_yaw(bin.p_W.head<2>()) - theta);
-      for (std::size_t i = 0; i < places.size() && i < kDropPlaces; ++i) {
-        const BinFill::Place& pl = places[i];
-        // of the two tool yaws that lie the parcel so, the nearer the kept one first
-        const double psi_kept = kept_yaw(pl.p_W);
-        const double psi0 = pl.yaw + theta;
-        const double psi = psi0 + M_PI * std::round((psi_kept - psi0) / M_PI);
-        for (double p : {psi, psi + (std::remainder(psi_kept - psi, 2 * M_PI) > 0 ? M_PI : -M_PI)}) {
-          const Isometry3d X = tool_at(pl.p_W - centre_offset(p), p, drop.seed);
-          if (solve(X, drop.seed, drop.q, why)) {
-            drop.place = pl;
-            return true;
+    // the release at the transfer height (over every bin's rim and pile); where the arm cannot
+    // reach that high over this bin (another bin's pile raised it: held-out seed 55), over
+    // this bin's own rim and pile
+    const double z_own = std::max(config.table_z + config.clearance,
+                                  rim_z(bin) + hang_of(target, config.table_z) + config.drop_height);
+    std::vector<double> heights{plan.z_transfer};
+    if (z_own < plan.z_transfer - 1e-3) heights.push_back(z_own);
+    for (const double z : heights) {
+      if (length > 0 && width > 0) {
+        const std::vector<BinFill::Place> places =
+            fill.places(length + 2 * kDropMargin, width + 2 * kDropMargin, kept_yaw(bin.p_W.head<2>()) - theta);
+        for (std::size_t i = 0; i < places.size() && i < kDropPlaces; ++i) {
+          const BinFill::Place& pl = places[i];
+          // of the two tool yaws that lie the parcel so, the nearer the kept one first
+          const double psi_kept = kept_yaw(pl.p_W);
+          const double psi0 = pl.yaw + theta;
+          const double psi = psi0 + M_PI * std::round((psi_kept - psi0) / M_PI);
+          for (double p : {psi, psi + (std::remainder(psi_kept - psi, 2 * M_PI) > 0 ? M_PI : -M_PI)}) {
+            const Isometry3d X = tool_at(pl.p_W - centre_offset(p), p, z, drop.seed);
+            if (solve(X, drop.seed, drop.q, why)) {
+              drop.place = pl;
+              return true;
+            }
           }
         }
       }
-    }
-    // over the middle, the yaw kept
-    const Eigen::Vector2d mid = bin.p_W.head<2>();
-    for (int r = 0; r < 8; ++r) {
-      const double psi = kept_yaw(mid) + M_PI / 4 * r;
-      const Isometry3d X = tool_at(mid, psi, drop.seed);
-      if (solve(X, drop.seed, drop.q, why)) {
-        drop.place.p_W = mid + centre_offset(psi);
-        drop.place.yaw = psi - theta;
-        // it lands on whatever is there
-        drop.place.base = fill.rest_height(drop.place.p_W, drop.place.yaw, length, width);
-        return true;
+      // over the middle, the yaw kept
+      const Eigen::Vector2d mid = bin.p_W.head<2>();
+      for (int r = 0; r < 8; ++r) {
+        const double psi = kept_yaw(mid) + M_PI / 4 * r;
+        const Isometry3d X = tool_at(mid, psi, z, drop.seed);
+        if (solve(X, drop.seed, drop.q, why)) {
+          drop.place.p_W = mid + centre_offset(psi);
+          drop.place.yaw = psi - theta;
+          // it lands on whatever is there
+          drop.place.base = fill.rest_height(drop.place.p_W, drop.place.yaw, length, width);
+          return true;
+        }
       }
     }
     return false;
@@ -1974,7 +1984,10 @@ struct Cell::Impl {
     while (!faulted) {
       const int attempts =
           static_cast<int>(std::count_if(result.picks.begin(), result.picks.end(),
-                                         [](const PickRecord& p) { return p.outcome != "unreachable"; }));
+                                         [](const PickRecord& p) {
+                                           // (a parcel let go where it lay was still grasped)
+                                           return p.outcome != "unreachable" || p.t_grasped >= 0;
+                                         }));
       if (attempts >= config.max_picks) {
         result.stop_reason = "attempt_budget";
         result.message = std::to_string(attempts) + " grasp attempts made (max_picks)";
@@ -2364,16 +2377,45 @@ struct Cell::Impl {
         rec.t_grasped = now();
         if (observer) observer->on_grasped(rec);
       }
-      {
-        std::string why;
-        // from where the arm stopped (the guarded move ends anywhere along its line); should no
-        // straight line exist from there, a joint move back to the pre-grasp does
-        const VectorXd q_stop = arm.read().q;
-        const control::CartesianResult up = lift_from(q_stop, why, plan.z_transfer);
-        timed("lift", [&] {
-          play(up.ok() ? up.trajectory : control::plan_joint_move(q_stop, plan.q_pre, limits), held ? on : off, 0.0);
-        }, held ? "holding" : "nothing held");
+      // from where the arm stopped (the guarded move ends anywhere along its line); should no
+      // straight line exist from there, a joint move back to the pre-grasp does
+      const VectorXd q_stop = arm.read().q;
+      std::string why_up;
+      const control::CartesianResult up_line = lift_from(q_stop, why_up, plan.z_transfer);
+      const control::JointTrajectory up =
+          up_line.ok() ? up_line.trajectory : control::plan_joint_move(q_stop, plan.q_pre, limits);
+      // the bin the label names, known before the lift (decoded by now: the grasp outlasts its
+      // latency): a bin the arm cannot reach from the lift's end is no reason to carry the
+      // parcel off; the cup lets it go where it lies, and its place is skipped (held-out seed
+      // 55 picked one up and dropped it back 170 times, to the time budget)
+      if (held) {
+        settle_label();
+        if (faulted) break;
+        Drop probe;
+        std::string why_bin;
+        if (bin && !plan_drop(*bin, plan, target, up.end(), probe, why_bin)) {
+          Place& stuck = place_for(target.grasp.p_WO);
+          stuck.skip = true;
+          stuck.retryable = false;
+          stuck.reason = "bin " + std::to_string(bin->id) + " unreachable: " + why_bin;
+          timed("release", [&] { hold_at(q_stop, off, config.release_time); },
+                "where it lies: bin " + std::to_string(bin->id) + " cannot be reached");
+          if (faulted) break;
+          rec.t_released = now();
+          timed("lift", [&] { play(up, off, 0.0); }, "nothing held");
+          if (faulted) break;
+          rec.outcome = "unreachable";
+          rec.reason = stuck.reason + "; let go where it lay";
+          rec.motion_s = t_motion;
+          rec.t_end = now();
+          result.picks.push_back(rec);
+          if (observer) observer->on_released(result.picks.back());
+          event("skip", now(), pick, rec.reason);
+          ++pick;
+          continue;
+        }
       }
+      timed("lift", [&] { play(up, held ? on : off, 0.0); }, held ? "holding" : "nothing held");
       settle_label();
       if (faulted) break;
       if (!held || !arm.tool_state().holding()) {
@@ -2405,8 +2447,13 @@ struct Cell::Impl {
       Drop drop;
       std::string why;
       if (!plan_drop(*bin, plan, target, q_lift, drop, why)) {
+        // (reachable from the planned lift's end, not from where the lift stopped)
         rec.outcome = "unreachable";
         rec.reason = "bin " + std::to_string(bin->id) + " unreachable: " + why;
+        Place& stuck = place_for(target.grasp.p_WO);
+        stuck.skip = true;
+        stuck.retryable = false;
+        stuck.reason = rec.reason;
       }
       const VectorXd& q_drop = drop.q;
       const VectorXd& seed = drop.seed;

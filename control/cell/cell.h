@@ -11,7 +11,9 @@
 // max_attempts_per_parcel at one place, then that place is skipped until the next parcel is
 // sorted or nothing else is left to pick: one more round, 2 x max_attempts_per_parcel failures
 // in all); a parcel whose pick cannot
-// be planned (IK, joint limits, reach) is skipped with the planner's reason; a driver fault or
+// be planned (IK, joint limits, reach) is skipped with the planner's reason, and so is one whose
+// bin the arm cannot reach (over the bin's own rim and pile where the transfer height is too
+// high there), found before the lift: the cup lets it go where it lies; a driver fault or
 // e-stop stops the episode at once with the arm holding (the loop writes nothing more).
 //
 // The cell sees only what a real cell sees: images (CameraRig), the calibration, the driver's
@@ -113,7 +115,9 @@ struct CellConfig {
   // what it dropped there, and where: control/cell/bin_fill.h); transfers clear that pile, or
   // only the rims at 0
   double pile_fill = 0.35;
-  double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
+  // m: parcel bottom above the bin rim at release (the release is at the transfer height, or,
+  // where the arm cannot reach that high over the bin, this much over its own rim and pile)
+  double drop_height = 0.03;
   double seal_timeout = 0.4;        // s to wait for the tool's signal
   double release_time = 0.2;        // s with the tool off above the bin
   double settle_time = 0.05;        // s holding still once the tool holds, before lifting
@@ -214,7 +218,9 @@ struct PickRecord {
   std::optional<std::string> label;  // payload read
   int bin = -1;                      // destination chosen (-1: none yet)
   // sorted (released over its bin while the tool still held it) | grasp_failed (no seal) |
-  // dropped (lost during the transfer) | unreachable (not planned; nothing moved) | deferred
+  // dropped (lost during the transfer) | unreachable (not planned, nothing moved; or grasped,
+  // and its bin cannot be reached from the lift's end: let go where it lay, t_grasped set, and
+  // its place skipped for good) | deferred
   // (its label view saw label paper but read none: it waits, untouched; defer_unread_labels)
   // | fault
   std::string outcome;

@@ -553,6 +553,72 @@ TEST_CASE("cell: an unreachable parcel is skipped with the planner's reason", "[
   CHECK(count(r.kinds, "approach") == 0);  // nothing moved toward it
 }
 
+TEST_CASE("cell: a parcel whose bin is out of reach is let go where it lies, and its place skipped", "[cell]") {
+  // bin 3 stands 1.6 m behind the base, beyond the UR5e's reach; A names it, B names bin 1
+  perception::ParcelDetection a = face(0.6, 0.1, 0.1), b = face(0.45, -0.2, 0.06);
+  a.label = "BIN:3;ID:P0001";
+  b.label = "BIN:1;ID:P0002";
+  // A stays where it lies; B is gone once sorted (the look ahead during its release)
+  ScriptedPipeline pipeline([&](int call) {
+    return call < 2 ? std::vector<perception::ParcelDetection>{a, b} : std::vector<perception::ParcelDetection>{a};
+  });
+  CellConfig cfg = config();
+  cfg.bins.push_back({3, Vector3d(-1.6, 0.0, 0), Vector3d(0.4, 0.35, 0.15), false});
+  std::vector<std::string> releases;
+  const Run r = run_cell(cfg, pipeline, {}, [&](control::IdealArm&, const CellEvent& e) {
+    if (e.kind == "release") releases.push_back(e.detail);
+  });
+  INFO(r.result.message);
+  // once each: A grasped, let go, skipped; B sorted; then nothing is left to pick (before,
+  // A was lifted, dropped back and picked again until the attempt budget)
+  REQUIRE(r.result.picks.size() == 2);
+  const PickRecord& first = r.result.picks[0];
+  CHECK(first.p_W_target.z() == Approx(0.1));
+  CHECK(first.outcome == "unreachable");
+  CHECK(first.bin == 3);
+  CHECK(first.t_grasped >= 0);
+  CHECK_THAT(first.reason, Contains("bin 3 unreachable") && Contains("let go where it lay"));
+  CHECK(r.result.picks[1].outcome == "sorted");
+  CHECK(r.result.picks[1].bin == 1);
+  CHECK(r.result.stop_reason == "nothing_pickable");
+  CHECK(count(r.kinds, "grasp") == 2);
+  CHECK(count(r.kinds, "transfer") == 1);  // B's alone: A never left the table
+  REQUIRE(releases.size() == 2);
+  CHECK_THAT(releases[0], Contains("where it lies"));
+}
+
+TEST_CASE("cell: a bin out of reach at the transfer height takes the parcel from over its own rim", "[cell]") {
+  // bin 1's rim, 0.5 m high, raises every transfer to about 0.59 m; bin 3 stands low, 0.6 m
+  // or 0.75 m out, where the arm cannot hold the tool that high
+  const double out = GENERATE(0.6, 0.75);
+  perception::ParcelDetection a = face(0.45, -0.2, 0.06);
+  a.label = "BIN:3;ID:P0001";
+  ScriptedPipeline pipeline([&](int call) {
+    return call < 1 ? std::vector<perception::ParcelDetection>{a} : std::vector<perception::ParcelDetection>{};
+  });
+  CellConfig cfg = config();
+  cfg.bins[0].size.z() = 0.5;
+  cfg.bins.push_back({3, Vector3d(-0.1, -out, 0), Vector3d(0.3, 0.3, 0.15), false});
+  const control::Chain chain(ur5e(), "tool0");
+  control::ChainData kin(chain);
+  double z_release = -1.0;
+  const Run r = run_cell(cfg, pipeline, {}, [&](control::IdealArm& arm, const CellEvent& e) {
+    if (e.kind == "release")
+      z_release = (cfg.X_WB * control::tip_pose(chain, arm.read().q, kin) * cfg.X_TE).translation().z();
+  });
+  INFO("bin 3 " << out << " m out, released at z " << z_release);
+  REQUIRE(r.result.picks.size() == 1);
+  CHECK(r.result.picks[0].outcome == "sorted");
+  CHECK(r.result.picks[0].bin == 3);
+  if (out < 0.7) {
+    CHECK(z_release > 0.55);  // the transfer height
+  } else {
+    // over bin 3's rim (0.15 m) by the parcel's hang and the drop height
+    CHECK(z_release < 0.35);
+    CHECK(z_release > 0.15 + 0.06);
+  }
+}
+
 TEST_CASE("cell: a parcel at the edge of the reach is picked from a nearer pre-grasp and lifted in toward the base",
           "[cell]") {
   // 0.85 m out the UR5e, tool down, cannot rise straight up from the face to the transfer
