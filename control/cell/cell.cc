@@ -453,7 +453,9 @@ struct Cell::Impl {
     control::JointTrajectory label_to_pre;
     bool label_view = false;  // to_pre ends where the label camera looks at the face
     VectorXd q_label;         // there (where label_view)
-    double off_centre = 0.0;  // m the cup lands off the face's centre, toward the base (out of reach there)
+    // m the cup lands off the face's centre: > 0 toward the base (out of reach there), < 0 away
+    // from it (the motions to the centre would fold the arm onto itself)
+    double off_centre = 0.0;
     double jaw_width = 0.0;   // m the jaw closes across (the face's short or long side)
     bool blocked = false;     // not planned because the jaw's fingers would land on a neighbour,
                               // or a motion would sweep the arm through one
@@ -1196,19 +1198,11 @@ struct Cell::Impl {
     // opens that wide; a placement whose fingers would land on a neighbour is not taken
     const double short_side = d.grasp.jaw_width > 0 ? d.grasp.jaw_width : d.size.y();
     const double long_side = d.size.x() > 0 ? d.size.x() : short_side;
-    // candidates k = 0..3: suction, the four yaws a quarter turn apart; a jaw, the two sides
-    // (k even / odd) closing across the short side (k < 2) or across the long side
-    std::string last_why = "no IK", blocked_by;
-    struct GraspCandidate {
-      double cost;
-      Isometry3d X_WE;
-      VectorXd q_pre;
-      double width, off_centre;
-    };
-    std::vector<GraspCandidate> candidates;
     // suction, where no yaw reaches the face's centre: the cup off it toward the base, halfway
-    // and all the way to where its rim (tool_radius) meets the outline
-    std::vector<Vector3d> shifts{Vector3d::Zero()};
+    // and all the way to where its rim (tool_radius) meets the outline; and, where no motion
+    // to the centre can be planned (near the base, the approach would fold the arm onto
+    // itself), the same away from the base
+    std::vector<Vector3d> toward, away;
     if (!jaw && !d.round && d.size.x() > 0 && d.size.y() > 0) {
       const Eigen::Matrix3d R_WP = d.X_WP.linear();
       Vector3d t = -from_base(d.grasp.p_WO);
@@ -1220,16 +1214,30 @@ struct Cell::Impl {
           const double c = std::abs(t.dot(R_WP.col(i)));
           if (c > 1e-6) reach = std::min(reach, (0.5 * d.size(i) - config.tool_radius) / c);
         }
-        if (reach >= kMinOffCentre) shifts.insert(shifts.end(), {0.5 * reach * t, reach * t});
+        if (reach >= kMinOffCentre) {
+          toward = {0.5 * reach * t, reach * t};
+          away = {-0.5 * reach * t, -reach * t};
+        }
       }
     }
     plan.off_centre = 0.0;
-    for (std::size_t si = 0; si < shifts.size() && candidates.empty(); ++si) {
+    // the candidates at one shift of the cup: k = 0..3: suction, the four yaws a quarter turn
+    // apart; a jaw, the two sides (k even / odd) closing across the short side (k < 2) or
+    // across the long side
+    std::string last_why = "no IK", blocked_by;
+    struct GraspCandidate {
+      double cost;
+      Isometry3d X_WE;
+      VectorXd q_pre;
+      double width, off_centre;
+    };
+    const auto candidates_at = [&](const Vector3d& shift, double off_centre) {
+      std::vector<GraspCandidate> candidates;
       for (int k = 0; k < 4; ++k) {
         const double a = jaw ? M_PI * (k % 2) : M_PI / 2 * k;
         const Vector3d hint = Eigen::AngleAxisd(a, Vector3d::UnitZ()) * hint0;
         Isometry3d X_WE = grasp_tool_pose(d, jaw, hint);
-        X_WE.translation() += shifts[si];
+        X_WE.translation() += shift;
         double width = 0.0;
         if (jaw) {
           width = short_side;
@@ -1266,9 +1274,17 @@ struct Cell::Impl {
         }
         // (any yaw whose pre-grasp lies the whole approach distance out first)
         const double cost = (q_pre - config.q_home).cwiseAbs().maxCoeff() + (near ? 100.0 : 0.0);
-        candidates.push_back({cost, X_WE, q_pre, width, shifts[si].norm()});
+        candidates.push_back({cost, X_WE, q_pre, width, off_centre});
       }
-    }
+      // the cheapest first
+      std::stable_sort(candidates.begin(), candidates.end(),
+                       [](const GraspCandidate& a, const GraspCandidate& b) { return a.cost < b.cost; });
+      return candidates;
+    };
+    // the centre, else the shifts toward the base, the first with a reachable pre-grasp
+    std::vector<GraspCandidate> candidates = candidates_at(Vector3d::Zero(), 0.0);
+    for (std::size_t si = 0; si < toward.size() && candidates.empty(); ++si)
+      candidates = candidates_at(toward[si], toward[si].norm());
     if (candidates.empty() && !blocked_by.empty()) {
       why = "the jaw's fingers would land on the parcel at " + blocked_by;
       plan.blocked = true;
@@ -1283,22 +1299,39 @@ struct Cell::Impl {
     // the cheapest candidate whose motions clear the other parcels (the others are tried only
     // where one would sweep the arm through a parcel); where none does, the pick waits for its
     // neighbours
-    std::stable_sort(candidates.begin(), candidates.end(),
-                     [](const GraspCandidate& a, const GraspCandidate& b) { return a.cost < b.cost; });
     if (scene_check) set_scene(d, seen);
+    const auto try_candidates = [&](const std::vector<GraspCandidate>& cs, std::string& first_why,
+                                    bool& any_scene_hit) {
+      for (const GraspCandidate& c : cs) {
+        plan.X_WE_grasp = c.X_WE;
+        plan.q_pre = c.q_pre;
+        plan.jaw_width = c.width;
+        plan.off_centre = c.off_centre;
+        plan.scene_hit = false;
+        plan.via.clear();
+        if (finish_plan(d, seen, q_now, plan, why)) return true;
+        if (first_why.empty()) first_why = why;
+        if (!plan.scene_hit) break;
+        any_scene_hit = true;
+      }
+      return false;
+    };
     std::string first_why;
     bool any_scene_hit = false;  // (the cheapest failed there: the pick waits, whatever the others did)
-    for (const GraspCandidate& c : candidates) {
-      plan.X_WE_grasp = c.X_WE;
-      plan.q_pre = c.q_pre;
-      plan.jaw_width = c.width;
-      plan.off_centre = c.off_centre;
-      plan.scene_hit = false;
-      plan.via.clear();
-      if (finish_plan(d, seen, q_now, plan, why)) return true;
-      if (first_why.empty()) first_why = why;
-      if (!plan.scene_hit) break;
-      any_scene_hit = true;
+    if (try_candidates(candidates, first_why, any_scene_hit)) return true;
+    // the motions to the centre fold the arm onto itself (or fail otherwise, not on another
+    // parcel): the cup off the centre away from the base, then halfway toward it (held-out
+    // seeds 56 and 58: faces 23-26 cm from the base's axis)
+    if (!any_scene_hit && plan.off_centre == 0.0) {
+      std::vector<std::pair<Vector3d, double>> more;
+      for (const Vector3d& v : away) more.emplace_back(v, -v.norm());
+      if (!toward.empty()) more.emplace_back(toward[0], toward[0].norm());
+      for (const auto& [shift, off] : more) {
+        const std::vector<GraspCandidate> cs = candidates_at(shift, off);
+        std::string shifted_why;
+        bool shifted_hit = false;
+        if (!cs.empty() && try_candidates(cs, shifted_why, shifted_hit)) return true;
+      }
     }
     why = first_why;
     plan.scene_hit = any_scene_hit;
@@ -2123,7 +2156,10 @@ struct Cell::Impl {
             "parcel at " + where(target.grasp.p_WO) +
                 (plan.off_centre > 0 ? "; the cup " + mm(plan.off_centre) +
                                            " mm off the face's centre, toward the base (out of reach there)"
-                                     : "") +
+                 : plan.off_centre < 0 ? "; the cup " + mm(-plan.off_centre) +
+                                             " mm off the face's centre, away from the base (the motions to the "
+                                             "centre would fold the arm onto itself)"
+                                       : "") +
                 (scene_waived ? "; not checked against the other parcels (every pick left would sweep the arm "
                                 "through one): the arm may push them"
                               : ""));

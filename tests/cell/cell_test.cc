@@ -1627,29 +1627,46 @@ TEST_CASE("cell: an approach that would bring the arm down through a neighbour i
              Contains("the approach would sweep the arm through the parcel at (440, 100, 300) mm (forearm_link)"));
 }
 
-TEST_CASE("cell: a pick that would fold the arm onto itself is skipped, naming the links", "[cell]") {
+TEST_CASE("cell: a pick that would fold the arm onto itself is skipped, naming the links, or taken off the centre",
+          "[cell]") {
   // a face 35 cm from the base, tilted 34 deg toward it: the cup comes from the base's side and
   // the forearm folds back onto the shoulder (in MuJoCo the arm stalls there, and its servos'
   // effort reads as a push on the face)
-  perception::ParcelDetection tilted = face(0.35, -0.022, 0.15, 0.08, 0.12);
-  tilted.grasp.normal_W = Vector3d(-std::sin(0.6), 0, std::cos(0.6));
-  auto first_pick = [&](bool self_check) {
+  const auto tilted = [](double length) {
+    perception::ParcelDetection d = face(0.35, -0.022, 0.15, length, 0.12);
+    d.grasp.normal_W = Vector3d(-std::sin(0.6), 0, std::cos(0.6));
+    return d;
+  };
+  auto first_pick = [&](const perception::ParcelDetection& d, bool self_check, std::string* plan_detail = nullptr) {
     CellConfig cfg = config();
     if (self_check) cfg.self_capsules = control::arm_capsules(control::Chain(ur5e(), "tool0"), "ur5e");
     ScriptedPipeline pipeline([&](int call) {
-      return call == 0 ? std::vector<perception::ParcelDetection>{tilted} : std::vector<perception::ParcelDetection>{};
+      return call == 0 ? std::vector<perception::ParcelDetection>{d} : std::vector<perception::ParcelDetection>{};
     });
     const Run r = run_cell(cfg, pipeline);
     REQUIRE_FALSE(r.result.picks.empty());
+    for (const auto& e : r.result.events)
+      if (plan_detail && e.kind == "plan" && plan_detail->empty()) *plan_detail = e.detail;
     return r.result.picks.front();
   };
-  const PickRecord checked = first_pick(true);
-  INFO(checked.reason);
-  CHECK(checked.outcome == "unreachable");
-  CHECK(checked.reason.find("into itself") != std::string::npos);
-  CHECK(checked.reason.find("forearm_link") != std::string::npos);
-  // without the capsules the same pick is planned and run (the ideal arm passes through itself)
-  CHECK(first_pick(false).outcome == "sorted");
+  SECTION("6 cm along the base's direction: no room for the cup off its centre") {
+    const PickRecord checked = first_pick(tilted(0.06), true);
+    INFO(checked.reason);
+    CHECK(checked.outcome == "unreachable");
+    CHECK(checked.reason.find("into itself") != std::string::npos);
+    CHECK(checked.reason.find("forearm_link") != std::string::npos);
+    // without the capsules the same pick is planned and run (the ideal arm passes through itself)
+    CHECK(first_pick(tilted(0.06), false).outcome == "sorted");
+  }
+  SECTION("8 cm: the cup goes off the centre, away from the base, where the arm clears itself") {
+    std::string plan_detail;
+    const PickRecord moved = first_pick(tilted(0.08), true, &plan_detail);
+    INFO(moved.reason << " / " << plan_detail);
+    CHECK(moved.outcome == "sorted");
+    // (halfway to where the cup's rim meets the outline, 4 cm - 2.5 cm out, or all the way)
+    CHECK_THAT(plan_detail, Contains("off the face's centre, away from the base"));
+    CHECK_THAT(plan_detail, Contains("the cup 8 mm") || Contains("the cup 15 mm"));
+  }
 }
 
 TEST_CASE("cell: a jaw that springs back off the parcel still counts as a grip once it holds", "[cell]") {
