@@ -78,6 +78,9 @@ constexpr int kLiftInwardSteps = 3;
 // m: the least a cup may move off a face's centre toward the base, where the arm cannot reach
 // the centre (less gains no reach)
 constexpr double kMinOffCentre = 0.01;
+// m: the most a cup moves off a face's centre where the motions to the centre would fold the
+// arm onto itself (the parcel's weight about the cup's rim peels the seal off)
+constexpr double kMaxOffCentreNear = 0.03;
 
 double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -1201,7 +1204,8 @@ struct Cell::Impl {
     // suction, where no yaw reaches the face's centre: the cup off it toward the base, halfway
     // and all the way to where its rim (tool_radius) meets the outline; and, where no motion
     // to the centre can be planned (near the base, the approach would fold the arm onto
-    // itself), the same away from the base
+    // itself), the same away from the base but no farther than kMaxOffCentreNear, then as far
+    // toward it
     std::vector<Vector3d> toward, away;
     if (!jaw && !d.round && d.size.x() > 0 && d.size.y() > 0) {
       const Eigen::Matrix3d R_WP = d.X_WP.linear();
@@ -1216,7 +1220,11 @@ struct Cell::Impl {
         }
         if (reach >= kMinOffCentre) {
           toward = {0.5 * reach * t, reach * t};
-          away = {-0.5 * reach * t, -reach * t};
+          // (no farther than kMaxOffCentreNear: the parcel's weight about the cup's rim; held
+          // 71 mm off its centre, a parcel of seed 1 fell off the cup during its transfer)
+          const double first = std::min(0.5 * reach, kMaxOffCentreNear), last = std::min(reach, kMaxOffCentreNear);
+          away = {-first * t};
+          if (last > first + 1e-3) away.push_back(-last * t);
         }
       }
     }
@@ -1320,12 +1328,12 @@ struct Cell::Impl {
     bool any_scene_hit = false;  // (the cheapest failed there: the pick waits, whatever the others did)
     if (try_candidates(candidates, first_why, any_scene_hit)) return true;
     // the motions to the centre fold the arm onto itself (or fail otherwise, not on another
-    // parcel): the cup off the centre away from the base, then halfway toward it (held-out
+    // parcel): the cup off the centre away from the base, then as far toward it (held-out
     // seeds 56 and 58: faces 23-26 cm from the base's axis)
     if (!any_scene_hit && plan.off_centre == 0.0) {
       std::vector<std::pair<Vector3d, double>> more;
       for (const Vector3d& v : away) more.emplace_back(v, -v.norm());
-      if (!toward.empty()) more.emplace_back(toward[0], toward[0].norm());
+      if (!away.empty()) more.emplace_back(-away[0], away[0].norm());
       for (const auto& [shift, off] : more) {
         const std::vector<GraspCandidate> cs = candidates_at(shift, off);
         std::string shifted_why;
