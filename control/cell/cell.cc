@@ -2421,45 +2421,16 @@ struct Cell::Impl {
         rec.t_grasped = now();
         if (observer) observer->on_grasped(rec);
       }
-      // from where the arm stopped (the guarded move ends anywhere along its line); should no
-      // straight line exist from there, a joint move back to the pre-grasp does
-      const VectorXd q_stop = arm.read().q;
-      std::string why_up;
-      const control::CartesianResult up_line = lift_from(q_stop, why_up, plan.z_transfer);
-      const control::JointTrajectory up =
-          up_line.ok() ? up_line.trajectory : control::plan_joint_move(q_stop, plan.q_pre, limits);
-      // the bin the label names, known before the lift (decoded by now: the grasp outlasts its
-      // latency): a bin the arm cannot reach from the lift's end is no reason to carry the
-      // parcel off; the cup lets it go where it lies, and its place is skipped (held-out seed
-      // 55 picked one up and dropped it back 170 times, to the time budget)
-      if (held) {
-        settle_label();
-        if (faulted) break;
-        Drop probe;
-        std::string why_bin;
-        if (bin && !plan_drop(*bin, plan, target, up.end(), probe, why_bin)) {
-          Place& stuck = place_for(target.grasp.p_WO);
-          stuck.skip = true;
-          stuck.retryable = false;
-          stuck.reason = "bin " + std::to_string(bin->id) + " unreachable: " + why_bin;
-          timed("release", [&] { hold_at(q_stop, off, config.release_time); },
-                "where it lies: bin " + std::to_string(bin->id) + " cannot be reached");
-          if (faulted) break;
-          rec.t_released = now();
-          timed("lift", [&] { play(up, off, 0.0); }, "nothing held");
-          if (faulted) break;
-          rec.outcome = "unreachable";
-          rec.reason = stuck.reason + "; let go where it lay";
-          rec.motion_s = t_motion;
-          rec.t_end = now();
-          result.picks.push_back(rec);
-          if (observer) observer->on_released(result.picks.back());
-          event("skip", now(), pick, rec.reason);
-          ++pick;
-          continue;
-        }
+      {
+        std::string why;
+        // from where the arm stopped (the guarded move ends anywhere along its line); should no
+        // straight line exist from there, a joint move back to the pre-grasp does
+        const VectorXd q_stop = arm.read().q;
+        const control::CartesianResult up = lift_from(q_stop, why, plan.z_transfer);
+        timed("lift", [&] {
+          play(up.ok() ? up.trajectory : control::plan_joint_move(q_stop, plan.q_pre, limits), held ? on : off, 0.0);
+        }, held ? "holding" : "nothing held");
       }
-      timed("lift", [&] { play(up, held ? on : off, 0.0); }, held ? "holding" : "nothing held");
       settle_label();
       if (faulted) break;
       if (!held || !arm.tool_state().holding()) {
@@ -2491,13 +2462,20 @@ struct Cell::Impl {
       Drop drop;
       std::string why;
       if (!plan_drop(*bin, plan, target, q_lift, drop, why)) {
-        // (reachable from the planned lift's end, not from where the lift stopped)
         rec.outcome = "unreachable";
         rec.reason = "bin " + std::to_string(bin->id) + " unreachable: " + why;
+        // released where it is, it falls back onto the table: a failure at its place, which is
+        // skipped as a failed grasp's is (held-out seed 55 picked one up and dropped it back
+        // 170 times, to the time budget); where it lands elsewhere (off a pile), it may then
+        // be reachable as it lies there
         Place& stuck = place_for(target.grasp.p_WO);
-        stuck.skip = true;
-        stuck.retryable = false;
-        stuck.reason = rec.reason;
+        ++stuck.failures;
+        stuck.label.reset();
+        if (stuck.failures % config.max_attempts_per_parcel == 0) {
+          stuck.skip = true;
+          stuck.retryable = true;
+          stuck.reason = rec.reason + " " + std::to_string(stuck.failures) + " times";
+        }
       }
       const VectorXd& q_drop = drop.q;
       const VectorXd& seed = drop.seed;

@@ -11,9 +11,10 @@
 // max_attempts_per_parcel at one place, then that place is skipped until the next parcel is
 // sorted or nothing else is left to pick: one more round, 2 x max_attempts_per_parcel failures
 // in all); a parcel whose pick cannot
-// be planned (IK, joint limits, reach) is skipped with the planner's reason, and so is one whose
-// bin the arm cannot reach (over the bin's own rim and pile where the transfer height is too
-// high there), found before the lift: the cup lets it go where it lies; a driver fault or
+// be planned (IK, joint limits, reach) is skipped with the planner's reason; one lifted whose
+// bin the arm cannot reach (over the bin's own rim and pile either, where the transfer height
+// is too high there) is released where it is and counts as a failed grasp at its place; a
+// driver fault or
 // e-stop stops the episode at once with the arm holding (the loop writes nothing more).
 //
 // The cell sees only what a real cell sees: images (CameraRig), the calibration, the driver's
@@ -218,9 +219,9 @@ struct PickRecord {
   std::optional<std::string> label;  // payload read
   int bin = -1;                      // destination chosen (-1: none yet)
   // sorted (released over its bin while the tool still held it) | grasp_failed (no seal) |
-  // dropped (lost during the transfer) | unreachable (not planned, nothing moved; or grasped,
-  // and its bin cannot be reached from the lift's end: let go where it lay, t_grasped set, and
-  // its place skipped for good) | deferred
+  // dropped (lost during the transfer) | unreachable (not planned, nothing moved; or lifted,
+  // and its bin cannot be reached: released where it is, t_grasped set, a failure at its place)
+  // | deferred
   // (its label view saw label paper but read none: it waits, untouched; defer_unread_labels)
   // | fault
   std::string outcome;

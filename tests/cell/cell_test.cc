@@ -553,38 +553,39 @@ TEST_CASE("cell: an unreachable parcel is skipped with the planner's reason", "[
   CHECK(count(r.kinds, "approach") == 0);  // nothing moved toward it
 }
 
-TEST_CASE("cell: a parcel whose bin is out of reach is let go where it lies, and its place skipped", "[cell]") {
+TEST_CASE("cell: a parcel whose bin is out of reach is retried as a failed grasp is, not without end", "[cell]") {
   // bin 3 stands 1.6 m behind the base, beyond the UR5e's reach; A names it, B names bin 1
   perception::ParcelDetection a = face(0.6, 0.1, 0.1), b = face(0.45, -0.2, 0.06);
   a.label = "BIN:3;ID:P0001";
   b.label = "BIN:1;ID:P0002";
-  // A stays where it lies; B is gone once sorted (the look ahead during its release)
-  ScriptedPipeline pipeline([&](int call) {
-    return call < 2 ? std::vector<perception::ParcelDetection>{a, b} : std::vector<perception::ParcelDetection>{a};
+  // A falls back where it lay each time; B is gone once released over bin 1
+  bool b_sorted = false;
+  ScriptedPipeline pipeline([&](int) {
+    return b_sorted ? std::vector<perception::ParcelDetection>{a} : std::vector<perception::ParcelDetection>{a, b};
   });
   CellConfig cfg = config();
   cfg.bins.push_back({3, Vector3d(-1.6, 0.0, 0), Vector3d(0.4, 0.35, 0.15), false});
-  std::vector<std::string> releases;
   const Run r = run_cell(cfg, pipeline, {}, [&](control::IdealArm&, const CellEvent& e) {
-    if (e.kind == "release") releases.push_back(e.detail);
+    if (e.kind == "release" && e.detail == "over bin 1") b_sorted = true;
   });
   INFO(r.result.message);
-  // once each: A grasped, let go, skipped; B sorted; then nothing is left to pick (before,
-  // A was lifted, dropped back and picked again until the attempt budget)
-  REQUIRE(r.result.picks.size() == 2);
-  const PickRecord& first = r.result.picks[0];
-  CHECK(first.p_W_target.z() == Approx(0.1));
-  CHECK(first.outcome == "unreachable");
-  CHECK(first.bin == 3);
-  CHECK(first.t_grasped >= 0);
-  CHECK_THAT(first.reason, Contains("bin 3 unreachable") && Contains("let go where it lay"));
-  CHECK(r.result.picks[1].outcome == "sorted");
-  CHECK(r.result.picks[1].bin == 1);
+  // A: max_attempts_per_parcel at its place, B sorted, one more round of as many, then nothing
+  // is left to pick (before, A was lifted, dropped back and picked again until the time budget:
+  // a grasp whose bin cannot be reached counted as no attempt)
+  int at_a = 0;
+  for (const PickRecord& p : r.result.picks) {
+    if (p.p_W_target.z() != Approx(0.1)) continue;
+    ++at_a;
+    CHECK(p.outcome == "unreachable");
+    CHECK(p.bin == 3);
+    CHECK(p.t_grasped >= 0);
+    CHECK_THAT(p.reason, Contains("bin 3 unreachable"));
+  }
+  CHECK(at_a == 2 * cfg.max_attempts_per_parcel);
+  CHECK(r.result.picks.size() == static_cast<std::size_t>(at_a + 1));
+  CHECK(b_sorted);
   CHECK(r.result.stop_reason == "nothing_pickable");
-  CHECK(count(r.kinds, "grasp") == 2);
-  CHECK(count(r.kinds, "transfer") == 1);  // B's alone: A never left the table
-  REQUIRE(releases.size() == 2);
-  CHECK_THAT(releases[0], Contains("where it lies"));
+  CHECK(count(r.kinds, "transfer") == 1);  // B's alone: A's bin has no drop to go to
 }
 
 TEST_CASE("cell: a bin out of reach at the transfer height takes the parcel from over its own rim", "[cell]") {
