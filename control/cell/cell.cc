@@ -2026,7 +2026,7 @@ struct Cell::Impl {
       const int attempts =
           static_cast<int>(std::count_if(result.picks.begin(), result.picks.end(),
                                          [](const PickRecord& p) {
-                                           // (a parcel let go where it lay was still grasped)
+                                           // (a parcel lifted whose bin could not be reached was grasped)
                                            return p.outcome != "unreachable" || p.t_grasped >= 0;
                                          }));
       if (attempts >= config.max_picks) {
@@ -2474,7 +2474,7 @@ struct Cell::Impl {
         if (stuck.failures % config.max_attempts_per_parcel == 0) {
           stuck.skip = true;
           stuck.retryable = true;
-          stuck.reason = rec.reason + " " + std::to_string(stuck.failures) + " times";
+          stuck.reason = rec.reason + " (" + std::to_string(stuck.failures) + " times)";
         }
       }
       const VectorXd& q_drop = drop.q;
