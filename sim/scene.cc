@@ -13,6 +13,7 @@
 #include "control/robot_description.h"
 #include "sim/labels.h"
 #include "sim/rng.h"
+#include "sim/suction.h"
 #include "sim/urdf_import.h"
 
 namespace twinpick::sim {
@@ -279,7 +280,7 @@ class Builder {
       // one weld per parcel, off; sim::SuctionTool turns it on when the cup seals on that parcel
       x << "  <equality>\n";
       for (int i = 0; i < n; ++i) {
-        x << "    <weld name=\"suction_" << i << "\" body1=\"suction_cup\" body2=\"parcel_" << i
+        x << "    <weld name=\"" << suction_weld_name(i) << "\" body1=\"suction_cup\" body2=\"parcel_" << i
           << "\" active=\"false\" solref=\"0.004 1\" solimp=\"0.95 0.99 0.001\"/>\n";
       }
       x << "  </equality>\n";

@@ -22,10 +22,12 @@ constexpr double kOverloadTime = 0.05;
 
 }  // namespace
 
+std::string suction_weld_name(int parcel) { return "suction_" + std::to_string(parcel); }
+
 int sealed_parcel(const World& world) {
   const mjModel* m = world.model();
   for (const ParcelSpec& p : world.spec().parcels) {
-    const int eq = mj_name2id(m, mjOBJ_EQUALITY, ("suction_" + std::to_string(p.index)).c_str());
+    const int eq = mj_name2id(m, mjOBJ_EQUALITY, suction_weld_name(p.index).c_str());
     if (eq >= 0 && m->eq_active[eq]) return p.index;
   }
   return -1;
@@ -42,7 +44,7 @@ SuctionTool::SuctionTool(World& world) : world_(world) {
   pad_contype_ = m->geom_contype[pad_geom_];
   pad_conaffinity_ = m->geom_conaffinity[pad_geom_];
   for (const ParcelSpec& p : world.spec().parcels) {
-    const int eq = mj_name2id(m, mjOBJ_EQUALITY, ("suction_" + std::to_string(p.index)).c_str());
+    const int eq = mj_name2id(m, mjOBJ_EQUALITY, suction_weld_name(p.index).c_str());
     if (eq < 0) throw std::logic_error("scene lacks the suction weld of parcel " + p.id);
     welds_.push_back(eq);
   }

@@ -24,11 +24,16 @@
 // sealed() is what a vacuum switch on a real cup reports; it is the tool's own signal.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "sim/world.h"
 
 namespace twinpick::sim {
+
+// The name of the weld (an equality, off until the cup seals) between the suction cup and the
+// parcel of that index, as the scene builder writes it.
+std::string suction_weld_name(int parcel);
 
 // The parcel (index) whose suction weld is on in `world`: what a cup holds, read from the
 // simulation's state (for the evaluator, which may know what the tool's own signal does not

@@ -865,6 +865,18 @@ struct Cell::Impl {
     places.push_back({p, 0, false, false, "", std::nullopt, 0, 0});
     return places.back();
   }
+  // one more failure at the place of p: every max_attempts_per_parcel of them it is skipped,
+  // for another round later (another_round), its reason `what` and the count
+  Place& fail_at(const Vector3d& p, const std::string& what) {
+    Place& pl = place_for(p);
+    ++pl.failures;
+    if (pl.failures % config.max_attempts_per_parcel == 0) {
+      pl.skip = true;
+      pl.retryable = true;
+      pl.reason = what + " " + std::to_string(pl.failures) + " times";
+    }
+    return pl;
+  }
   // the places skipped for failed grasps get another round (the table has changed, or nothing
   // else is left), within 2 x max_attempts_per_parcel failures in all; true if any did
   // `sorted`: a parcel was just sorted (the table changed); otherwise nothing else is left
@@ -1291,6 +1303,7 @@ struct Cell::Impl {
     };
     // the centre, else the shifts toward the base, the first with a reachable pre-grasp
     std::vector<GraspCandidate> candidates = candidates_at(Vector3d::Zero(), 0.0);
+    const bool at_centre = !candidates.empty();
     for (std::size_t si = 0; si < toward.size() && candidates.empty(); ++si)
       candidates = candidates_at(toward[si], toward[si].norm());
     if (candidates.empty() && !blocked_by.empty()) {
@@ -1330,7 +1343,7 @@ struct Cell::Impl {
     // the motions to the centre fold the arm onto itself (or fail otherwise, not on another
     // parcel): the cup off the centre away from the base, then as far toward it (held-out
     // seeds 56 and 58: faces 23-26 cm from the base's axis)
-    if (!any_scene_hit && plan.off_centre == 0.0) {
+    if (!any_scene_hit && at_centre) {
       std::vector<std::pair<Vector3d, double>> more;
       for (const Vector3d& v : away) more.emplace_back(v, -v.norm());
       if (!away.empty()) more.emplace_back(-away[0], away[0].norm());
@@ -1699,22 +1712,22 @@ struct Cell::Impl {
                                   rim_z(bin) + hang_of(target, config.table_z) + config.drop_height);
     std::vector<double> heights{plan.z_transfer};
     if (z_own < plan.z_transfer - 1e-3) heights.push_back(z_own);
+    const std::vector<BinFill::Place> places =
+        length > 0 && width > 0
+            ? fill.places(length + 2 * kDropMargin, width + 2 * kDropMargin, kept_yaw(bin.p_W.head<2>()) - theta)
+            : std::vector<BinFill::Place>{};
     for (const double z : heights) {
-      if (length > 0 && width > 0) {
-        const std::vector<BinFill::Place> places =
-            fill.places(length + 2 * kDropMargin, width + 2 * kDropMargin, kept_yaw(bin.p_W.head<2>()) - theta);
-        for (std::size_t i = 0; i < places.size() && i < kDropPlaces; ++i) {
-          const BinFill::Place& pl = places[i];
-          // of the two tool yaws that lie the parcel so, the nearer the kept one first
-          const double psi_kept = kept_yaw(pl.p_W);
-          const double psi0 = pl.yaw + theta;
-          const double psi = psi0 + M_PI * std::round((psi_kept - psi0) / M_PI);
-          for (double p : {psi, psi + (std::remainder(psi_kept - psi, 2 * M_PI) > 0 ? M_PI : -M_PI)}) {
-            const Isometry3d X = tool_at(pl.p_W - centre_offset(p), p, z, drop.seed);
-            if (solve(X, drop.seed, drop.q, why)) {
-              drop.place = pl;
-              return true;
-            }
+      for (std::size_t i = 0; i < places.size() && i < kDropPlaces; ++i) {
+        const BinFill::Place& pl = places[i];
+        // of the two tool yaws that lie the parcel so, the nearer the kept one first
+        const double psi_kept = kept_yaw(pl.p_W);
+        const double psi0 = pl.yaw + theta;
+        const double psi = psi0 + M_PI * std::round((psi_kept - psi0) / M_PI);
+        for (double p : {psi, psi + (std::remainder(psi_kept - psi, 2 * M_PI) > 0 ? M_PI : -M_PI)}) {
+          const Isometry3d X = tool_at(pl.p_W - centre_offset(p), p, z, drop.seed);
+          if (solve(X, drop.seed, drop.q, why)) {
+            drop.place = pl;
+            return true;
           }
         }
       }
@@ -2434,19 +2447,13 @@ struct Cell::Impl {
       settle_label();
       if (faulted) break;
       if (!held || !arm.tool_state().holding()) {
-        Place& failed = place_for(target.grasp.p_WO);
-        ++failed.failures;
+        Place& failed = fail_at(target.grasp.p_WO, "grasp failed");
         // a parcel lost while lifting may have fallen anywhere: its label stays with it only
         // if it never left
         if (!held && rec.label) failed.label = rec.label;
         if (held) failed.label.reset();
         rec.outcome = "grasp_failed";
         rec.reason = held ? "lost the parcel while lifting" : "the tool reported no hold";
-        if (failed.failures % config.max_attempts_per_parcel == 0) {
-          failed.skip = true;
-          failed.retryable = true;
-          failed.reason = "grasp failed " + std::to_string(failed.failures) + " times";
-        }
         play(control::plan_joint_move(arm.read().q, plan.q_pre, limits), off, 0.0);
         rec.motion_s = t_motion;
         rec.t_end = now();
@@ -2464,18 +2471,11 @@ struct Cell::Impl {
       if (!plan_drop(*bin, plan, target, q_lift, drop, why)) {
         rec.outcome = "unreachable";
         rec.reason = "bin " + std::to_string(bin->id) + " unreachable: " + why;
-        // released where it is, it falls back onto the table: a failure at its place, which is
-        // skipped as a failed grasp's is (held-out seed 55 picked one up and dropped it back
-        // 170 times, to the time budget); where it lands elsewhere (off a pile), it may then
-        // be reachable as it lies there
-        Place& stuck = place_for(target.grasp.p_WO);
-        ++stuck.failures;
-        stuck.label.reset();
-        if (stuck.failures % config.max_attempts_per_parcel == 0) {
-          stuck.skip = true;
-          stuck.retryable = true;
-          stuck.reason = rec.reason + " (" + std::to_string(stuck.failures) + " times)";
-        }
+        // released where it is, it falls back onto the table: a failure at its place, as a
+        // failed grasp's is (held-out seed 55 picked one up and released it over the table 174
+        // times, to the time budget); where it lands elsewhere (off a pile), it may then be
+        // reachable as it lies there
+        fail_at(target.grasp.p_WO, "bin " + std::to_string(bin->id) + " out of reach").label.reset();
       }
       const VectorXd& q_drop = drop.q;
       const VectorXd& seed = drop.seed;
