@@ -1,5 +1,6 @@
 #include "control/ideal_arm.h"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace twinpick::control {
@@ -22,9 +23,28 @@ IdealArm::IdealArm(const Chain& chain, const Eigen::VectorXd& q0, Clock& clock, 
                                 std::to_string(chain.dof()) + " joints");
   }
   q_ = q_.cwiseMax(lower_).cwiseMin(upper_);
+  goal_ = q_;
+  t_moved_ = clock_.now();
+}
+
+void IdealArm::follow() {
+  if (options_.lag <= 0.0) return;
+  // the first-order lag's exact step from t_moved_ to now, toward the last goal
+  const double t = clock_.now();
+  q_ = goal_ + (q_ - goal_) * std::exp(-(t - t_moved_) / options_.lag);
+  qd_ = (goal_ - q_) / options_.lag;
+  t_moved_ = t;
+}
+
+// servos on (or off): holding where they are
+void IdealArm::on_enable() {
+  follow();
+  goal_ = q_;
+  qd_.setZero();
 }
 
 JointState IdealArm::on_read(ToolState& tool) {
+  follow();
   tool.kind = options_.tool;
   tool.vacuum = options_.tool == ToolKind::kSuction && tool_command_.vacuum;
   tool.sealed = tool.vacuum && options_.object_at_tool;
@@ -47,6 +67,12 @@ JointState IdealArm::on_read(ToolState& tool) {
 }
 
 void IdealArm::on_write(const ArmCommand& command) {
+  tool_command_ = command.tool;
+  if (options_.lag > 0.0) {
+    follow();  // (up to now under the old goal first)
+    goal_ = command.q.cwiseMax(lower_).cwiseMin(upper_);
+    return;
+  }
   q_ = command.q.cwiseMax(lower_).cwiseMin(upper_);
   if (command.qd.size() == 0) {
     qd_.setZero();

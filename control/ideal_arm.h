@@ -1,6 +1,7 @@
 // An ideal kinematic arm: the second ArmDriver, proving the seam is real. Its joints are
 // exactly where the last command put them (clamped into the chain's limits), with the
-// commanded velocity; its tool does at once what it is told. With a ManualClock it runs
+// commanded velocity, or (Options::lag) trail it as servos do; its tool does at once what it
+// is told. With a ManualClock it runs
 // controllers without physics, as fast as the CPU allows.
 #pragma once
 
@@ -38,6 +39,10 @@ class IdealArm : public ArmDriver {
     // it, `gripping` reads true once (the first contact), then false for this many reads (the
     // jaw springing back), then true. 0: true from the first read
     int grip_bounce_reads = 0;
+    // s: the joints follow the commanded position as a servo does, a first-order lag with this
+    // time constant on the Clock (read() reports where they have got to, and their velocity);
+    // 0: exactly where the last command put them
+    double lag = 0.0;
   };
 
   // The chain's joints (names and limits) at q0 (n; clamped into the limits), time from clock.
@@ -56,16 +61,20 @@ class IdealArm : public ArmDriver {
  protected:
   JointState on_read(ToolState& tool) override;
   void on_write(const ArmCommand& command) override;
-  void on_enable() override { qd_.setZero(); }
-  void on_disable() override { qd_.setZero(); }
+  void on_enable() override;
+  void on_disable() override { on_enable(); }  // (holds where it is)
 
  private:
+  void follow();  // Options::lag: q_ and qd_ brought up to the clock's now
+
   std::vector<std::string> names_;
   Eigen::VectorXd lower_, upper_;  // position limits (n)
   int closed_reads_ = 0;            // reads since the jaw closed on the object
   Clock& clock_;
   Options options_;
   Eigen::VectorXd q_, qd_;  // (n)
+  Eigen::VectorXd goal_;    // the last command's position (n; options_.lag > 0)
+  double t_moved_ = 0.0;    // clock time q_ was brought up to (options_.lag > 0)
   ToolCommand tool_command_;
 };
 

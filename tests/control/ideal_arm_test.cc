@@ -3,6 +3,7 @@
 #include "control/ideal_arm.h"
 
 #include <catch2/catch.hpp>
+#include <cmath>
 
 #include "control/chain.h"
 #include "control/robot_description.h"
@@ -43,6 +44,37 @@ TEST_CASE("ideal arm: the lifecycle is enforced with clear messages", "[driver]"
   CHECK_THROWS_WITH(arm.disable(), Contains("disable()"));
   arm.close();
   CHECK(arm.status().state == DriverState::kClosed);
+}
+
+TEST_CASE("ideal arm with a lag: the joints trail the goal as a first-order servo does", "[driver]") {
+  ManualClock clock;
+  IdealArm::Options o;
+  o.lag = 0.1;
+  IdealArm arm(ur5e_chain(), home(), clock, o);
+  arm.open();
+  arm.enable();
+  Eigen::VectorXd goal = home();
+  goal[0] += 0.5;
+  arm.write(hold(goal));
+  CHECK(arm.read().q == home());  // no time has passed
+  clock.advance(0.1);
+  JointState js = arm.read();
+  CHECK(js.q[0] == Approx(home()[0] + 0.5 * (1.0 - std::exp(-1.0))).epsilon(1e-12));
+  CHECK(js.qd[0] == Approx(0.5 * std::exp(-1.0) / 0.1).epsilon(1e-12));
+  CHECK(js.q.tail(5) == home().tail(5));
+  // a new goal starts from where the joint has got to, whatever the reads in between
+  clock.advance(0.2);
+  arm.write(hold(home()));
+  clock.advance(1.0);
+  js = arm.read();
+  const double at_write = home()[0] + 0.5 * (1.0 - std::exp(-3.0));
+  CHECK(js.q[0] == Approx(home()[0] + (at_write - home()[0]) * std::exp(-10.0)).epsilon(1e-12));
+  // disabled, it holds where it is
+  arm.disable();
+  const double there = arm.read().q[0];
+  clock.advance(1.0);
+  CHECK(arm.read().q[0] == there);
+  CHECK(arm.read().qd.isZero());
 }
 
 TEST_CASE("ideal arm: wrong-size and non-finite commands are rejected", "[driver]") {
