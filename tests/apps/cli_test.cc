@@ -253,6 +253,7 @@ TEST_CASE("deploy drives the twin through its pty and its MJPEG streams, as run 
   const Run r = twinpick("deploy " + (d / "deploy.yaml").string() + " -q");
   std::system(("kill -INT " + std::string(pid) + " 2>/dev/null; sleep 1").c_str());
   INFO(r.output);
+  if (r.code != 0) dir.keep();
   CHECK(r.code == 0);
   const std::string report = slurp(d / "out" / "deploy.json");
   REQUIRE(!report.empty());
@@ -272,6 +273,9 @@ TEST_CASE("deploy drives the twin through its pty and its MJPEG streams, as run 
     return out;
   };
   INFO("run: " << listed(in_sim) << "; deploy: " << listed(on_the_bus));
+  // (a different episode keeps what both wrote, to see why)
+  if (on_the_bus != in_sim || deployed["stop_reason"] != run["result"]["stop_reason"]) dir.keep();
+  INFO("the test's files: " << d.string());
   CHECK(on_the_bus == in_sim);
   CHECK(on_the_bus.size() >= 4);
   CHECK(deployed["stop_reason"] == run["result"]["stop_reason"]);

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 
 namespace twinpick::testing {
 
@@ -15,6 +16,7 @@ TempDir::TempDir(const std::string& tag) {
 }
 
 TempDir::~TempDir() {
+  if (keep_ || std::getenv("TWINPICK_KEEP_TEST_TMP") != nullptr) return;
   std::error_code ec;
   std::filesystem::remove_all(path_, ec);
 }

@@ -1,4 +1,5 @@
-// A fresh directory under the build tree, removed when the test ends.
+// A fresh directory under the build tree, removed when the test ends, unless the environment
+// sets TWINPICK_KEEP_TEST_TMP (to look at what a failing test wrote).
 #pragma once
 
 #include <filesystem>
@@ -14,10 +15,13 @@ class TempDir {
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
   const std::filesystem::path& path() const { return path_; }
+  // leaves the directory in place when the test ends (a failing test's evidence)
+  void keep() { keep_ = true; }
   std::string str() const { return path_.string(); }
 
  private:
   std::filesystem::path path_;
+  bool keep_ = false;
 };
 
 // Absolute path of a file in the source tree, e.g. source_path("scenarios/default.yaml").
