@@ -408,6 +408,8 @@ cell::CellConfig cell_config(const Scenario& scenario, const World& world) {
   cc.drop_height = ep.drop_height;
   cc.seal_timeout = ep.seal_timeout;
   cc.release_time = ep.release_time;
+  cc.still_velocity = ep.still_velocity;
+  cc.still_timeout = ep.still_timeout;
   cc.max_attempts_per_parcel = ep.max_attempts_per_parcel;
   cc.max_picks = ep.max_picks > 0 ? ep.max_picks : 2 * scenario.parcels.count + 5;
   cc.time_budget = ep.time_budget;

@@ -802,6 +802,8 @@ void visit(V& v, Episode& e) {
   v.field("drop_height", e.drop_height, closed(0.0, 0.5));
   v.field("seal_timeout", e.seal_timeout, open_closed(0.0, 5.0));
   v.field("release_time", e.release_time, open_closed(0.0, 5.0));
+  v.field("still_velocity", e.still_velocity, closed(0.0, 10.0));
+  v.field("still_timeout", e.still_timeout, closed(0.0, 10.0));
   v.field("max_attempts_per_parcel", e.max_attempts_per_parcel, closed(1, 10));
   v.field("max_picks", e.max_picks, closed(0, 2000));
   v.field("time_budget", e.time_budget, open_closed(0.0, 36000.0));

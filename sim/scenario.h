@@ -340,6 +340,8 @@ struct Episode {
   double drop_height = 0.03;        // m: parcel bottom above the bin rim at release
   double seal_timeout = 0.4;        // s to wait for the tool's own hold signal
   double release_time = 0.2;        // s with the tool off over the bin
+  double still_velocity = 0.1;      // rad/s: a frame from a camera on the arm waits for every joint below this (0: never)
+  double still_timeout = 1.0;       // s the arm waits, at most, for it
   int max_attempts_per_parcel = 2;  // failed grasps at one place before it is skipped
   int max_picks = 0;                // grasp attempts in the episode; 0 = 2 x parcels.count + 5
   double time_budget = 600.0;       // s simulated
@@ -361,7 +363,8 @@ struct Episode {
            defer_unread_labels == o.defer_unread_labels &&
            topple_narrow == o.topple_narrow &&
            drop_height == o.drop_height && seal_timeout == o.seal_timeout &&
-           release_time == o.release_time && max_attempts_per_parcel == o.max_attempts_per_parcel &&
+           release_time == o.release_time && still_velocity == o.still_velocity &&
+           still_timeout == o.still_timeout && max_attempts_per_parcel == o.max_attempts_per_parcel &&
            max_picks == o.max_picks && time_budget == o.time_budget &&
            perception_latency == o.perception_latency && planning_latency == o.planning_latency &&
            scan == o.scan && keyframes == o.keyframes && video == o.video && video_camera == o.video_camera &&

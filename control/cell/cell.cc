@@ -713,6 +713,9 @@ struct Cell::Impl {
     return config.X_WB * control::tip_pose(c, q.head(c.dof()), data) * cam.X_LC;
   }
 
+  // a frame of `camera` with the arm at q (read just before). A camera on a link is placed
+  // where the joints were between the readings before and after the capture: a live camera
+  // delivers a frame taken after the call (CellConfig::still_velocity)
   perception::Frame frame(const std::string& camera, const VectorXd& q) {
     const perception::CalibratedCamera* cam = calibration.camera(camera);
     perception::Frame f;
@@ -720,8 +723,34 @@ struct Cell::Impl {
     f.t = now();
     f.bgr = rig.capture(camera);
     f.model = cam->model;
-    f.X_WC = camera_pose(*cam, q);
+    f.X_WC = camera_pose(*cam, cam->parent.empty() ? q : VectorXd(0.5 * (q + arm.read().q)));
     return f;
+  }
+
+  // Before a frame from a camera on the arm: holds q_goal until no joint moves faster than
+  // config.still_velocity, for at most config.still_timeout (CellConfig). Returns "" when the
+  // arm is still (at once, or after the wait), else what still moved, for the event
+  std::string hold_still(const VectorXd& q_goal, const control::ToolCommand& tool) {
+    if (config.still_velocity <= 0.0) return {};
+    const auto fastest = [](const control::JointState& js, Eigen::Index* joint = nullptr) {
+      Eigen::Index j = 0;
+      const double v = js.qd.size() > 0 ? js.qd.cwiseAbs().maxCoeff(&j) : 0.0;
+      if (joint) *joint = j;
+      return v;
+    };
+    if (fastest(arm.read()) <= config.still_velocity) return {};
+    const double t_start = now();
+    hold_at(q_goal, tool, config.still_timeout, [&](const control::JointState& js, const control::ToolState&) {
+      return fastest(js) <= config.still_velocity;
+    });
+    Eigen::Index j = 0;
+    const double v = fastest(arm.read(), &j);
+    if (faulted || v <= config.still_velocity) return {};
+    std::ostringstream s;
+    s.precision(2);
+    s << std::fixed << "taken with the arm moving: " << chain.joint_names()[static_cast<std::size_t>(j)] << " at "
+      << v << " rad/s after " << now() - t_start << " s still (episode.still_velocity, still_timeout)";
+    return s.str();
   }
 
   // a perception's cost: its wall time counted (less `motion_wall_ms` spent moving the arm), its
@@ -743,7 +772,8 @@ struct Cell::Impl {
     input.calibration = &calibration;
     input.table_z = config.table_z;
     double motion_wall_ms = 0.0;
-    if (!scan_q.empty() && !scan(input, motion_wall_ms)) return {};
+    std::string moving;  // a scan's frame taken with the arm moving (hold_still)
+    if (!scan_q.empty() && !scan(input, motion_wall_ms, moving)) return {};
     const double t_captured = now();  // (after a scan's motion: the latency counts from here)
     const VectorXd q = arm.read().q;
     for (const std::string& cam : pipeline.cameras())
@@ -752,6 +782,7 @@ struct Cell::Impl {
     if (scan_q.empty()) drop_arm_detections(r, q);
     std::string detail = pipeline.name() + ": " + std::to_string(r.parcels.size()) + " parcels";
     for (const auto& f : r.flags) detail += "; " + f;
+    if (!moving.empty()) detail += "; " + moving;
     if (fallback && pick_order(r, config).empty()) {
       for (const std::string& cam : fallback->cameras())
         if (!input.frame(cam)) input.frames.push_back(frame(cam, q));
@@ -772,7 +803,7 @@ struct Cell::Impl {
 
   // the scan's frames, stop by stop from the end nearer the arm (the wall time of its motion
   // added to motion_wall_ms); false if the driver faulted
-  bool scan(perception::PerceptionInput& input, double& motion_wall_ms) {
+  bool scan(perception::PerceptionInput& input, double& motion_wall_ms, std::string& note) {
     const VectorXd q0 = arm.read().q;
     const bool reverse = (q0 - scan_q.back()).norm() < (q0 - scan_q.front()).norm();
     for (std::size_t i = 0; i < scan_q.size(); ++i) {
@@ -780,8 +811,10 @@ struct Cell::Impl {
       const auto w0 = std::chrono::steady_clock::now();
       play(control::plan_joint_move(arm.read().q, stop, limits), control::ToolCommand::hold(false),
            config.scan_settle);
+      const std::string moving = hold_still(stop, control::ToolCommand::hold(false));
       motion_wall_ms += wall_ms_since(w0);
       if (faulted) return false;
+      if (!moving.empty() && note.empty()) note = "scan stop " + std::to_string(i + 1) + ": " + moving;
       input.frames.push_back(frame(scan_camera, arm.read().q));
     }
     return true;
@@ -1919,10 +1952,16 @@ struct Cell::Impl {
     double t_captured = 0.0;
     double wall_ms = 0.0;      // the decode's own wall time (set by its thread)
     bool second_view = false;  // a tilted face's second view (CellConfig::second_view_tilt)
+    std::string moving;        // the frame was taken with the arm moving (hold_still)
+    double still_s = 0.0;      // s the arm held still for it (motion, in the cycle's split)
   };
 
-  std::unique_ptr<PendingLabel> start_label_read() {
+  // (the arm at q_view, the tool doing `tool`: held still first, hold_still)
+  std::unique_ptr<PendingLabel> start_label_read(const VectorXd& q_view, const control::ToolCommand& tool) {
     auto pending = std::make_unique<PendingLabel>();
+    const double t_hold = now();
+    pending->moving = hold_still(q_view, tool);
+    pending->still_s = now() - t_hold;
     pending->t_captured = now();
     pending->input = std::make_unique<perception::PerceptionInput>();
     pending->input->calibration = &calibration;
@@ -1970,6 +2009,7 @@ struct Cell::Impl {
                                                                     percent(*unread_m2 / label_area()) + " % of a label"
                                                               : std::string()) +
                                               ")") +
+                      (pending.moving.empty() ? "" : "; " + pending.moving) +
                       (went_on ? "; decoded while the arm went on" : "")});
     return on_face;
   }
@@ -2218,7 +2258,10 @@ struct Cell::Impl {
       rec.label = target.label;
       // the label view's frame, taken now and decoded on its own thread
       std::unique_ptr<PendingLabel> pending;
-      if (!rec.label && !config.label_camera.empty()) pending = start_label_read();
+      if (!rec.label && !config.label_camera.empty()) {
+        pending = start_label_read(plan.to_pre.end(), open);
+        t_motion += pending->still_s;
+      }
       // the label once it is needed: what the frame showed or, not read this time (another
       // view, another light), what a failed grasp here read before; and the bin it names
       const BinPlace* bin = nullptr;
@@ -2274,7 +2317,8 @@ struct Cell::Impl {
                          ? " (the scene's frames show label paper there: " + percent(side_paper) + " % of a label)"
                          : std::string()));
           if (faulted) break;
-          pending = start_label_read();
+          pending = start_label_read(q_second, open);
+          t_motion += pending->still_s;
           pending->second_view = true;
           settled = false;
           timed("approach", [&] { play(control::plan_joint_move(q_second, plan.q_label, limits), open, 0.0); },

@@ -1873,8 +1873,14 @@ class WristLabelRig : public CameraRig {
   WristLabelRig(control::IdealArm& arm, const perception::CalibratedCamera& cam, std::vector<Label> labels,
                 std::vector<perception::CalibratedCamera> fixed = {})
       : arm_(arm), cam_(cam), labels_(std::move(labels)), fixed_(std::move(fixed)) {}
+  // a live camera's frame: the stream's next one, `s` s after the call, drawn as the arm then stands
+  void delay_frames(control::ManualClock& clock, double s) {
+    clock_ = &clock;
+    delay_ = s;
+  }
   cv::Mat capture(const std::string& camera) override {
     if (camera == cam_.name) {
+      if (clock_) clock_->advance(delay_);
       control::ChainData kin(chain_);
       return draw(cam_.model, control::tip_pose(chain_, arm_.read().q, kin) * cam_.X_LC);
     }
@@ -1918,20 +1924,23 @@ class WristLabelRig : public CameraRig {
   }
 
   control::IdealArm& arm_;
+  control::ManualClock* clock_ = nullptr;
+  double delay_ = 0.0;
   control::Chain chain_{ur5e(), "tool0"};
   perception::CalibratedCamera cam_;
   std::vector<Label> labels_;
   std::vector<perception::CalibratedCamera> fixed_;
 };
 
-// the cell (cfg, its label camera the wrist camera of with_wrist_camera) on an IdealArm, seeing
-// `target` once, its wrist frames (and the top camera's) drawn by WristLabelRig with `label` (7
-// cm labels)
-CellResult run_wrist_cell(CellConfig cfg, const perception::ParcelDetection& target, const WristLabelRig::Label& label) {
+// the cell (cfg, its label camera the wrist camera of with_wrist_camera) on an IdealArm (`arm_options`),
+// seeing `target` once, its wrist frames (and the top camera's) drawn by WristLabelRig with `label` (7
+// cm labels), each `frame_delay` s after the call
+CellResult run_wrist_cell(CellConfig cfg, const perception::ParcelDetection& target, const WristLabelRig::Label& label,
+                          const control::IdealArm::Options& arm_options = {}, double frame_delay = 0.0) {
   const control::Chain chain(ur5e(), "tool0");
   control::ManualClock clock;
   cfg.label_camera = "wrist";
-  control::IdealArm arm(chain, cfg.q_home, clock, {});
+  control::IdealArm arm(chain, cfg.q_home, clock, arm_options);
   ScriptedPipeline pipeline([&](int call) {
     return call == 0 ? std::vector<perception::ParcelDetection>{target} : std::vector<perception::ParcelDetection>{};
   });
@@ -1941,6 +1950,7 @@ CellResult run_wrist_cell(CellConfig cfg, const perception::ParcelDetection& tar
   Eigen::Isometry3d X_LC;
   const perception::RigCalibration cal = with_wrist_camera(&X_LC);
   WristLabelRig rig(arm, cal.cameras.back(), {label}, {cal.cameras.front()});
+  if (frame_delay > 0) rig.delay_frames(clock, frame_delay);
   Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
   return cell.run();
 }
@@ -2046,6 +2056,49 @@ TEST_CASE("cell: a suction label view out of reach along the grasp's yaw is take
   for (const auto& e : r.events)
     if (e.kind == "approach") approach.push_back(e.detail);
   CHECK(approach == std::vector<std::string>{"to the label view", "to the pre-grasp"});
+}
+
+TEST_CASE("cell: a wrist frame waits for the arm to stand still, as servos end their moves behind the plan",
+          "[cell]") {
+  // servos that trail the plan by 0.3 s, and a camera whose frame is the stream's next, 0.2 s
+  // after the call: a frame taken as the plan ends is taken on the move, and placed where the
+  // joints were read
+  const perception::ParcelDetection target = face(0.55, 0.2, 0.1, 0.16, 0.12);
+  const WristLabelRig::Label label{"BIN:2;ID:P0002", target.grasp.p_WO, target.grasp.normal_W};
+  control::IdealArm::Options servo;
+  servo.lag = 0.3;
+  const auto read_at = [](const CellResult& r) {
+    for (const auto& e : r.events)
+      if (e.kind == "read_label") return e.t;
+    return -1.0;
+  };
+  const CellResult still = run_wrist_cell(config(), target, label, servo, 0.2);
+  INFO(still.message);
+  REQUIRE(still.picks.size() == 1);
+  CHECK(still.picks[0].label == label.payload);
+  CHECK(still.picks[0].bin == 2);
+  CHECK(events(still, "taken with the arm moving") == 0);
+  // the wait: within still_timeout of where an arm that keeps up with its plan takes it
+  const CellResult ideal = run_wrist_cell(config(), target, label, {}, 0.2);
+  REQUIRE(ideal.picks.size() == 1);
+  CHECK(ideal.picks[0].bin == 2);
+  CHECK(read_at(still) > read_at(ideal) + 0.1);
+  CHECK(read_at(still) < read_at(ideal) + config().still_timeout);
+  // not waiting, the frame is placed where it was not: the label read falls off the face
+  CellConfig no_wait = config();
+  no_wait.still_velocity = 0.0;
+  const CellResult moving = run_wrist_cell(no_wait, target, label, servo, 0.2);
+  REQUIRE(moving.picks.size() == 1);
+  CHECK_FALSE(moving.picks[0].label);
+  CHECK(moving.picks[0].bin == 4);
+  CHECK(events(moving, "no label read on the target (1 seen)") == 1);
+  // a wait cut short by still_timeout: the frame is taken anyway, and the event says so
+  CellConfig short_wait = config();
+  short_wait.still_timeout = 0.01;
+  const CellResult hurried = run_wrist_cell(short_wait, target, label, servo, 0.2);
+  REQUIRE(hurried.picks.size() == 1);
+  CHECK(events(hurried, "taken with the arm moving: ") == 1);
+  CHECK(events(hurried, "rad/s after 0.01 s still (episode.still_velocity, still_timeout)") == 1);
 }
 
 TEST_CASE("cell: a scan that cannot work is refused, naming the field", "[cell]") {

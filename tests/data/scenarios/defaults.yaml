@@ -324,6 +324,8 @@ episode:
   drop_height: 0.03
   seal_timeout: 0.4
   release_time: 0.2
+  still_velocity: 0.1
+  still_timeout: 1
   max_attempts_per_parcel: 2
   max_picks: 0
   time_budget: 600

@@ -135,7 +135,7 @@ perception:
 episode: {velocity_scale: 0.5, acceleration_scale: 1.5, time_profile: cycloidal, tool_speed: 0.8, tool_acceleration: 3,
           approach_distance: 0.12, clearance: 0.35, transfer_radius: 0.4, label_distance: 0.2, label_margin: 0.05, second_view_tilt_deg: 40, second_view_paper: 0.2, scene_clearance: 0.02, label_follow: 0.06, split_merged_faces: false, defer_unread_labels: true, topple_narrow: false,
           drop_height: 0.05, seal_timeout: 0.5,
-          release_time: 0.3, max_attempts_per_parcel: 3, max_picks: 30, time_budget: 300,
+          release_time: 0.3, still_velocity: 0.05, still_timeout: 2, max_attempts_per_parcel: 3, max_picks: 30, time_budget: 300,
           perception_latency: 0.3, planning_latency: 0.05,
           scan: {frames: 3, from: [0.5, -0.05, 0.4], to: [0.5, 0.05, 0.4], settle: 0.1},
           keyframes: false, video: true,
