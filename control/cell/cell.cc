@@ -68,6 +68,11 @@ constexpr std::size_t kDropPlaces = 4;
 
 // m from the tool's edge to a parcel's side where the tool comes down to push it over
 constexpr double kToppleGap = 0.015;
+// m below a pushed parcel's top edge that the tool point pushes at, the second time
+constexpr double kTopplePushBelowTop = 0.01;
+// pushes over at one place: at three quarters of the parcel's height, then (one that slid, or
+// stood) 1 cm below its top edge
+constexpr int kMaxTopples = 2;
 // far out, where the arm cannot reach the pre-grasp approach_distance out along the normal or
 // rise straight up from the face: a pre-grasp this far out (m), and a lift straight up by
 // kLiftFirst, then up and in toward the base by kLiftInward, 2 x or 3 x that
@@ -964,7 +969,8 @@ struct Cell::Impl {
   }
 
   // A push over: the tool, off and pointing down, comes down beside a face too narrow for the
-  // cup and pushes the parcel across the face's short side at three quarters of its height,
+  // cup and pushes the parcel across the face's short side at three quarters of its height (a
+  // second push: 1 cm below its top edge),
   // until its centre of mass has passed the edge it turns about (half again, and 1 cm more),
   // so that it falls onto its side, a wider face.
   struct TopplePlan {
@@ -979,7 +985,7 @@ struct Cell::Impl {
   // false with why where neither way has room, the face is tilted, the parcel is not taller
   // than the face is wide (it would land on a face no wider), or the arm cannot make the moves
   bool plan_topple(const perception::ParcelDetection& d, const std::vector<perception::ParcelDetection>& seen,
-                   const VectorXd& q_now, TopplePlan& plan, std::string& why) {
+                   const VectorXd& q_now, bool high, TopplePlan& plan, std::string& why) {
     const Vector3d n = d.grasp.normal_W.normalized();
     if (std::abs(n.z()) < std::cos(25.0 * M_PI / 180)) {
       why = "its face is tilted " + std::to_string(static_cast<int>(std::lround(std::acos(std::abs(n.z())) * 180 / M_PI))) +
@@ -1004,7 +1010,13 @@ struct Cell::Impl {
     const Vector3d c = d.X_WP.translation();
     const double r = config.tool_radius;
     const double gap = kToppleGap;
-    const double h_push = std::clamp(0.75 * height, 0.015, height - 0.01);
+    // the second push as high as its side allows (1 cm below its top edge, for the height's
+    // error): the higher the push, the less of it the table's friction must hold for the parcel
+    // to turn rather than slide (at three quarters of its height, default seed 13's 83 mm parcel
+    // slid). Not the first: pushed that high, seed 9's 62 mm parcel did not come to rest on a
+    // wider side
+    const double h_push = high ? std::max(0.015, height - kTopplePushBelowTop)
+                               : std::clamp(0.75 * height, 0.015, height - 0.01);
     // the parcel turns about its far bottom edge: the pushed point has moved this far when its
     // centre of mass is over that edge
     const double tip = std::atan2(width, height);
@@ -1128,7 +1140,7 @@ struct Cell::Impl {
     for (const auto& d : seen.parcels) {
       const double short_side = std::min(d.size.x(), d.size.y());
       if (!over_table(d, config) || short_side <= 0 || short_side >= config.min_face) continue;
-      if (const Place* pl = place_at(d.grasp.p_WO); pl && pl->topples > 0) continue;
+      if (const Place* pl = place_at(d.grasp.p_WO); pl && pl->topples >= kMaxTopples) continue;
       narrow.push_back(&d);
     }
     const Vector3d b = config.X_WB.translation();
@@ -1138,10 +1150,12 @@ struct Cell::Impl {
     for (const perception::ParcelDetection* d : narrow) {
       const std::string what = "parcel at " + where(d->grasp.p_WO) + ": its face is " +
                                mm(std::min(d->size.x(), d->size.y())) + " mm wide, too narrow for the cup";
-      place_for(d->grasp.p_WO).topples++;
+      const int pushed = place_for(d->grasp.p_WO).topples++;
+      const bool high = pushed > 0;
       TopplePlan tp;
       std::string why;
-      if (!plan_topple(*d, seen.parcels, arm.read().q, tp, why)) {
+      if (!plan_topple(*d, seen.parcels, arm.read().q, high, tp, why)) {
+        place_for(d->grasp.p_WO).topples = kMaxTopples;  // (no way now: not tried again)
         event("skip", now(), pick, what + ", and it cannot be pushed over: " + why);
         continue;
       }
@@ -1168,12 +1182,17 @@ struct Cell::Impl {
           planner->move_by(q, X_BW.linear() * Vector3d(0, 0, std::max(0.0, tp.z_above - z)), limits, cart);
       play(up.ok() ? up.trajectory : control::plan_joint_move(q, config.q_home, limits), off, 0.0);
       // a parcel that slid instead of turning over is not pushed again where it went
-      if (!blocked) place_for(d->grasp.p_WO + tp.u_W * (tp.distance - kToppleGap)).topples++;
+      // (a parcel that slid there has had this many pushes)
+      if (!blocked) {
+        Place& went = place_for(d->grasp.p_WO + tp.u_W * (tp.distance - kToppleGap));
+        went.topples = std::max(went.topples, pushed + 1);
+      }
       const bool toward = tp.u_W.dot(b - d->grasp.p_WO) > 0;
       event("topple", t_start, pick,
             what + (blocked ? ": the tool met something on its way down beside it; left as it was"
                             : ": pushed over " + std::string(toward ? "toward" : "away from") + " the robot (" +
-                                  mm(tp.distance) + " mm)"));
+                                  mm(tp.distance) + " mm)") +
+                (high ? "; its second push, 1 cm below its top edge" : ""));
       return true;
     }
     return false;
@@ -2143,7 +2162,7 @@ struct Cell::Impl {
                                             " face(s) on the table too narrow for the tool" +
                                             (jaw ? " (a jaw does not push parcels over)"
                                              : config.topple_narrow
-                                                 ? " (each pushed over once already, or with no way to push it)"
+                                                 ? " (each pushed over twice already, or with no way to push it)"
                                                  : " (pushing them over is off: topple_narrow)")
                          : seen.parcels.empty() ? "the cameras see no parcel"
                                                 : "the cameras see no pickable parcel on the table";

@@ -154,9 +154,10 @@ struct CellConfig {
   double min_face = 0.05;           // m: a face's short side must be this long for the tool
                                     // (suction: the cup diameter and a margin)
   // a face narrower than min_face (a parcel on its side or end, taller than that face is
-  // wide) is pushed over across its short side once nothing else is pickable, once per place:
-  // the tool, off, comes down beside it and pushes at three quarters of its height, toward the
-  // robot where it has room to fall (on the table, onto no other face seen), else away
+  // wide) is pushed over across its short side once nothing else is pickable: the tool, off,
+  // comes down beside it and pushes at three quarters of its height, toward the robot where it
+  // has room to fall (on the table, onto no other face seen), else away. A parcel that slid or
+  // stood instead gets one more push, 1 cm below its top edge; then it is left
   bool topple_narrow = true;
   double tool_radius = 0.025;       // m: the tool's footprint around its axis (pushes)
   double max_face_height = 0.45;    // m above the table: anything higher is not a parcel

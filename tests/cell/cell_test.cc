@@ -1362,10 +1362,11 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
     Run run;
   };
   auto run = [&](const CellConfig& cfg, std::vector<perception::ParcelDetection> first,
-                 std::vector<perception::ParcelDetection> then) {
+                 std::vector<perception::ParcelDetection> then, std::vector<perception::ParcelDetection> third = {}) {
     ScriptedPipeline pipeline([=](int call) {
       if (call == 0) return first;
       if (call == 1) return then;
+      if (call == 2) return third;
       return std::vector<perception::ParcelDetection>{};
     });
     Seen seen;
@@ -1428,18 +1429,22 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
     REQUIRE_FALSE(s.low.empty());
     CHECK(s.low.front().y() == Approx(0.1 - 0.06).margin(1e-3));
     CHECK(s.low.back().y() > s.low.front().y());
-    // both places had their one push: nothing more to do, and the table is not clear
+    // B, which cannot be pushed over, is not tried again: nothing more to do, and the table is
+    // not clear
     CHECK(s.run.result.picks.empty());
     CHECK(s.run.result.stop_reason == "nothing_pickable");
-    CHECK_THAT(s.run.result.message, Contains("1 face(s) on the table too narrow") && Contains("pushed over once"));
+    CHECK_THAT(s.run.result.message, Contains("1 face(s) on the table too narrow") && Contains("pushed over twice"));
   }
 
-  SECTION("one that slid instead of turning over is not pushed again where it went") {
+  SECTION("one that slid instead of turning over is pushed once more where it went, higher, and then left") {
     // the push (7.1 cm toward the robot, 1.5 cm of it before the tool meets the parcel) slid it
-    // 5.6 cm along -y, still on its side
-    const Seen s = run(config(), {a}, {face(0.6, 0.1 - 0.056, 0.09, 0.16, 0.04)});
-    CHECK(s.topples.size() == 1);
-    CHECK(s.run.perceptions == 2);
+    // 5.6 cm along -y, still on its side; the second, 1 cm below its top edge (7.9 cm), 6.4 cm more
+    const Seen s = run(config(), {a}, {face(0.6, 0.1 - 0.056, 0.09, 0.16, 0.04)},
+                       {face(0.6, 0.1 - 0.056 - 0.064, 0.09, 0.16, 0.04)});
+    REQUIRE(s.topples.size() == 2);
+    CHECK_THAT(s.topples[0], Contains("(71 mm)") && !Contains("second push"));
+    CHECK_THAT(s.topples[1], Contains("(600, 44, 90) mm") && Contains("(79 mm); its second push, 1 cm below its top edge"));
+    CHECK(s.run.perceptions == 3);
     CHECK(s.run.result.stop_reason == "nothing_pickable");
   }
 
