@@ -1,4 +1,5 @@
 // stereo_quad on rendered default scenes, scored against ground truth.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <cstdlib>
@@ -146,6 +147,19 @@ TEST_CASE("stereo_quad: the plane checks drop quads whose pixels do not lie on t
   // and no good face is lost (seeds 1-3: 18 found within 5 mm either way, 2 far off against 3;
   // the 2 left are partly covered faces of seed 3)
   CHECK(found_checked >= found_unchecked);
+}
+
+TEST_CASE("stereo_quad: a face is plane-checked as refitted, not where its corners first put it", "[stereo_quad]") {
+  // seed 11's P0018: along the plane through its corners' own depths its pixels correlate
+  // under min_plane_zncc; refitted to its pixels' offset field, it passes the same check. Of
+  // seeds 1-20, the only exposed face that checking before the refit loses (within 5 mm)
+  const auto score = run_seed(11, {}, false);
+  const auto p = std::find_if(score.parcels.begin(), score.parcels.end(),
+                              [](const sim::ParcelScore& s) { return s.id == "P0018"; });
+  REQUIRE(p != score.parcels.end());
+  CHECK(p->expected);
+  CHECK(p->detection >= 0);
+  CHECK(p->center_error < 0.005);
 }
 
 TEST_CASE("stereo_quad: empty table, dark, blown-out and mismatched calibration give flags",
