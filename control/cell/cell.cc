@@ -1181,8 +1181,8 @@ struct Cell::Impl {
       const control::CartesianResult up =
           planner->move_by(q, X_BW.linear() * Vector3d(0, 0, std::max(0.0, tp.z_above - z)), limits, cart);
       play(up.ok() ? up.trajectory : control::plan_joint_move(q, config.q_home, limits), off, 0.0);
-      // a parcel that slid instead of turning over is not pushed again where it went
-      // (a parcel that slid there has had this many pushes)
+      // a parcel that slid instead of turning over has had this many pushes where it went (a
+      // second one there, higher, and then no more)
       if (!blocked) {
         Place& went = place_for(d->grasp.p_WO + tp.u_W * (tp.distance - kToppleGap));
         went.topples = std::max(went.topples, pushed + 1);
