@@ -59,8 +59,11 @@ struct DepthClustersParams {
   double plane_max_offset = 0.03;   // m, |plane height - table_z| (the plane is searched there)
   double plane_min_fraction = 0.005; // of the cloud's points: fewer inliers, the nominal table
                                      // z = table_z is used (a plain table has little texture)
-  double max_below_fraction = 0.10;  // points deeper than plane_max_offset under the table:
-                                     // more, "calibration_mismatch"
+  // points deeper than plane_max_offset under the table: more, "calibration_mismatch". A 30 %
+  // long baseline puts 22 % of them there (the table itself falls out of the disparity range
+  // derived from it); camera noise (sigma 4 on a sparse table: SGBM matches the noise on the
+  // plain table) 10-15 %, which 0.10 flagged. Tests guard both sides
+  double max_below_fraction = 0.18;
 
   // faces
   double min_height = 0.02;    // m above the plane: lower points are table

@@ -13,6 +13,6 @@ cameras:
   - {name: wrist, kind: wrist, pose: {position: [0, -0.075, 0.02]}, fovy: 60, noise_sigma: 4,
      distortion: {k1: -0.05, k2: 0.01}}
 expect:
-  min_sorted: 4  # 5 today
+  min_sorted: 7  # 8 today (5 while depth_clusters flagged the noise as a calibration mismatch)
   max_mis_sorted: 0
   max_dropped: 0

@@ -18,6 +18,7 @@
 #include "perception/depth_clusters.h"
 #include "tests/support/perception_fixtures.h"
 #include "tests/support/sim_fixtures.h"
+#include "tests/support/temp_dir.h"
 
 namespace twinpick::sim {
 namespace {
@@ -283,6 +284,21 @@ TEST_CASE("depth_clusters degrades to flags on bad light, noise, calibration and
     CHECK(has_flag(r, "calibration_mismatch"));
     CHECK(r.parcels.empty());
   }
+}
+
+TEST_CASE("depth_clusters: camera noise on a sparse table is no calibration mismatch", "[depth_clusters]") {
+  // scenarios/regression/camera_noise.yaml: 8 parcels, noise sigma 4 and radial distortion on
+  // every camera. SGBM matches the noise on the plain table, and 12 % of the cloud falls more
+  // than plane_max_offset under it (10-15 % in the episode), where the 30 % long baseline above
+  // puts 22 %: max_below_fraction (0.18) lies between
+  const testing::RenderedScene rs =
+      testing::render_scene(load_scenario(testing::source_path("scenarios/regression/camera_noise.yaml")));
+  const PerceptionResult r = DepthClustersPipeline().run(rs.input());
+  INFO((r.flags.empty() ? std::string("no flags") : r.flags.front()));
+  CHECK_FALSE(has_flag(r, "calibration_mismatch"));
+  const Score sc = score(rs, r, "/tmp/depth_clusters_camera_noise.png");
+  CHECK(sc.found >= sc.must_see - 1);
+  CHECK(sc.correct >= sc.detections - 1);
 }
 
 TEST_CASE("depth_clusters on a sparse table: parcel tops of one height are not the table, the "

@@ -269,7 +269,7 @@ perception:
     plane_max_tilt_deg: 8
     plane_max_offset: 0.03
     plane_min_fraction: 0.005
-    max_below_fraction: 0.1
+    max_below_fraction: 0.18
     min_height: 0.02
     edge_step: 0.01
     crease_deg: 15
