@@ -68,7 +68,8 @@ constexpr std::size_t kDropPlaces = 4;
 
 // m from the tool's edge to a parcel's side where the tool comes down to push it over
 constexpr double kToppleGap = 0.015;
-// m below a pushed parcel's top edge that the tool point pushes at, the second time
+// m below a pushed parcel's top edge that the tool point pushes at, the second time (and at
+// most, the first)
 constexpr double kTopplePushBelowTop = 0.01;
 // pushes over at one place: at three quarters of the parcel's height, then (one that slid, or
 // stood) 1 cm below its top edge
@@ -718,24 +719,31 @@ struct Cell::Impl {
     return config.X_WB * control::tip_pose(c, q.head(c.dof()), data) * cam.X_LC;
   }
 
-  // a frame of `camera` with the arm at q (read just before). A camera on a link is placed
-  // where the joints were between the readings before and after the capture: a live camera
-  // delivers a frame taken after the call (CellConfig::still_velocity)
-  perception::Frame frame(const std::string& camera, const VectorXd& q) {
+  // a frame of `camera`, a fixed camera's with the arm at q. A camera on a link waits for the
+  // arm to stand still first (hold_still; what still moved, if anything, goes to *moving where
+  // that is empty) and is placed where the joints were between the readings before and after
+  // the capture: a live camera delivers a frame taken after the call (CellConfig::still_velocity)
+  perception::Frame frame(const std::string& camera, const VectorXd& q, std::string* moving = nullptr) {
     const perception::CalibratedCamera* cam = calibration.camera(camera);
+    VectorXd q_before = q;
+    if (!cam->parent.empty()) {
+      const std::string m = hold_still();
+      if (moving && moving->empty()) *moving = m;
+      q_before = arm.read().q;
+    }
     perception::Frame f;
     f.camera = camera;
     f.t = now();
     f.bgr = rig.capture(camera);
     f.model = cam->model;
-    f.X_WC = camera_pose(*cam, cam->parent.empty() ? q : VectorXd(0.5 * (q + arm.read().q)));
+    f.X_WC = camera_pose(*cam, cam->parent.empty() ? q : VectorXd(0.5 * (q_before + arm.read().q)));
     return f;
   }
 
-  // Before a frame from a camera on the arm: holds q_goal until no joint moves faster than
+  // Holds the last goal played (goal_q, goal_tool) until no joint moves faster than
   // config.still_velocity, for at most config.still_timeout (CellConfig). Returns "" when the
   // arm is still (at once, or after the wait), else what still moved, for the event
-  std::string hold_still(const VectorXd& q_goal, const control::ToolCommand& tool) {
+  std::string hold_still() {
     if (config.still_velocity <= 0.0) return {};
     const auto fastest = [](const control::JointState& js, Eigen::Index* joint = nullptr) {
       Eigen::Index j = 0;
@@ -745,7 +753,8 @@ struct Cell::Impl {
     };
     if (fastest(arm.read()) <= config.still_velocity) return {};
     const double t_start = now();
-    hold_at(q_goal, tool, config.still_timeout, [&](const control::JointState& js, const control::ToolState&) {
+    const VectorXd q_goal = goal_q.size() > 0 ? goal_q : arm.read().q;
+    hold_at(q_goal, goal_tool, config.still_timeout, [&](const control::JointState& js, const control::ToolState&) {
       return fastest(js) <= config.still_velocity;
     });
     Eigen::Index j = 0;
@@ -777,20 +786,19 @@ struct Cell::Impl {
     input.calibration = &calibration;
     input.table_z = config.table_z;
     double motion_wall_ms = 0.0;
-    std::string moving;  // a scan's frame taken with the arm moving (hold_still)
+    std::string moving;  // a frame from a camera on the arm taken with the arm moving (hold_still)
     if (!scan_q.empty() && !scan(input, motion_wall_ms, moving)) return {};
     const double t_captured = now();  // (after a scan's motion: the latency counts from here)
     const VectorXd q = arm.read().q;
     for (const std::string& cam : pipeline.cameras())
-      if (cam != scan_camera) input.frames.push_back(frame(cam, q));
+      if (cam != scan_camera) input.frames.push_back(frame(cam, q, &moving));
     perception::PerceptionResult r = pipeline.run(input);
     if (scan_q.empty()) drop_arm_detections(r, q);
     std::string detail = pipeline.name() + ": " + std::to_string(r.parcels.size()) + " parcels";
     for (const auto& f : r.flags) detail += "; " + f;
-    if (!moving.empty()) detail += "; " + moving;
     if (fallback && pick_order(r, config).empty()) {
       for (const std::string& cam : fallback->cameras())
-        if (!input.frame(cam)) input.frames.push_back(frame(cam, q));
+        if (!input.frame(cam)) input.frames.push_back(frame(cam, q, &moving));
       perception::PerceptionResult second = fallback->run(input);
       if (scan_q.empty()) drop_arm_detections(second, q);
       detail += "; fallback " + fallback->name() + ": " + std::to_string(second.parcels.size()) + " parcels";
@@ -801,6 +809,7 @@ struct Cell::Impl {
         detail += "; kept " + pipeline.name() + "'s";
       }
     }
+    if (!moving.empty()) detail += "; " + moving;
     charge_perception(t_captured, w0, motion_wall_ms);
     event("perceive", t_start, pick, detail);
     return r;
@@ -816,11 +825,11 @@ struct Cell::Impl {
       const auto w0 = std::chrono::steady_clock::now();
       play(control::plan_joint_move(arm.read().q, stop, limits), control::ToolCommand::hold(false),
            config.scan_settle);
-      const std::string moving = hold_still(stop, control::ToolCommand::hold(false));
       motion_wall_ms += wall_ms_since(w0);
       if (faulted) return false;
+      std::string moving;
+      input.frames.push_back(frame(scan_camera, arm.read().q, &moving));
       if (!moving.empty() && note.empty()) note = "scan stop " + std::to_string(i + 1) + ": " + moving;
-      input.frames.push_back(frame(scan_camera, arm.read().q));
     }
     return true;
   }
@@ -1016,7 +1025,7 @@ struct Cell::Impl {
     // slid). Not the first: pushed that high, seed 9's 62 mm parcel did not come to rest on a
     // wider side
     const double h_push = high ? std::max(0.015, height - kTopplePushBelowTop)
-                               : std::clamp(0.75 * height, 0.015, height - 0.01);
+                               : std::clamp(0.75 * height, 0.015, height - kTopplePushBelowTop);
     // the parcel turns about its far bottom edge: the pushed point has moved this far when its
     // centre of mass is over that edge
     const double tip = std::atan2(width, height);
@@ -1150,12 +1159,13 @@ struct Cell::Impl {
     for (const perception::ParcelDetection* d : narrow) {
       const std::string what = "parcel at " + where(d->grasp.p_WO) + ": its face is " +
                                mm(std::min(d->size.x(), d->size.y())) + " mm wide, too narrow for the cup";
-      const int pushed = place_for(d->grasp.p_WO).topples++;
+      Place& here = place_for(d->grasp.p_WO);
+      const int pushed = here.topples++;
       const bool high = pushed > 0;
       TopplePlan tp;
       std::string why;
       if (!plan_topple(*d, seen.parcels, arm.read().q, high, tp, why)) {
-        place_for(d->grasp.p_WO).topples = kMaxTopples;  // (no way now: not tried again)
+        here.topples = kMaxTopples;  // (no way now: not tried again)
         event("skip", now(), pick, what + ", and it cannot be pushed over: " + why);
         continue;
       }
@@ -1926,6 +1936,8 @@ struct Cell::Impl {
       r.status = arm.status();
       return r;
     }
+    goal_q = traj.end();
+    goal_tool = tool;
     control::ControlLoop loop(arm, clock, config.control_period);
     const double t_begin = clock.now();
     const double period = config.control_period;
@@ -1975,17 +1987,16 @@ struct Cell::Impl {
     double still_s = 0.0;      // s the arm held still for it (motion, in the cycle's split)
   };
 
-  // (the arm at q_view, the tool doing `tool`: held still first, hold_still)
-  std::unique_ptr<PendingLabel> start_label_read(const VectorXd& q_view, const control::ToolCommand& tool) {
+  std::unique_ptr<PendingLabel> start_label_read() {
     auto pending = std::make_unique<PendingLabel>();
-    const double t_hold = now();
-    pending->moving = hold_still(q_view, tool);
-    pending->still_s = now() - t_hold;
-    pending->t_captured = now();
+    const double t_asked = now();
     pending->input = std::make_unique<perception::PerceptionInput>();
     pending->input->calibration = &calibration;
     pending->input->table_z = config.table_z;
-    pending->input->frames.push_back(frame(config.label_camera, arm.read().q));
+    pending->input->frames.push_back(frame(config.label_camera, arm.read().q, &pending->moving));
+    // (the frame's time: after the arm's wait for stillness, if any)
+    pending->t_captured = pending->input->frames.back().t;
+    pending->still_s = pending->t_captured - t_asked;
     PendingLabel* p = pending.get();
     pending->result = std::async(std::launch::async, [this, p] {
       const auto w0 = std::chrono::steady_clock::now();
@@ -2278,7 +2289,7 @@ struct Cell::Impl {
       // the label view's frame, taken now and decoded on its own thread
       std::unique_ptr<PendingLabel> pending;
       if (!rec.label && !config.label_camera.empty()) {
-        pending = start_label_read(plan.to_pre.end(), open);
+        pending = start_label_read();
         t_motion += pending->still_s;
       }
       // the label once it is needed: what the frame showed or, not read this time (another
@@ -2336,7 +2347,7 @@ struct Cell::Impl {
                          ? " (the scene's frames show label paper there: " + percent(side_paper) + " % of a label)"
                          : std::string()));
           if (faulted) break;
-          pending = start_label_read(q_second, open);
+          pending = start_label_read();
           t_motion += pending->still_s;
           pending->second_view = true;
           settled = false;
@@ -2651,6 +2662,10 @@ struct Cell::Impl {
   std::map<std::string, std::unique_ptr<control::Chain>> camera_chains;
   std::vector<VectorXd> scan_q;  // the scan's stops (empty: no scan)
   std::string scan_camera;
+  // what the arm was last told: the end of the last trajectory played, and its tool command
+  // (hold_still holds them)
+  VectorXd goal_q;
+  control::ToolCommand goal_tool = control::ToolCommand::hold(false);
   control::MotionLimits limits;
   control::MotionLimits smooth_limits;  // limits, always cycloidal: the approach and the touch
   control::CartesianOptions cart;

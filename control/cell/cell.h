@@ -121,9 +121,9 @@ struct CellConfig {
   double drop_height = 0.03;
   double seal_timeout = 0.4;        // s to wait for the tool's signal
   double release_time = 0.2;        // s with the tool off above the bin
-  // A frame from a camera on the arm (the label views, a scan's stops) is taken with the arm
-  // still: the arm holds its goal until no joint moves faster than still_velocity (rad/s), for
-  // at most still_timeout s (then the frame is taken anyway, and the event says so). A servo
+  // A frame from a camera on the arm (the label views, a scan's stops, a pipeline's frame of
+  // it) is taken with the arm still: the arm holds its last goal until no joint moves faster
+  // than still_velocity (rad/s), for at most still_timeout s (then the frame is taken anyway, and the event says so). A servo
   // ends its move behind the plan, and the camera's pose is computed from the joints as read
   // (the mean of the readings before and after the frame), so a frame taken on the move is
   // placed where it was not. 0: never waits
