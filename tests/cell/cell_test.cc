@@ -1887,7 +1887,8 @@ class WristLabelRig : public CameraRig {
     if (camera == cam_.name) {
       if (clock_) clock_->advance(delay_);
       control::ChainData kin(chain_);
-      return draw(cam_.model, control::tip_pose(chain_, arm_.read().q, kin) * cam_.X_LC);
+      drawn_at_ = control::tip_pose(chain_, arm_.read().q, kin) * cam_.X_LC;
+      return draw(cam_.model, drawn_at_);
     }
     for (const auto& f : fixed_)
       if (f.name == camera) return draw(f.model, f.X_WC);
@@ -1928,7 +1929,12 @@ class WristLabelRig : public CameraRig {
     return img;
   }
 
+ public:
+  const Eigen::Isometry3d& drawn_at() const { return drawn_at_; }  // the wrist camera's pose (W) in its last frame
+
+ private:
   control::IdealArm& arm_;
+  Eigen::Isometry3d drawn_at_ = Eigen::Isometry3d::Identity();
   control::ManualClock* clock_ = nullptr;
   double delay_ = 0.0;
   control::Chain chain_{ur5e(), "tool0"};
@@ -2104,6 +2110,62 @@ TEST_CASE("cell: a wrist frame waits for the arm to stand still, as servos end t
   REQUIRE(hurried.picks.size() == 1);
   CHECK(events(hurried, "taken with the arm moving: ") == 1);
   CHECK(events(hurried, "rad/s after 0.01 s still (episode.still_velocity, still_timeout)") == 1);
+}
+
+TEST_CASE("cell: a pipeline's own frame of a camera on the arm waits for the arm to stand still too", "[cell]") {
+  // a pipeline reading the wrist camera where the arm stands (no scan), on servos that trail
+  // the plan by 1 s, the camera's frame the stream's next, 0.2 s after the call: each frame is
+  // placed where the camera took it (the perception during the release waits for the arm)
+  struct WristPipeline : perception::Pipeline {
+    std::function<void(const perception::Frame&)> saw;
+    perception::ParcelDetection target;
+    mutable int calls = 0;
+    std::string name() const override { return "wrist"; }
+    std::vector<std::string> cameras() const override { return {"top", "wrist"}; }
+    perception::PerceptionResult run(const perception::PerceptionInput& input) const override {
+      REQUIRE(input.frame("wrist"));
+      saw(*input.frame("wrist"));
+      perception::PerceptionResult r;
+      r.pipeline = name();
+      if (calls++ == 0) r.parcels = {target};
+      return r;
+    }
+  };
+  const auto off_mm = [](const CellConfig& cfg) {
+    const control::Chain chain(ur5e(), "tool0");
+    control::ManualClock clock;
+    control::IdealArm::Options servo;
+    servo.lag = 1.0;
+    control::IdealArm arm(chain, cfg.q_home, clock, servo);
+    Eigen::Isometry3d X_LC;
+    const perception::RigCalibration cal = with_wrist_camera(&X_LC);
+    WristLabelRig rig(arm, cal.cameras.back(), {}, {cal.cameras.front()});
+    rig.delay_frames(clock, 0.2);
+    WristPipeline pipeline;
+    pipeline.target = face(0.55, 0.2, 0.1, 0.16, 0.12);
+    pipeline.target.label = "BIN:2";
+    std::vector<double> off;  // mm, the frame's camera position from where it was drawn
+    pipeline.saw = [&](const perception::Frame& f) {
+      off.push_back(1e3 * (f.X_WC.translation() - rig.drawn_at().translation()).norm());
+    };
+    const perception::QrPipeline qr;
+    Cell cell(cfg, ur5e(), "tool0", pipeline, qr, cal, arm, clock, rig);
+    const CellResult r = cell.run();
+    CHECK(r.picks.size() == 1);
+    return off;
+  };
+  CellConfig wait = config();
+  wait.still_timeout = 5.0;  // (servos this slow take more than the default 1 s)
+  const std::vector<double> still = off_mm(wait);
+  REQUIRE(still.size() >= 2);
+  // (within what joints below still_velocity move over the frame's 0.2 s: 5 mm here)
+  for (const double mm : still) CHECK(mm < 8.0);
+  // not waiting, the perception during the release places its frame centimetres off (36 mm)
+  CellConfig no_wait = config();
+  no_wait.still_velocity = 0.0;
+  const std::vector<double> moving = off_mm(no_wait);
+  REQUIRE(moving.size() >= 2);
+  CHECK(*std::max_element(moving.begin(), moving.end()) > 30.0);
 }
 
 TEST_CASE("cell: a scan that cannot work is refused, naming the field", "[cell]") {
