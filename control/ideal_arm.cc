@@ -81,7 +81,6 @@ void IdealArm::on_write(const ArmCommand& command) {
     for (Eigen::Index i = 0; i < q_.size(); ++i)
       qd_[i] = q_[i] == command.q[i] ? command.qd[i] : 0.0;
   }
-  tool_command_ = command.tool;
 }
 
 }  // namespace twinpick::control
