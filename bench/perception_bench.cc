@@ -9,6 +9,7 @@
 
 #include "perception/pipelines.h"
 #include "perception/qr.h"
+#include "sim/allocator.h"
 #include "sim/ground_truth.h"
 #include "sim/renderer.h"
 #include "sim/scenario.h"
@@ -141,4 +142,12 @@ BENCHMARK(BM_LabelPaper)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// the heap settings of the twinpick binary, so that the figures are the ones its jobs see
+int main(int argc, char** argv) {
+  twinpick::sim::keep_freed_frames_mapped();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -13,6 +13,7 @@
 #include "apps/twinpick/sweep_cli.h"
 #include "perception/calibration.h"
 #include "perception/pipelines.h"
+#include "sim/allocator.h"
 #include "sim/calibration_job.h"
 #include "sim/episode.h"
 #include "sim/gl_context.h"
@@ -217,6 +218,7 @@ int cmd_scenario(const std::string& scenario_path) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  twinpick::sim::keep_freed_frames_mapped();
   CLI::App app{"twinpick: a digital-twin testbed for vision-guided robotic parcel sorting"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "twinpick 0.1.0");
