@@ -4,9 +4,12 @@
 //   taskset -c 0 <build>/bench/twinpick_perception_bench
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <memory>
+#include <random>
 #include <opencv2/imgproc.hpp>
 
+#include "perception/line_fit.h"
 #include "perception/pipelines.h"
 #include "perception/qr.h"
 #include "sim/allocator.h"
@@ -130,6 +133,34 @@ void BM_LabelPaper(benchmark::State& state) {
   state.counters["found"] = static_cast<double>(found);
 }
 
+// the robust line fit of a face's side (60 edge points, 0.4 px of noise, 4 pulled 3 px off):
+// stereo_quad's own fit against cv::fitLine's
+std::vector<cv::Point2f> side_points() {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.4);
+  std::vector<cv::Point2f> pts;
+  for (int i = 0; i < 60; ++i) {
+    const double across = noise(rng) + (i % 15 == 7 ? 3.0 : 0.0);
+    pts.emplace_back(static_cast<float>(400.0 + i * 0.96 - across * 0.28),
+                     static_cast<float>(300.0 + i * 0.28 + across * 0.96));
+  }
+  return pts;
+}
+
+void BM_FitLineHuber(benchmark::State& state) {
+  const auto pts = side_points();
+  for (auto _ : state) benchmark::DoNotOptimize(perception::fit_line_huber(pts));
+}
+
+void BM_FitLineOpenCV(benchmark::State& state) {
+  const auto pts = side_points();
+  cv::Vec4f line;
+  for (auto _ : state) {
+    cv::fitLine(pts, line, cv::DIST_HUBER, 0, 0.01, 0.01);
+    benchmark::DoNotOptimize(line);
+  }
+}
+
 BENCHMARK(BM_StereoQuad)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_MonoPlane)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DepthClusters)->Unit(benchmark::kMillisecond)->MinTime(2.0);
@@ -138,6 +169,8 @@ BENCHMARK(BM_StereoQuadCanny)->Args({8, 30})->Args({10, 30})->Unit(benchmark::kM
 BENCHMARK(BM_DepthClustersNoTape)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_QrTop)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_UnreadLabels)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_FitLineHuber)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FitLineOpenCV)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LabelPaper)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace

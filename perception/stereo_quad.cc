@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "perception/grasp.h"
+#include "perception/line_fit.h"
 #include "perception/regions.h"
 #include "perception/stereo.h"
 #include "perception/tape.h"
@@ -123,7 +124,7 @@ bool fit_sides(const std::vector<cv::Point>& contour, std::array<cv::Point2d, 4>
   std::array<cv::Vec4f, 4> lines;
   for (int s = 0; s < 4; ++s) {
     if (side_pts[s].size() < 5) return false;
-    cv::fitLine(side_pts[s], lines[s], cv::DIST_HUBER, 0, 0.01, 0.01);
+    lines[s] = fit_line_huber(side_pts[s]);
   }
   std::array<cv::Point2d, 4> out;
   for (int i = 0; i < 4; ++i) {
@@ -318,7 +319,7 @@ bool refine_quad(GradientTiles* tiles, std::array<cv::Point2d, 4>* quad) {
     if (pts.size() < 5 || pts.size() * 2 < static_cast<std::size_t>(samples)) {
       return false;
     }
-    cv::fitLine(pts, lines[s], cv::DIST_HUBER, 0, 0.01, 0.01);
+    lines[s] = fit_line_huber(pts);
   }
   std::array<cv::Point2d, 4> out;
   for (int i = 0; i < 4; ++i) {
