@@ -419,26 +419,19 @@ std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
 
   const double max_area = p.max_area_fraction * gray.total();
   std::vector<ImageQuad> quads;
-  for (int i = 1; i < regions.count(); ++i) {
-    const int area = regions.area(i);
-    if (area < p.min_area_px || area > max_area) continue;
-    const cv::Rect& box = regions.box(i);
-    // touching the image border: not a closed face
-    if (box.x <= 1 || box.y <= 1 || box.br().x >= gray.cols - 1 || box.br().y >= gray.rows - 1)
-      continue;
-    const cv::Rect roi = box + cv::Point(-1, -1) + cv::Size(2, 2);
-    cv::Mat mask = regions.mask(i, roi);
+  // a region (its mask over roi) as a face: adds its quad to quads when it is one
+  const auto try_region = [&](const cv::Mat& mask, const cv::Rect& roi, int area) {
     // 8-neighbour border following of the region: its chain-code contour
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl());
-    if (contours.empty()) continue;
+    if (contours.empty()) return false;
     const auto& contour = *std::max_element(
         contours.begin(), contours.end(),
         [](const auto& a, const auto& b) { return a.size() < b.size(); });
     std::vector<cv::Point> hull, poly;
     cv::convexHull(contour, hull);
     cv::approxPolyDP(hull, poly, 0.03 * cv::arcLength(hull, true), true);
-    if (!cv::isContourConvex(poly)) continue;
+    if (!cv::isContourConvex(poly)) return false;
     // the candidate quadrilaterals, each with its fill (region area inside it / its area)
     struct Candidate {
       std::vector<cv::Point> corners;
@@ -503,7 +496,34 @@ std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
         }
       }
       quads.push_back(q);
-      break;
+      return true;
+    }
+    return false;
+  };
+  for (int i = 1; i < regions.count(); ++i) {
+    const int area = regions.area(i);
+    if (area < p.min_area_px || area > max_area) continue;
+    const cv::Rect& box = regions.box(i);
+    // touching the image border: not a closed face
+    if (box.x <= 1 || box.y <= 1 || box.br().x >= gray.cols - 1 || box.br().y >= gray.rows - 1)
+      continue;
+    const cv::Rect roi = box + cv::Point(-1, -1) + cv::Size(2, 2);
+    const cv::Mat mask = regions.mask(i, roi);
+    if (try_region(mask, roi, area) || p.neck_px <= 0) continue;
+    // a face joined to what lies beside it through a gap in its edges, a neck narrower than
+    // 2 * neck_px: each piece an opening of the region leaves, grown back inside the region
+    const cv::Mat disc =
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * p.neck_px + 1, 2 * p.neck_px + 1});
+    cv::Mat core, pieces;
+    cv::erode(mask, core, disc);
+    const int n_pieces = cv::connectedComponents(core, pieces, 8, CV_32S);
+    if (n_pieces < 3) continue;  // one piece (or none): no neck
+    for (int k = 1; k < n_pieces; ++k) {
+      cv::Mat piece;
+      cv::dilate(pieces == k, piece, disc);
+      piece &= mask;
+      const int piece_area = cv::countNonZero(piece);
+      if (piece_area >= p.min_area_px) try_region(piece, roi, piece_area);
     }
   }
   // a quad inside another (a label on a face, the face between tape edges) is not a face

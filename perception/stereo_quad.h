@@ -8,7 +8,8 @@
 // quad, side lengths, tilt: a visible side face is not a top face), white labels painted over
 // with their face's colour before the edges, the removal of quads nested in a face, a quad
 // closed in one view found in the other by correlation (guided_match), a 5- or 6-cornered region
-// reduced to the quad its pixels fill (corner_subsets), and every face checked against its own
+// reduced to the quad its pixels fill (corner_subsets), a region split where a gap in the
+// edges joined two (neck_px), and every face checked against its own
 // pixels in both views (min_plane_zncc, max_plane_offset_px) and its corners' depths taken from
 // them (depth_from_pixels), and the two pieces of a face that packing tape cuts in two joined
 // (join_across_tape).
@@ -32,10 +33,9 @@ struct StereoQuadParams {
   double harris_k = 0.04;         // Harris k
   double harris_quality = 0.005;  // a corner's response must exceed this fraction of the maximum
   double canny_low = 20.0;        // Canny hysteresis thresholds (8-bit gradient units). On the
-  double canny_high = 50.0;       // default scene's seeds 1-20: 114 of 178 exposed faces found
-                                  // at 20/50, 119 at 10/30, 120 at 8/30, but those take 2-3 ms
-                                  // more per pair (BM_StereoQuadCanny) of a 60 ms budget that
-                                  // 20/50 already fills
+  double canny_high = 50.0;       // default scene's seeds 1-20: 121 of 178 exposed faces found
+                                  // at 20/50, 123 at 10/30, 122 at 8/30, for 2.4 and 3.4 ms
+                                  // more per pair (BM_StereoQuadCanny, 53 ms at 20/50)
   double min_area_px = 900.0;         // smallest face region, px^2
   double max_area_fraction = 0.2;     // largest face region, fraction of the image
   double fill_ratio = 0.88;           // region area / quadrilateral area, at least
@@ -57,6 +57,11 @@ struct StereoQuadParams {
   // a region whose outline has 5 or 6 corners (a face joined through a gap in its edges to a
   // sliver of its neighbour) gives the quad of 4 of them that its pixels fill (off: 4 only)
   bool corner_subsets = true;
+  // a region that is no face is opened with a disc of this radius (px): a face joined to its
+  // neighbour through a gap in its edges narrower than twice that comes apart from it, and each
+  // piece, grown back inside the region, is tried as a face (0: not split). On the default
+  // scene's seeds 1-20: 115 of 178 exposed faces found without, 121 at 5 (3 px: 116, 8 px: 119)
+  int neck_px = 5;
   // a face's pixels must lie on the plane of its corners: the ZNCC of the left view's pixels
   // inside it with the right view's at the plane's disparities, at least this (-1: not checked).
   // A quad whose corners span a top and a side face, or a face and what covers it, fails.

@@ -571,6 +571,7 @@ void visit(V& v, StereoQuadParams& p) {
   v.field("guided_match", p.guided_match);
   v.field("min_zncc", p.min_zncc, closed(-1.0, 1.0));
   v.field("corner_subsets", p.corner_subsets);
+  v.field("neck_px", p.neck_px, closed(0, 100));
   v.field("min_plane_zncc", p.min_plane_zncc, closed(-1.0, 1.0));
   v.field("max_plane_offset_px", p.max_plane_offset_px, closed(-1.0, 100.0));
   v.field("depth_from_pixels", p.depth_from_pixels);

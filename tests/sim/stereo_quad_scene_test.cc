@@ -162,6 +162,28 @@ TEST_CASE("stereo_quad: a face is plane-checked as refitted, not where its corne
   CHECK(p->center_error < 0.005);
 }
 
+TEST_CASE("stereo_quad: a face joined to its neighbour through a gap in its edges is split off",
+          "[stereo_quad]") {
+  // where a side's edge breaks for a few pixels the face's region runs on into what lies beside
+  // it, and no quad fits the two; opened with a disc of neck_px, the region comes apart at the
+  // gap. Seeds 1-20 (simulated calibration): 115 of 178 exposed faces without, 121 with.
+  perception::StereoQuadParams none;
+  none.neck_px = 0;
+  int found = 0, found_none = 0, false_pos = 0, false_pos_none = 0;
+  for (std::uint64_t seed : {3, 8, 12}) {
+    const auto with = run_seed(seed, {}, false);
+    const auto without = run_seed(seed, none, false);
+    found += with.expected - with.missed;
+    found_none += without.expected - without.missed;
+    false_pos += with.false_positives;
+    false_pos_none += without.false_positives;
+  }
+  INFO("seeds 3, 8, 12: " << found << " exposed faces found, " << found_none << " without; "
+                          << false_pos << " and " << false_pos_none << " false");
+  CHECK(found >= found_none + 2);
+  CHECK(false_pos <= false_pos_none);
+}
+
 TEST_CASE("stereo_quad: empty table, dark, blown-out and mismatched calibration give flags",
           "[stereo_quad]") {
   auto rs = testing::render_scene(testing::small_scenario(0, 1, 640, 360));

@@ -175,6 +175,7 @@ perception:
     guided_match: true
     min_zncc: 0.7
     corner_subsets: true
+    neck_px: 5
     min_plane_zncc: 0.95
     max_plane_offset_px: 0.75
     depth_from_pixels: true

@@ -121,7 +121,7 @@ perception:
                       hand_eye_translation: 0.001, stereo_baseline: 0.0005}
   motion: {length: 0.08, frames: 5}
   stereo_quad: {subpixel: false, paint_labels: false, min_corner_vertices: 4, guided_match: false,
-                min_zncc: 0.8, corner_subsets: false, min_plane_zncc: 0.9, max_plane_offset_px: 1.5,
+                min_zncc: 0.8, corner_subsets: false, neck_px: 3, min_plane_zncc: 0.9, max_plane_offset_px: 1.5,
                 depth_from_pixels: false,
                 join_across_tape: false, max_tape_width: 0.05,
                 tape: {extend: false, width_min: 0.03, width_max: 0.06}}
