@@ -541,7 +541,10 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
   // leaning or lying on them, on any side (the side toward the viewer alone missed those), and
   // a parcel lying on a face inside the rectangle of the part seen leaves that rectangle no
   // more than the part seen. Holes in the face (a label or a strip of tape that the face did not
-  // take in, a parcel lying inside its outline) are no outline: the face goes round them.
+  // take in, a parcel lying inside its outline) are no outline: the face goes round them. The
+  // image's own border is hidden outline: what it cuts is seen in part. (Not where the image
+  // ends a few pixels past the face, beyond pixels without points: on seeds 1-20 of the default
+  // scene that drops one whole face at the table's far edge and no false one.)
   const int probe_px = std::max(2, static_cast<int>(std::ceil(0.02 / spacing)));
   constexpr double kHideStep = 0.015;  // m above the face's plane
   const auto hidden_outline = [&](int l, const PlaneFit& pl) {
@@ -567,7 +570,13 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     for (int i : pix) {
       const int x = i % cols, y = i / cols;
       for (int k = 0; k < 4; ++k) {
-        if (!inside(x + dx[k], y + dy[k]) || !is_outside(x + dx[k], y + dy[k])) continue;
+        if (!inside(x + dx[k], y + dy[k])) {
+          // the image ends here: the face may go on past it
+          ++outline;
+          ++hidden;
+          continue;
+        }
+        if (!is_outside(x + dx[k], y + dy[k])) continue;
         ++outline;
         for (int step = 1; step <= probe_px; ++step) {
           const int xx = x + step * dx[k], yy = y + step * dy[k];

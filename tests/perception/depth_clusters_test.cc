@@ -207,6 +207,21 @@ TEST_CASE("depth_clusters: a face whose far end a parcel lies on is dropped", "[
   CHECK(part.size.y() < 0.09);
 }
 
+TEST_CASE("depth_clusters: a face the image's border cuts is dropped", "[depth_clusters]") {
+  // the camera sees x up to about 0.955 m at the box's height; the box reaches 1.0 m, so its top
+  // is seen from 0.84 m to the image's top row only, 115 of its 160 mm
+  const Box cut{0.92, 0.0, 0.16, 0.12, 0.05}, whole{0.50, 0.20, 0.16, 0.12, 0.05};
+  const cv::Mat cloud = cast_cloud({cut, whole}, 0.0005);
+  const auto dets = faces_of(cloud);
+  REQUIRE(dets.size() == 1);
+  CHECK(dets[0].X_WP.translation().x() == Approx(whole.x).margin(0.003));
+  // without the rule the part seen is taken for the whole face
+  const auto all = faces_of(cloud, keeping_partly_seen());
+  REQUIRE(all.size() == 2);
+  const ParcelDetection& part = all[0].X_WP.translation().x() > all[1].X_WP.translation().x() ? all[0] : all[1];
+  CHECK(part.size.x() < 0.125);
+}
+
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
           "[depth_clusters]") {
   const std::vector<Box> boxes = {{0.50, 0.00, 0.20, 0.15, 0.05}, {0.50, 0.00, 0.07, 0.06, 0.10}};
