@@ -87,6 +87,8 @@ constexpr double kMinOffCentre = 0.01;
 // m: the most a cup moves off a face's centre where the motions to the centre would fold the
 // arm onto itself (the parcel's weight about the cup's rim peels the seal off)
 constexpr double kMaxOffCentreNear = 0.03;
+// m: a face left on the table is the one seen in the look before when its centre lies this near
+constexpr double kSeenAgain = 0.02;
 
 double wall_ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -2102,6 +2104,10 @@ struct Cell::Impl {
       }
     }
     int distrusted = 0;  // flagged perceptions in a row
+    // the faces on the table the tool could not take when the cell last meant to stop for them
+    // (W, m): a stop for faces left needs them seen again, in a new frame, near where they were
+    // (a face in one frame only may be the cameras' noise)
+    std::optional<std::vector<Vector3d>> left_to_confirm;
     // a perception taken ahead (during a release) and its input
     std::optional<std::pair<perception::PerceptionInput, perception::PerceptionResult>> ahead;
     int pick = 0;
@@ -2164,9 +2170,28 @@ struct Cell::Impl {
           continue;
         }
         // faces on the table that the tool cannot take (too narrow, pushed over already): the
-        // table is not clear
-        const long narrow = std::count_if(seen.parcels.begin(), seen.parcels.end(),
-                                          [&](const perception::ParcelDetection& d) { return over_table(d, config); });
+        // table is not clear, once a second look sees them too
+        std::vector<Vector3d> left;
+        for (const auto& d : seen.parcels)
+          if (over_table(d, config)) left.push_back(d.X_WP.translation());
+        if (!flagged && !left.empty() && !left_to_confirm) {
+          left_to_confirm = left;
+          continue;
+        }
+        long narrow = 0;
+        std::string unconfirmed;
+        for (const Vector3d& p : left) {
+          const bool again = !left_to_confirm || std::any_of(left_to_confirm->begin(), left_to_confirm->end(),
+                                                             [&](const Vector3d& q) { return (p - q).norm() < kSeenAgain; });
+          if (again) {
+            ++narrow;
+          } else if (unconfirmed.empty()) {
+            unconfirmed = where(p);
+          }
+        }
+        if (left_to_confirm && narrow == 0)
+          for (const Vector3d& q : *left_to_confirm)
+            if (unconfirmed.empty()) unconfirmed = where(q);
         result.stop_reason = flagged ? "perception_failed" : narrow > 0 ? "nothing_pickable" : "table_clear";
         result.message = flagged ? "perception: " + seen.flags.front()
                          : narrow > 0 ? "the cameras see " + std::to_string(narrow) +
@@ -2177,9 +2202,12 @@ struct Cell::Impl {
                                                  : " (pushing them over is off: topple_narrow)")
                          : seen.parcels.empty() ? "the cameras see no parcel"
                                                 : "the cameras see no pickable parcel on the table";
+        if (!flagged && narrow == 0 && !unconfirmed.empty())
+          result.message += " (a face at " + unconfirmed + " was in one of two looks only)";
         break;
       }
       distrusted = 0;
+      left_to_confirm.reset();
       // the first pickable candidate
       const double plan_start = now();
       const auto w0 = std::chrono::steady_clock::now();

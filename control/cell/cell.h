@@ -243,7 +243,8 @@ struct PickRecord {
 
 struct CellResult {
   // table_clear (the cameras see no parcel left on the table) | nothing_pickable (every parcel
-  // seen was skipped, or the faces left on the table are too narrow for the tool) | perception_failed (twice a flagged result with nothing in it: the flag is in
+  // seen was skipped, or the faces left on the table, seen again by a second look within 2 cm,
+  // are too narrow for the tool) | perception_failed (twice a flagged result with nothing in it: the flag is in
   // message) | attempt_budget | time_budget | driver_fault
   std::string stop_reason;
   std::string message;

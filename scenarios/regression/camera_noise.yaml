@@ -16,3 +16,6 @@ expect:
   min_sorted: 7  # 8 today (5 while depth_clusters flagged the noise as a calibration mismatch)
   max_mis_sorted: 0
   max_dropped: 0
+  # (nothing_pickable before session 25: a blob of SGBM mismatches in the noise, 44 mm over the
+  # table's far edge, in one look; faces left now need a second look to see them again)
+  stop_reason: table_clear

@@ -1363,11 +1363,11 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
   };
   auto run = [&](const CellConfig& cfg, std::vector<perception::ParcelDetection> first,
                  std::vector<perception::ParcelDetection> then, std::vector<perception::ParcelDetection> third = {}) {
+    // (the scene stays as `third` shows it from the third look on)
     ScriptedPipeline pipeline([=](int call) {
       if (call == 0) return first;
       if (call == 1) return then;
-      if (call == 2) return third;
-      return std::vector<perception::ParcelDetection>{};
+      return third;
     });
     Seen seen;
     bool picking = false;
@@ -1420,7 +1420,7 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
   SECTION("away from the robot where it would fall onto another parcel; one too flat to show a wider side is left") {
     // B: 16 x 4 cm, only 3 cm high (on its side it would be no wider), between A and the robot
     const perception::ParcelDetection b = face(0.6, -0.03, 0.03, 0.16, 0.04);
-    const Seen s = run(config(), {a, b}, {b});
+    const Seen s = run(config(), {a, b}, {b}, {b});
     REQUIRE(s.skips.size() == 1);
     CHECK_THAT(s.skips[0], Contains("(600, -30, 30) mm") && Contains("cannot be pushed over") &&
                                Contains("on its side it would show no face the cup fits"));
@@ -1444,19 +1444,53 @@ TEST_CASE("cell: a parcel on its side, too narrow for the cup, is pushed over an
     REQUIRE(s.topples.size() == 2);
     CHECK_THAT(s.topples[0], Contains("(71 mm)") && !Contains("second push"));
     CHECK_THAT(s.topples[1], Contains("(600, 44, 90) mm") && Contains("(79 mm); its second push, 1 cm below its top edge"));
-    CHECK(s.run.perceptions == 3);
+    // (the fourth look sees it again where the third did, before the cell stops for it)
+    CHECK(s.run.perceptions == 4);
     CHECK(s.run.result.stop_reason == "nothing_pickable");
   }
 
   SECTION("off: such a parcel is left on the table") {
     CellConfig cfg = config();
     cfg.topple_narrow = false;
-    const Seen s = run(cfg, {a}, {});
+    const Seen s = run(cfg, {a}, {a}, {a});
     CHECK(s.topples.empty());
-    CHECK(s.run.perceptions == 1);
+    CHECK(s.run.perceptions == 2);  // the second sees it again
     CHECK(s.lowest > 0.09);
     CHECK(s.run.result.stop_reason == "nothing_pickable");
     CHECK_THAT(s.run.result.message, Contains("too narrow for the tool") && Contains("topple_narrow"));
+  }
+}
+
+TEST_CASE("cell: a face left on the table in one look only is no reason to stop for it", "[cell]") {
+  // camera_noise's last look: the table empty but for a small face that the tool cannot take,
+  // a blob of SGBM mismatches in the noise. The cell stops for faces left only when a second
+  // look sees them again within 2 cm.
+  CellConfig cfg = config();
+  cfg.topple_narrow = false;
+  const perception::ParcelDetection blob = face(0.9, -0.08, 0.04, 0.056, 0.038);
+  const auto looks = [&](std::vector<perception::ParcelDetection> second) {
+    ScriptedPipeline pipeline([=](int call) {
+      return call == 0 ? std::vector<perception::ParcelDetection>{blob} : second;
+    });
+    return run_cell(cfg, pipeline);
+  };
+  SECTION("gone in the second look: the table is clear") {
+    const Run r = looks({});
+    CHECK(r.perceptions == 2);
+    CHECK(r.result.stop_reason == "table_clear");
+    CHECK_THAT(r.result.message, Contains("(900, -80, 40) mm was in one of two looks only"));
+  }
+  SECTION("somewhere else in the second: neither is a parcel") {
+    const Run r = looks({face(0.7, 0.1, 0.04, 0.05, 0.03)});
+    CHECK(r.perceptions == 2);
+    CHECK(r.result.stop_reason == "table_clear");
+    CHECK_THAT(r.result.message, Contains("(700, 100, 40) mm was in one of two looks only"));
+  }
+  SECTION("seen again, a centimetre off: it is left on the table") {
+    const Run r = looks({face(0.9, -0.07, 0.04, 0.056, 0.038)});
+    CHECK(r.perceptions == 2);
+    CHECK(r.result.stop_reason == "nothing_pickable");
+    CHECK_THAT(r.result.message, Contains("1 face(s) on the table too narrow"));
   }
 }
 
