@@ -2166,6 +2166,7 @@ struct Cell::Impl {
         if (taken_ahead) continue;
         // parcels on their side, too narrow for the cup, are pushed over first
         if (!flagged && topple_one(seen, pick)) {
+          left_to_confirm.reset();  // (a push moves what it meets: the looks before confirm nothing)
           if (faulted) break;
           continue;
         }
@@ -2178,20 +2179,15 @@ struct Cell::Impl {
           left_to_confirm = left;
           continue;
         }
-        long narrow = 0;
+        const auto seen_before = [&](const Vector3d& p) {
+          return !left_to_confirm || std::any_of(left_to_confirm->begin(), left_to_confirm->end(),
+                                                 [&](const Vector3d& q) { return (p - q).norm() < kSeenAgain; });
+        };
+        const long narrow = std::count_if(left.begin(), left.end(), seen_before);
+        // none seen in both looks: a face of one of them, for the message
         std::string unconfirmed;
-        for (const Vector3d& p : left) {
-          const bool again = !left_to_confirm || std::any_of(left_to_confirm->begin(), left_to_confirm->end(),
-                                                             [&](const Vector3d& q) { return (p - q).norm() < kSeenAgain; });
-          if (again) {
-            ++narrow;
-          } else if (unconfirmed.empty()) {
-            unconfirmed = where(p);
-          }
-        }
         if (left_to_confirm && narrow == 0)
-          for (const Vector3d& q : *left_to_confirm)
-            if (unconfirmed.empty()) unconfirmed = where(q);
+          unconfirmed = !left.empty() ? where(left.front()) : where(left_to_confirm->front());
         result.stop_reason = flagged ? "perception_failed" : narrow > 0 ? "nothing_pickable" : "table_clear";
         result.message = flagged ? "perception: " + seen.flags.front()
                          : narrow > 0 ? "the cameras see " + std::to_string(narrow) +

@@ -1486,6 +1486,26 @@ TEST_CASE("cell: a face left on the table in one look only is no reason to stop 
     CHECK(r.result.stop_reason == "table_clear");
     CHECK_THAT(r.result.message, Contains("(700, 100, 40) mm was in one of two looks only"));
   }
+  SECTION("a push between the two looks: the look after it is the first") {
+    // the first look sees A, which cannot be pushed over (too flat to show a wider side); the
+    // second C too, which is pushed, and the push knocks A 6 cm along; the looks after see A
+    // there. The look before the push confirms nothing: A is left where the last two saw it
+    CellConfig pushing = config();
+    const perception::ParcelDetection a = face(0.6, -0.03, 0.03, 0.16, 0.04), c = face(0.6, 0.1, 0.09, 0.16, 0.04);
+    const perception::ParcelDetection knocked = face(0.6, -0.09, 0.03, 0.16, 0.04);
+    ScriptedPipeline pipeline([=](int call) {
+      if (call == 0) return std::vector<perception::ParcelDetection>{a};
+      if (call == 1) return std::vector<perception::ParcelDetection>{a, c};
+      return std::vector<perception::ParcelDetection>{knocked};
+    });
+    std::vector<std::string> topples;
+    const Run r = run_cell(pushing, pipeline, {}, [&](control::IdealArm&, const CellEvent& e) {
+      if (e.kind == "topple") topples.push_back(e.detail);
+    });
+    CHECK(topples.size() == 1);
+    CHECK(r.perceptions == 4);
+    CHECK(r.result.stop_reason == "nothing_pickable");
+  }
   SECTION("seen again, a centimetre off: it is left on the table") {
     const Run r = looks({face(0.9, -0.07, 0.04, 0.056, 0.038)});
     CHECK(r.perceptions == 2);
