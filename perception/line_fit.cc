@@ -1,6 +1,5 @@
 #include "perception/line_fit.h"
 
-#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -35,7 +34,8 @@ cv::Vec4f fit_line_huber(const std::vector<cv::Point2f>& points, double c) {
     const double nvx = std::cos(angle), nvy = std::sin(angle);
     // change since the last iteration: the angle between the directions, and how far the new
     // centroid lies off the old line
-    const double turn = it == 0 ? 1.0 : std::acos(std::min(1.0, std::abs(nvx * vx + nvy * vy)));
+    const double turn =
+        it == 0 ? 1.0 : std::atan2(std::abs(nvx * vy - nvy * vx), std::abs(nvx * vx + nvy * vy));
     const double shift = it == 0 ? 1.0 : std::abs((mx - x0) * vy - (my - y0) * vx);
     vx = nvx, vy = nvy, x0 = mx, y0 = my;
     if (turn < kAngleTol && shift < kOffsetTol) break;

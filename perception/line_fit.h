@@ -12,8 +12,9 @@ namespace twinpick::perception {
 // less than 1e-4 px. Returns (vx, vy, x0, y0) as cv::fitLine does: a unit direction and a point
 // on the line (the weighted centroid). cv::fitLine's robust fit keeps the best of 20 restarts
 // from random subsets of 10 points, by the sum of distances, each stopped at 0.01 rad and
-// 0.01 px: its line lies near this one, with a Huber loss as low or higher
-// (tests/perception/line_fit_test.cc), and takes several times as long (BM_FitLine*).
+// 0.01 px: its line lies near this one, with a Huber loss as low or higher on 200 random sides
+// (tests/perception/line_fit_test.cc), and takes about 25 times as long (27 against 1.1 us for
+// a side of 60 points, BM_FitLineOpenCV and BM_FitLineHuber).
 // Throws std::invalid_argument for fewer than 2 points.
 cv::Vec4f fit_line_huber(const std::vector<cv::Point2f>& points, double c = 1.345);
 

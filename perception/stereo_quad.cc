@@ -500,6 +500,9 @@ std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
     }
     return false;
   };
+  const cv::Mat disc = p.neck_px > 0 ? cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                                                  {2 * p.neck_px + 1, 2 * p.neck_px + 1})
+                                     : cv::Mat();  // (the neck split's opening)
   for (int i = 1; i < regions.count(); ++i) {
     const int area = regions.area(i);
     if (area < p.min_area_px || area > max_area) continue;
@@ -512,8 +515,6 @@ std::vector<ImageQuad> find_quads(QuadView* view, const StereoQuadParams& p) {
     if (try_region(mask, roi, area) || p.neck_px <= 0) continue;
     // a face joined to what lies beside it through a gap in its edges, a neck narrower than
     // 2 * neck_px: each piece an opening of the region leaves, grown back inside the region
-    const cv::Mat disc =
-        cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * p.neck_px + 1, 2 * p.neck_px + 1});
     cv::Mat core, pieces;
     cv::erode(mask, core, disc);
     const int n_pieces = cv::connectedComponents(core, pieces, 8, CV_32S);

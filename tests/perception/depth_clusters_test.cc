@@ -99,6 +99,17 @@ const ParcelDetection* nearest(const std::vector<ParcelDetection>& dets, double 
   return best;
 }
 
+// with the hidden-outline rule off, the faces of `cloud` (there must be `faces` of them), and of
+// those the one nearest box b's centre: the part of b's top seen, taken for the whole face
+ParcelDetection part_taken_for_face(const cv::Mat& cloud, const Box& b, std::size_t faces) {
+  const auto all = faces_of(cloud, keeping_partly_seen());
+  REQUIRE(all.size() == faces);
+  double dist = 0.0;
+  const ParcelDetection* part = nearest(all, b.x, b.y, &dist);
+  REQUIRE(part);
+  return *part;
+}
+
 TEST_CASE("depth_clusters: the table plane is found near table_z, not elsewhere",
           "[depth_clusters]") {
   const DepthClustersParams params;
@@ -201,10 +212,7 @@ TEST_CASE("depth_clusters: a face whose far end a parcel lies on is dropped", "[
   REQUIRE(dets.size() == 1);
   CHECK(dets[0].X_WP.translation().z() == Approx(upper.h).margin(0.003));
   // without the rule the part seen is taken for the whole face
-  const auto all = faces_of(cloud, keeping_partly_seen());
-  REQUIRE(all.size() == 2);
-  const ParcelDetection& part = all[0].X_WP.translation().z() < all[1].X_WP.translation().z() ? all[0] : all[1];
-  CHECK(part.size.y() < 0.09);
+  CHECK(part_taken_for_face(cloud, low, 2).size.y() < 0.09);
 }
 
 TEST_CASE("depth_clusters: a face the image's border cuts is dropped", "[depth_clusters]") {
@@ -216,10 +224,7 @@ TEST_CASE("depth_clusters: a face the image's border cuts is dropped", "[depth_c
   REQUIRE(dets.size() == 1);
   CHECK(dets[0].X_WP.translation().x() == Approx(whole.x).margin(0.003));
   // without the rule the part seen is taken for the whole face
-  const auto all = faces_of(cloud, keeping_partly_seen());
-  REQUIRE(all.size() == 2);
-  const ParcelDetection& part = all[0].X_WP.translation().x() > all[1].X_WP.translation().x() ? all[0] : all[1];
-  CHECK(part.size.x() < 0.125);
+  CHECK(part_taken_for_face(cloud, cut, 2).size.x() < 0.125);
 }
 
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
