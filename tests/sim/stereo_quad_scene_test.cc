@@ -60,7 +60,7 @@ TEST_CASE("stereo_quad finds the exposed top faces of the default scene", "[ster
     const auto score = run_seed(seed, {}, std::getenv("TWINPICK_TEST_VERBOSE") != nullptr);
     INFO("seed " << seed);
     // what the method achieves today (README "Perception"): the centre median holds; recall
-    // (0.60-0.75 of the exposed faces of seeds 1-3; the paper's matching alone: 0.25-0.55) is
+    // (0.60-0.82 of the exposed faces of seeds 1-3; the paper's matching alone: 0.25-0.55) is
     // far from the 95 % target
     CHECK(score.precision >= 0.75);
     CHECK(score.recall >= 0.58);
