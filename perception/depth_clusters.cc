@@ -670,6 +670,9 @@ namespace {
 
 constexpr double kEdgeStep = 0.0005;  // m between the offsets searched across an edge
 constexpr double kEdgeSide = 0.0015;  // m either side of an edge where its two surfaces are seen
+// m of the band, from kEdgeSide inside an edge, where the face's texture is measured (a QR
+// code's modules: 1.7 mm on the default labels)
+constexpr double kTextureBand = 0.005;
 
 // The offset of an edge in a profile of edge strengths over offsets (index `zero` = where the
 // cloud put it): the local maximum of at least half the strongest, and of min_contrast, nearest
@@ -751,15 +754,21 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     out_dir[s] = w;
     if (len < 0.02) continue;
     // samples along the side's middle (its ends meet the neighbouring sides' edges); at each,
-    // the offsets across it, and a point kEdgeSide inside and outside each offset
+    // the offsets across it (from a band of kEdgeSide + kTextureBand further in, where the
+    // texture inside the innermost offsets is measured), and a point kEdgeSide inside and
+    // outside each offset
+    const int band0 = static_cast<int>(std::lround(kEdgeSide / kEdgeStep));
+    const int band1 = band0 + static_cast<int>(std::lround(kTextureBand / kEdgeStep));
+    const int n_line = band1 + n_off;
+    const int per_k = n_line + 2 * n_off;
     const int n_along = std::max(8, static_cast<int>(0.7 * len / 0.002));
     std::vector<Eigen::Vector3d> pts;
-    pts.reserve(static_cast<size_t>(n_along * n_off * 3));
+    pts.reserve(static_cast<size_t>(n_along * per_k));
     for (int k = 0; k < n_along; ++k) {
       const Eigen::Vector3d p = a + (b - a) * (0.15 + 0.7 * (k + 0.5) / n_along);
+      for (int i = 0; i < n_line; ++i) pts.push_back(p + w * (-inward + (i - band1) * kEdgeStep));
       for (int j = 0; j < n_off; ++j) {
         const Eigen::Vector3d q = p + w * (-inward + j * kEdgeStep);
-        pts.push_back(q);
         pts.push_back(q - w * kEdgeSide);
         pts.push_back(q + w * kEdgeSide);
       }
@@ -767,16 +776,28 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     std::vector<cv::Point2d> img;
     if (!image.project(pts, &img)) continue;
     // at each offset, across-side gradient magnitude where the surface just inside looks like
-    // the face (a label's or a strip of tape's edge inside the face, or the far edge of a strip
-    // of another surface the face was grown onto, has something else on its inner side)
+    // the face: its grey, and no more texture than cardboard (a label's or a strip of tape's
+    // edge inside the face, or the far edge of a strip of another surface the face was grown
+    // onto, has something else on its inner side; a QR code's modules blur to the face's grey).
+    // The texture: the grey's variation beyond its net change over kTextureBand from kEdgeSide
+    // inside (one edge there, a label's near the side, is no texture)
     std::vector<std::vector<float>> across(static_cast<size_t>(n_off));
+    std::vector<float> line(static_cast<size_t>(n_line));
     for (int k = 0; k < n_along; ++k) {
-      const cv::Point2d* row = &img[static_cast<size_t>(k * n_off * 3)];
+      const cv::Point2d* row = &img[static_cast<size_t>(k * per_k)];
+      for (int i = 0; i < n_line; ++i) line[static_cast<size_t>(i)] = image.value(0, row[i]);
+      const cv::Point2d* in_out = row + n_line;
       for (int j = 0; j < n_off; ++j) {
-        const float g = image.across(row[3 * j], row[3 * j + 1], row[3 * j + 2]);
-        const float in = image.value(0, row[3 * j + 1]);
+        const int at = band1 + j;  // the offset's index in `line`
+        const float g = image.across(row[at], in_out[2 * j], in_out[2 * j + 1]);
+        const float in = image.value(0, in_out[2 * j]);
         if (std::isnan(g) || std::isnan(in)) continue;
-        const bool face_inside = std::abs(in - face_grey) <= params.edge_face_grey;
+        float variation = 0.0f;
+        for (int i = at - band1; i < at - band0; ++i)
+          variation += std::abs(line[static_cast<size_t>(i + 1)] - line[static_cast<size_t>(i)]);
+        variation -= std::abs(line[static_cast<size_t>(at - band0)] - line[static_cast<size_t>(at - band1)]);
+        const bool face_inside = std::abs(in - face_grey) <= params.edge_face_grey &&
+                                 !(variation > params.edge_face_texture);
         across[static_cast<size_t>(j)].push_back(face_inside ? g : 0.0f);
       }
     }

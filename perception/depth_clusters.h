@@ -102,6 +102,12 @@ struct DepthClustersParams {
   double edge_face_grey = 20.0;   // grey levels: the image just inside an edge is within this of
                                   // the face's own grey (the lower quartile over the face: its
                                   // label and tape are lighter); a label's edge is not
+  double edge_face_texture = 25.0; // grey levels: nor does the grey vary, over the 5 mm from
+                                   // 1.5 mm inside the edge, by more than this beyond its net
+                                   // change (one edge there, a label's near the side, is no
+                                   // texture; a QR code's modules, blurred to about the face's
+                                   // grey, are: seeds 1-20 of the default scene find the same
+                                   // faces from 10 to 40)
   // packing tape across a face's end, and the face beyond it (perception/tape.h): after the
   // sides are refined, one side moves past them
   TapeParams tape;
@@ -139,8 +145,8 @@ TablePlane fit_table_plane(const cv::Mat& points_W, double table_z,
 // edge parallel to it nearest to where it is, between edge_search_inward inside and edge_search
 // outside, measured along the side's middle in `grey` (CV_8U, the camera's raw image; `model`
 // includes its distortion). An edge counts where it runs along edge_quantile of the side with
-// edge_min_contrast and the image just inside it has the face's grey (edge_face_grey). Sides
-// without one stay. Returns the number of sides moved.
+// edge_min_contrast and the image just inside it has the face's grey (edge_face_grey) and no
+// more texture than edge_face_texture. Sides without one stay. Returns the number of sides moved.
 int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
                  const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W);
 

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
+#include <opencv2/objdetect.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -316,6 +317,36 @@ TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[d
     c = face_corners(small, {0, -0.009, 0, 0});
     refine_sides(img, cam, X_WC, any, &c);
     CHECK(worst_corner_error(c, face_corners(small, {0, 0, 0, 0})) > 0.003);
+  }
+  SECTION("a QR code's edge, of the face's grey on its inner side, is not the side") {
+    // an 80 x 70 mm face of grey 120 on a darker table (a weak edge), its 50 mm label a QR
+    // code (1.72 mm modules of ink 22 on paper 214, as the default scene renders them: 1.4 px
+    // a module here, blurred to about the face's grey just inside the code's edge); the
+    // cloud put every side 4 mm outside the face
+    const Box small{0.52, 0.03, 0.08, 0.07, 0.08};
+    cv::Mat code;
+    cv::QRCodeEncoder::create()->encode("BIN:3;ID:P0016", code);
+    REQUIRE(!code.empty());
+    cv::copyMakeBorder(code, code, 2, 2, 2, 2, cv::BORDER_CONSTANT, cv::Scalar(255));
+    const double module = 0.05 / code.rows;
+    const cv::Mat img = face_image(small, [&](double x, double y) {
+      const double dx = x - small.x, dy = y - small.y;
+      if (std::abs(dx) > small.sx / 2 || std::abs(dy) > small.sy / 2) return 100.0;  // table
+      if (std::abs(dx) >= 0.025 || std::abs(dy) >= 0.025) return 120.0;             // cardboard
+      const int mx = std::clamp(static_cast<int>((dx + 0.025) / module), 0, code.cols - 1);
+      const int my = std::clamp(static_cast<int>((dy + 0.025) / module), 0, code.rows - 1);
+      return code.at<uchar>(my, mx) > 127 ? 214.0 : 22.0;
+    });
+    const auto cloud = face_corners(small, {0.004, 0.004, 0.004, 0.004});
+    auto c = cloud;
+    refine_sides(img, cam, X_WC, params, &c);
+    CHECK(worst_corner_error(c, face_corners(small, {0, 0, 0, 0})) < 0.0015);
+    // without the texture test, the code's edge takes a side
+    DepthClustersParams any = params;
+    any.edge_face_texture = 1000;
+    c = cloud;
+    refine_sides(img, cam, X_WC, any, &c);
+    CHECK(worst_corner_error(c, face_corners(small, {0, 0, 0, 0})) > 0.01);
   }
   SECTION("no edge, or refinement off: the sides stay") {
     const cv::Mat flat(cam.size, CV_8UC1, cv::Scalar(120));
