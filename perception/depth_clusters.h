@@ -72,7 +72,11 @@ struct DepthClustersParams {
   double colour_edge = 40.0;   // Canny high threshold on the rectified grey image (low = 1/2)
   double grow_tolerance = 0.006;  // m, edge pixels join a face within this distance to its plane
   double min_side = 0.035;     // m, shortest accepted rectangle side
-  double max_side = 0.40;      // m, longest accepted rectangle side
+  double max_side = 0.23;      // m, longest accepted rectangle side (also of two pieces merged):
+                               // the default cell's longest parcel edge, 0.2 m, and 15 %. Two
+                               // parcels at one height side by side are then not one face longer
+                               // than any parcel (0.40 found one face less on seeds 1-20). A
+                               // scenario whose parcels are longer must raise it (it says so)
   double min_long_side = 0.055;  // m, shortest accepted long side: no face of the cell's parcels
                                  // is shorter (the default cell's: 60 mm at least) while labels
                                  // (50 mm squares) and slivers of faces are

@@ -882,6 +882,33 @@ void visit(V& v, Scenario& s) {
       }
     }
   });
+  v.check({"perception.pipeline", "perception.fallback", "perception.depth_clusters", "perception.stereo_quad",
+           "perception.mono_plane", "parcels.count", "parcels.size", "parcels.shapes"},
+          [&](auto& c) {
+    // a face pipeline drops faces longer than its max_side: the cell's own parcels must fit
+    if (s.parcels.count == 0) return;
+    const ParcelSize& size = s.parcels.size;
+    std::string edge_key = "parcels.size.x";
+    double edge = size.x.max;
+    const auto longer = [&](const Range& r, const char* key) {
+      if (r.max > edge) edge = r.max, edge_key = key;
+    };
+    if (s.parcels.shapes.box > 0.0) longer(size.y, "parcels.size.y");  // a cylinder's is x
+    longer(size.z, "parcels.size.z");
+    for (const std::string& name : {s.perception.pipeline, s.perception.fallback}) {
+      const perception::PipelineSettings& ps = s.perception.settings;
+      const double max_side = name == "depth_clusters" ? ps.depth_clusters.max_side
+                              : name == "stereo_quad"  ? ps.stereo_quad.max_side
+                              : name == "mono_plane"   ? ps.mono_plane.max_side
+                                                       : 0.0;
+      if (max_side <= 0.0 || max_side >= edge) continue;
+      const std::string key = "perception." + name + ".max_side";
+      c.fail(c.given(key) ? key : edge_key,
+             "the parcels' longest edge, " + format_number(edge) + " m (" + edge_key +
+                 "), is longer than " + key + ", " + format_number(max_side) + " m: " + name +
+                 " would drop their faces; set " + key + " to at least " + format_number(edge));
+    }
+  });
   v.check({"cell.bins", "parcels.count"}, [&](auto& c) {
     // parcels need somewhere to go
     const bool has_sort_bin =

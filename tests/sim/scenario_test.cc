@@ -401,6 +401,20 @@ TEST_CASE("more messages, from YAML text", "[scenario_file]") {
   // hold_time left at its default (0.25) but max_time shorter: reported at max_time
   CHECK(parse_errors("parcels:\n  settle:\n    max_time: 0.1\n") ==
         Messages{"t.yaml:3: parcels.settle.max_time: hold_time 0.25 > max_time 0.1"});
+  // parcels longer than the face pipeline accepts: reported where the user set either
+  CHECK(parse_errors("parcels:\n  size:\n    x: [0.1, 0.3]\n") ==
+        Messages{"t.yaml:3: parcels.size.x: the parcels' longest edge, 0.3 m (parcels.size.x), is longer "
+                 "than perception.depth_clusters.max_side, 0.23 m: depth_clusters would drop their "
+                 "faces; set perception.depth_clusters.max_side to at least 0.3"});
+  CHECK(parse_errors("parcels:\n  size: {z: [0.05, 0.25]}\nperception:\n  pipeline: mono_plane\n"
+                     "  mono_plane: {max_side: 0.2}\n") ==
+        Messages{"t.yaml:5: perception.mono_plane.max_side: the parcels' longest edge, 0.25 m "
+                 "(parcels.size.z), is longer than perception.mono_plane.max_side, 0.2 m: mono_plane "
+                 "would drop their faces; set perception.mono_plane.max_side to at least 0.25"});
+  CHECK(parse_errors("parcels:\n  size: {x: [0.1, 0.3]}\nperception:\n  depth_clusters: {max_side: 0.35}\n")
+            .empty());
+  CHECK(parse_errors("parcels:\n  size: {x: [0.1, 0.3]}\nperception:\n  pipeline: stereo_quad\n").empty());
+  CHECK(parse_errors("parcels:\n  count: 0\n  size: {x: [0.1, 0.3]}\n").empty());
   // no cross-field check runs on fields that already failed (no follow-on errors)
   CHECK(parse_errors("parcels:\n  settle:\n    max_time: 100\n    hold_time: 70\n").size() == 1);
 }

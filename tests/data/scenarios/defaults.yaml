@@ -277,7 +277,7 @@ perception:
     colour_edge: 40
     grow_tolerance: 0.006
     min_side: 0.035
-    max_side: 0.4
+    max_side: 0.23
     min_long_side: 0.055
     max_hidden_outline: 0.25
     min_fill: 0.8
