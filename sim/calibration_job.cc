@@ -568,12 +568,15 @@ SessionRender render_session(const Scenario& scenario, const CalibrationJobOptio
 
 std::uint64_t calibration_fingerprint(const Scenario& scenario, const CalibrationJobOptions& options) {
   // what the renders depend on: everything but the parcels, the name and (unless lights are
-  // randomized from it) the seed
+  // randomized from it) the seed; nor the perception settings, which no calibration step
+  // reads (the error a scenario injects goes on after the cache), so that a sweep over a
+  // pipeline's parameters calibrates once
   Scenario s = scenario;
   s.name = "calibration";
   s.description.clear();
   s.parcels = Parcels{};
   s.parcels.count = 0;
+  s.perception = Perception{};
   s.episode = Episode{};
   s.expect = Expect{};
   if (s.lighting.randomize.intensity == 0.0 && s.lighting.randomize.position == 0.0) s.seed = 0;

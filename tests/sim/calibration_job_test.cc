@@ -143,13 +143,17 @@ TEST_CASE("calibration job: a chessboard session works too", "[calibration][slow
   check_against_truth(perception::read_calibration(r.calibration_file), truth_of(s), 3.0);
 }
 
-TEST_CASE("calibration job: the fingerprint ignores parcels and the seed, not the cameras",
+TEST_CASE("calibration job: the fingerprint ignores parcels, the seed and the perception settings, not the cameras",
           "[calibration]") {
   const Scenario a = default_scenario();
   Scenario b = a;
   b.parcels.count = 3;
   b.seed = 99;
   b.name = "other";
+  b.perception.pipeline = "stereo_quad";
+  b.perception.settings.depth_clusters.max_side = 0.3;
+  b.perception.settings.stereo_quad.canny_low = 10;
+  b.perception.calibration_error.focal_scale = 0.01;
   Scenario c = a;
   c.cameras[0].fovy = 50.0;
   CalibrationJobOptions o;
