@@ -415,6 +415,15 @@ TEST_CASE("more messages, from YAML text", "[scenario_file]") {
             .empty());
   CHECK(parse_errors("parcels:\n  size: {x: [0.1, 0.3]}\nperception:\n  pipeline: stereo_quad\n").empty());
   CHECK(parse_errors("parcels:\n  count: 0\n  size: {x: [0.1, 0.3]}\n").empty());
+  // or shorter than its least face
+  CHECK(parse_errors("parcels:\n  size: {x: [0.03, 0.05], y: [0.03, 0.04], z: [0.02, 0.03]}\n") ==
+        Messages{"t.yaml:2: parcels.size.x: the parcels' longest edge, 0.05 m (parcels.size.x), is shorter "
+                 "than perception.depth_clusters.min_long_side, 0.055 m: depth_clusters would take each "
+                 "of their faces for a label or a sliver; set perception.depth_clusters.min_long_side "
+                 "below 0.05"});
+  CHECK(parse_errors("parcels:\n  size: {x: [0.03, 0.05], y: [0.03, 0.04], z: [0.02, 0.03]}\n"
+                     "perception:\n  depth_clusters: {min_long_side: 0.04}\n")
+            .empty());
   // no cross-field check runs on fields that already failed (no follow-on errors)
   CHECK(parse_errors("parcels:\n  settle:\n    max_time: 100\n    hold_time: 70\n").size() == 1);
 }
