@@ -3,6 +3,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,11 +31,23 @@ struct PipelineInfo {
   std::string description;
 };
 
+// The sizes of face a pipeline that finds parcels by their faces accepts: its faces' long side
+// must be at least `least` and no side longer than `most` (m). The keys name the parameters
+// within the pipeline's settings block (scenario perception.<pipeline>.<key>).
+struct FaceSides {
+  double least = 0.0, most = 0.0;
+  std::string least_key, most_key;
+};
+
 // Registered pipelines, in a stable order.
 const std::vector<PipelineInfo>& pipelines();
 
 // True if `name` is registered.
 bool has_pipeline(const std::string& name);
+
+// The face sizes pipeline `name` accepts with `settings`; nullopt for one that does not find
+// parcels by a face's sides (qr, motion_stereo, an unknown name).
+std::optional<FaceSides> face_sides(const std::string& name, const PipelineSettings& settings);
 
 // The pipeline `name` with its parameters from `settings`. Throws std::invalid_argument naming
 // the known pipelines if `name` is not one of them, or saying which parameter is invalid.

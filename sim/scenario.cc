@@ -885,9 +885,8 @@ void visit(V& v, Scenario& s) {
   v.check({"perception.pipeline", "perception.fallback", "perception.depth_clusters", "perception.stereo_quad",
            "perception.mono_plane", "parcels.count", "parcels.size", "parcels.shapes"},
           [&](auto& c) {
-    // a face pipeline drops faces longer than its max_side, and faces whose long side is
-    // shorter than its least (depth_clusters: min_long_side, the others: min_side): the cell's
-    // own parcels must fit between
+    // a face pipeline drops faces longer than it accepts, and faces whose long side is shorter
+    // (perception::face_sides): the cell's own parcels must fit between
     if (s.parcels.count == 0) return;
     const ParcelSize& size = s.parcels.size;
     std::string edge_key = "parcels.size.x";
@@ -897,30 +896,22 @@ void visit(V& v, Scenario& s) {
     };
     if (s.parcels.shapes.box > 0.0) longer(size.y, "parcels.size.y");  // a cylinder's is x
     longer(size.z, "parcels.size.z");
-    const perception::PipelineSettings& ps = s.perception.settings;
-    for (const std::string& name : {s.perception.pipeline, s.perception.fallback}) {
-      double max_side = 0.0, least = 0.0;
-      std::string least_key = "perception." + name + ".min_side";
-      if (name == "depth_clusters") {
-        max_side = ps.depth_clusters.max_side, least = ps.depth_clusters.min_long_side;
-        least_key = "perception.depth_clusters.min_long_side";
-      } else if (name == "stereo_quad") {
-        max_side = ps.stereo_quad.max_side, least = ps.stereo_quad.min_side;
-      } else if (name == "mono_plane") {
-        max_side = ps.mono_plane.max_side, least = ps.mono_plane.min_side;
-      } else {
-        continue;
-      }
+    std::vector<std::string> names{s.perception.pipeline};
+    if (s.perception.fallback != s.perception.pipeline) names.push_back(s.perception.fallback);
+    for (const std::string& name : names) {
+      const auto sides = perception::face_sides(name, s.perception.settings);
+      if (!sides) continue;
       const std::string edge_text = "the parcels' longest edge, " + format_number(edge) + " m (" + edge_key + "), is ";
-      const std::string max_key = "perception." + name + ".max_side";
-      if (max_side > 0.0 && max_side < edge) {
-        c.fail(c.given(max_key) ? max_key : edge_key,
-               edge_text + "longer than " + max_key + ", " + format_number(max_side) + " m: " + name +
-                   " would drop their faces; set " + max_key + " to at least " + format_number(edge));
+      const std::string most_key = "perception." + name + "." + sides->most_key;
+      const std::string least_key = "perception." + name + "." + sides->least_key;
+      if (sides->most > 0.0 && sides->most < edge) {
+        c.fail(c.given(most_key) ? most_key : edge_key,
+               edge_text + "longer than " + most_key + ", " + format_number(sides->most) + " m: " + name +
+                   " would drop their faces; set " + most_key + " to at least " + format_number(edge));
       }
-      if (least > edge) {
+      if (sides->least > edge) {
         c.fail(c.given(least_key) ? least_key : edge_key,
-               edge_text + "shorter than " + least_key + ", " + format_number(least) + " m: " + name +
+               edge_text + "shorter than " + least_key + ", " + format_number(sides->least) + " m: " + name +
                    " would take each of their faces for a label or a sliver; set " + least_key +
                    " below " + format_number(edge));
       }

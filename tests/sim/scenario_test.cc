@@ -415,6 +415,10 @@ TEST_CASE("more messages, from YAML text", "[scenario_file]") {
             .empty());
   CHECK(parse_errors("parcels:\n  size: {x: [0.1, 0.3]}\nperception:\n  pipeline: stereo_quad\n").empty());
   CHECK(parse_errors("parcels:\n  count: 0\n  size: {x: [0.1, 0.3]}\n").empty());
+  // a fallback that is the pipeline itself: said once
+  CHECK(parse_errors("parcels:\n  size: {x: [0.1, 0.9]}\nperception:\n  pipeline: stereo_quad\n"
+                     "  fallback: stereo_quad\n")
+            .size() == 1);
   // or shorter than its least face
   CHECK(parse_errors("parcels:\n  size: {x: [0.03, 0.05], y: [0.03, 0.04], z: [0.02, 0.03]}\n") ==
         Messages{"t.yaml:2: parcels.size.x: the parcels' longest edge, 0.05 m (parcels.size.x), is shorter "
