@@ -782,20 +782,29 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     // The texture: the grey's variation beyond its net change over kTextureBand from kEdgeSide
     // inside (one edge there, a label's near the side, is no texture)
     std::vector<std::vector<float>> across(static_cast<size_t>(n_off));
-    std::vector<float> line(static_cast<size_t>(n_line));
+    // along `line`, the running sum of the grey's steps, and the running count of steps off the
+    // loaded image (a band with one has no measured texture)
+    std::vector<float> line(static_cast<size_t>(n_line)), steps(static_cast<size_t>(n_line), 0.0f);
+    std::vector<int> gaps(static_cast<size_t>(n_line), 0);
     for (int k = 0; k < n_along; ++k) {
       const cv::Point2d* row = &img[static_cast<size_t>(k * per_k)];
-      for (int i = 0; i < n_line; ++i) line[static_cast<size_t>(i)] = image.value(0, row[i]);
+      for (int i = 0; i < n_line; ++i) {
+        const size_t u = static_cast<size_t>(i);
+        line[u] = image.value(0, row[i]);
+        if (i == 0) continue;
+        const float d = std::abs(line[u] - line[u - 1]);
+        steps[u] = steps[u - 1] + (std::isnan(d) ? 0.0f : d);
+        gaps[u] = gaps[u - 1] + (std::isnan(d) ? 1 : 0);
+      }
       const cv::Point2d* in_out = row + n_line;
       for (int j = 0; j < n_off; ++j) {
-        const int at = band1 + j;  // the offset's index in `line`
+        const size_t at = static_cast<size_t>(band1 + j);  // the offset's index in `line`
         const float g = image.across(row[at], in_out[2 * j], in_out[2 * j + 1]);
         const float in = image.value(0, in_out[2 * j]);
         if (std::isnan(g) || std::isnan(in)) continue;
-        float variation = 0.0f;
-        for (int i = at - band1; i < at - band0; ++i)
-          variation += std::abs(line[static_cast<size_t>(i + 1)] - line[static_cast<size_t>(i)]);
-        variation -= std::abs(line[static_cast<size_t>(at - band0)] - line[static_cast<size_t>(at - band1)]);
+        const size_t b0 = at - static_cast<size_t>(band0), b1 = at - static_cast<size_t>(band1);
+        const float variation = gaps[b0] != gaps[b1] ? 0.0f
+                                                     : steps[b0] - steps[b1] - std::abs(line[b0] - line[b1]);
         const bool face_inside = std::abs(in - face_grey) <= params.edge_face_grey &&
                                  !(variation > params.edge_face_texture);
         across[static_cast<size_t>(j)].push_back(face_inside ? g : 0.0f);
