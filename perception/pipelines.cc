@@ -16,7 +16,9 @@ const std::vector<Entry>& registry() {
   static const std::vector<Entry> entries = {
       {{"stereo_quad",
         "first paper: Harris + Canny + chain-code quadrilaterals, stereo triangulation"},
-       [](const PipelineSettings& s) { return std::make_unique<StereoQuadPipeline>(s.stereo_quad); },
+       [](const PipelineSettings& s) {
+         return std::make_unique<StereoQuadPipeline>(s.stereo_quad);
+       },
        [](const PipelineSettings& s) {
          return FaceSides{s.stereo_quad.min_side, s.stereo_quad.max_side, "min_side", "max_side"};
        }},
@@ -35,7 +37,8 @@ const std::vector<Entry>& registry() {
        },
        nullptr},
       {{"qr", "QR labels (WeChat decoder): payload and label pose"},
-       [](const PipelineSettings& s) { return std::make_unique<QrPipeline>(s.qr); }, nullptr},
+       [](const PipelineSettings& s) { return std::make_unique<QrPipeline>(s.qr); },
+       nullptr},
       {{"depth_clusters",
         "3-D baseline: SGBM point cloud, table RANSAC, clustering, top-face box fit"},
        [](const PipelineSettings& s) {
@@ -43,8 +46,8 @@ const std::vector<Entry>& registry() {
        },
        [](const PipelineSettings& s) {
          // (a face's long side below min_long_side is a label or a sliver)
-         return FaceSides{s.depth_clusters.min_long_side, s.depth_clusters.max_side, "min_long_side",
-                          "max_side"};
+         return FaceSides{s.depth_clusters.min_long_side, s.depth_clusters.max_side,
+                          "min_long_side", "max_side"};
        }},
   };
   return entries;

@@ -1,5 +1,6 @@
 // The pipeline registry: every perception pipeline, looked up by its scenario name. This is the
-// one place a pipeline is registered (name, one-line description, factory).
+// one place a pipeline is registered (name, one-line description, factory, and for the face
+// pipelines the face sizes they accept).
 #pragma once
 
 #include <memory>

@@ -882,9 +882,7 @@ void visit(V& v, Scenario& s) {
       }
     }
   });
-  v.check({"perception.pipeline", "perception.fallback", "perception.depth_clusters", "perception.stereo_quad",
-           "perception.mono_plane", "parcels.count", "parcels.size", "parcels.shapes"},
-          [&](auto& c) {
+  v.check({"perception", "parcels.count", "parcels.size", "parcels.shapes"}, [&](auto& c) {
     // a face pipeline drops faces longer than it accepts, and faces whose long side is shorter
     // (perception::face_sides): the cell's own parcels must fit between
     if (s.parcels.count == 0) return;
@@ -901,19 +899,21 @@ void visit(V& v, Scenario& s) {
     for (const std::string& name : names) {
       const auto sides = perception::face_sides(name, s.perception.settings);
       if (!sides) continue;
-      const std::string edge_text = "the parcels' longest edge, " + format_number(edge) + " m (" + edge_key + "), is ";
+      const std::string edge_text =
+          "the parcels' longest edge, " + format_number(edge) + " m (" + edge_key + "), is ";
       const std::string most_key = "perception." + name + "." + sides->most_key;
       const std::string least_key = "perception." + name + "." + sides->least_key;
       if (sides->most > 0.0 && sides->most < edge) {
         c.fail(c.given(most_key) ? most_key : edge_key,
-               edge_text + "longer than " + most_key + ", " + format_number(sides->most) + " m: " + name +
-                   " would drop their faces; set " + most_key + " to at least " + format_number(edge));
+               edge_text + "longer than " + most_key + ", " + format_number(sides->most) +
+                   " m: " + name + " would drop their faces; set " + most_key + " to at least " +
+                   format_number(edge));
       }
       if (sides->least > edge) {
         c.fail(c.given(least_key) ? least_key : edge_key,
-               edge_text + "shorter than " + least_key + ", " + format_number(sides->least) + " m: " + name +
-                   " would take each of their faces for a label or a sliver; set " + least_key +
-                   " below " + format_number(edge));
+               edge_text + "shorter than " + least_key + ", " + format_number(sides->least) +
+                   " m: " + name + " would take each of their faces for a label or a sliver; set " +
+                   least_key + " below " + format_number(edge));
       }
     }
   });
