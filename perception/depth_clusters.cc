@@ -627,8 +627,12 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
     out.push_back(det);
   }
 
-  // two faces meeting at a corner with normals far apart are the top and a side of one tilted
-  // parcel: keep the flatter one
+  // two faces meeting at a corner at right angles (within kSideTurnDeg) are the top and a side
+  // of one tilted parcel: keep the flatter one. Two parcels' faces can meet at a corner at any
+  // other angle (a parcel tilted against a flat neighbour): on seeds 1-40 of the default scene
+  // every top and side of one parcel met at 82-90 degrees, and every other pair at 39-70
+  constexpr double kSideTurnDeg = 15.0;
+  const double side_dot = std::sin(kSideTurnDeg * CV_PI / 180.0);
   std::vector<bool> keep(out.size(), true);
   for (size_t a = 0; a < out.size(); ++a) {
     for (size_t b = 0; b < out.size(); ++b) {
@@ -642,7 +646,7 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
         keep[b] = false;
         continue;
       }
-      if (na.dot(nb) > std::cos(35.0 * CV_PI / 180.0)) continue;
+      if (std::abs(na.dot(nb)) > side_dot) continue;
       bool shared = false;
       for (const auto& ca : out[a].corners_W)
         for (const auto& cb : out[b].corners_W) shared = shared || (ca - cb).norm() < 0.02;

@@ -14,9 +14,12 @@
 namespace twinpick::perception {
 namespace {
 
-// an axis-aligned box resting on z = table_z: footprint centre (x, y), sizes, height
+// a box resting on z = table_z: footprint centre (x, y), sizes, height; or, with `roll_deg`,
+// that box lifted to have its bottom at `z` and turned about the x axis through its centre
+// (+y toward +z), held there
 struct Box {
   double x, y, sx, sy, h;
+  double z = 0.0, roll_deg = 0.0;
 };
 
 constexpr double kTableZ = 0.0;
@@ -36,16 +39,19 @@ cv::Mat cast_cloud(const std::vector<Box>& boxes, double sigma = 0.0, bool table
       const Eigen::Vector3d dir(-(v - cy) / f, -(u - cx) / f, -1.0);
       double best = table ? (kViewer.z() - kTableZ) : std::numeric_limits<double>::infinity();
       for (const auto& b : boxes) {
-        // slab intersection with the box [x +- sx/2] x [y +- sy/2] x [0, h]
-        const Eigen::Vector3d lo(b.x - b.sx / 2, b.y - b.sy / 2, kTableZ);
-        const Eigen::Vector3d hi(b.x + b.sx / 2, b.y + b.sy / 2, kTableZ + b.h);
+        // slab intersection in the box's frame with [+-sx/2] x [+-sy/2] x [+-h/2]
+        const Eigen::Matrix3d R =
+            Eigen::AngleAxisd(b.roll_deg * CV_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+        const Eigen::Vector3d half(b.sx / 2, b.sy / 2, b.h / 2);
+        const Eigen::Vector3d o = R.transpose() * (kViewer - Eigen::Vector3d(b.x, b.y, kTableZ + b.z + b.h / 2));
+        const Eigen::Vector3d d = R.transpose() * dir;
         double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
         for (int k = 0; k < 3; ++k) {
-          if (std::abs(dir(k)) < 1e-12) {
-            if (kViewer(k) < lo(k) || kViewer(k) > hi(k)) t0 = t1 + 1;
+          if (std::abs(d(k)) < 1e-12) {
+            if (std::abs(o(k)) > half(k)) t0 = t1 + 1;
             continue;
           }
-          double a = (lo(k) - kViewer(k)) / dir(k), c = (hi(k) - kViewer(k)) / dir(k);
+          double a = (-half(k) - o(k)) / d(k), c = (half(k) - o(k)) / d(k);
           if (a > c) std::swap(a, c);
           t0 = std::max(t0, a);
           t1 = std::min(t1, c);
@@ -226,6 +232,35 @@ TEST_CASE("depth_clusters: a face the image's border cuts is dropped", "[depth_c
   CHECK(dets[0].X_WP.translation().x() == Approx(whole.x).margin(0.003));
   // without the rule the part seen is taken for the whole face
   CHECK(part_taken_for_face(cloud, cut, 2).size.x() < 0.125);
+}
+
+TEST_CASE("depth_clusters: a tilted parcel's side is no face, a neighbour's corner is no side",
+          "[depth_clusters]") {
+  SECTION("the top and a side of one tilted parcel: the top, the flatter, is kept") {
+    // tilted 42 deg about x: the top's normal 42 deg off vertical, the +y side's 48, both within
+    // max_face_tilt_deg; they meet along the top's high side at right angles
+    const Box tilted{0.50, 0.10, 0.16, 0.10, 0.08, 0.025, 42.0};
+    const cv::Mat cloud = cast_cloud({tilted}, 0.0005);
+    const auto dets = faces_of(cloud);
+    REQUIRE(dets.size() == 1);
+    const Eigen::Vector3d n = dets[0].X_WP.linear().col(2);
+    CHECK(n.z() == Approx(std::cos(42.0 * CV_PI / 180.0)).margin(0.02));
+    CHECK(n.y() < 0);  // the top leans toward -y; the side toward +y
+    CHECK((dets[0].X_WP.translation() - Eigen::Vector3d(0.50, 0.073, 0.095)).norm() < 0.006);
+  }
+  SECTION("a parcel tilted 40 deg whose top's low corner meets a flat parcel's corner") {
+    // the two corners 7 mm apart, the faces 40 deg apart: two parcels, both faces kept
+    const Box flat{0.50, 0.0, 0.16, 0.12, 0.06}, tilted{0.65, 0.119, 0.14, 0.10, 0.05, 0.053, 40.0};
+    const auto dets = faces_of(cast_cloud({flat, tilted}, 0.0005));
+    REQUIRE(dets.size() == 2);
+    double e = 0;
+    const ParcelDetection* f = nearest(dets, flat.x, flat.y, &e);
+    REQUIRE(f);
+    CHECK(e < 0.004);
+    CHECK(f->X_WP.linear().col(2).z() > 0.99);
+    const ParcelDetection* t = &dets[0] == f ? &dets[1] : &dets[0];
+    CHECK(t->X_WP.linear().col(2).z() == Approx(std::cos(40.0 * CV_PI / 180.0)).margin(0.02));
+  }
 }
 
 TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
