@@ -40,10 +40,10 @@ cv::Mat cast_cloud(const std::vector<Box>& boxes, double sigma = 0.0, bool table
       double best = table ? (kViewer.z() - kTableZ) : std::numeric_limits<double>::infinity();
       for (const auto& b : boxes) {
         // slab intersection in the box's frame with [+-sx/2] x [+-sy/2] x [+-h/2]
-        const Eigen::Matrix3d R =
-            Eigen::AngleAxisd(b.roll_deg * CV_PI / 180.0, Eigen::Vector3d::UnitX()).toRotationMatrix();
+        const Eigen::Matrix3d R(Eigen::AngleAxisd(b.roll_deg * CV_PI / 180.0, Eigen::Vector3d::UnitX()));
         const Eigen::Vector3d half(b.sx / 2, b.sy / 2, b.h / 2);
-        const Eigen::Vector3d o = R.transpose() * (kViewer - Eigen::Vector3d(b.x, b.y, kTableZ + b.z + b.h / 2));
+        const Eigen::Vector3d centre(b.x, b.y, kTableZ + b.z + b.h / 2);
+        const Eigen::Vector3d o = R.transpose() * (kViewer - centre);
         const Eigen::Vector3d d = R.transpose() * dir;
         double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
         for (int k = 0; k < 3; ++k) {
