@@ -584,8 +584,13 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
           const int j = yy * cols + xx;
           if (in_face(j) || !valid_point(pts[j])) continue;
           const double above = pl.normal.dot(to_eigen(pts[j]) - pl.centroid);
-          if (above < -params.grow_tolerance || (above < params.grow_tolerance && lab[j] > 0))
-            break;  // lower (its own edge), or another face on its plane
+          if (above < -params.grow_tolerance) break;  // lower: its own edge
+          // another face on its plane: a neighbour at its height; but a face turned from it
+          // that meets it there (the low end of a parcel leaning on it) goes on up over it
+          if (above < params.grow_tolerance && lab[j] > 0 &&
+              std::abs(faces[static_cast<size_t>(find_root(&parent, lab[j]))].plane.normal.dot(pl.normal)) >=
+                  coplanar_cos)
+            break;
           if (above > kHideStep) {
             ++hidden;
             break;

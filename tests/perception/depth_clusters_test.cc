@@ -222,6 +222,24 @@ TEST_CASE("depth_clusters: a face whose far end a parcel lies on is dropped", "[
   CHECK(part_taken_for_face(cloud, low, 2).size.y() < 0.09);
 }
 
+TEST_CASE("depth_clusters: a face a parcel leans on, its low end standing on the face, is dropped",
+          "[depth_clusters]") {
+  // the leaning box's near end (tilted 60 deg, toward the camera's nadir) stands on the lower
+  // top at y = 0.03 and rises from it; its top leans away. The lower top is seen from -0.07 to
+  // 0.03 only, 100 of its 140 mm
+  const Box low{0.50, 0.0, 0.16, 0.14, 0.06}, leaning{0.50, 0.0883, 0.14, 0.10, 0.06, 0.031, -30.0};
+  const cv::Mat cloud = cast_cloud({low, leaning}, 0.0005);
+  const auto dets = faces_of(cloud);
+  for (const auto& d : dets) CHECK(d.X_WP.translation().z() > low.h + 0.02);
+  // without the rule the part seen is taken for the whole face
+  const ParcelDetection* part = nullptr;
+  const auto all = faces_of(cloud, keeping_partly_seen());
+  for (const auto& d : all)
+    if (std::abs(d.X_WP.translation().z() - low.h) < 0.003) part = &d;
+  REQUIRE(part);
+  CHECK(part->size.y() < 0.11);
+}
+
 TEST_CASE("depth_clusters: a face the image's border cuts is dropped", "[depth_clusters]") {
   // the camera sees x up to about 0.955 m at the box's height; the box reaches 1.0 m, so its top
   // is seen from 0.84 m to the image's top row only, 115 of its 160 mm
