@@ -587,10 +587,10 @@ std::vector<ParcelDetection> detect_faces(const cv::Mat& points_W, const cv::Mat
           if (above < -params.grow_tolerance) break;  // lower: its own edge
           // another face on its plane: a neighbour at its height; but a face turned from it
           // that meets it there (the low end of a parcel leaning on it) goes on up over it
-          if (above < params.grow_tolerance && lab[j] > 0 &&
-              std::abs(faces[static_cast<size_t>(find_root(&parent, lab[j]))].plane.normal.dot(pl.normal)) >=
-                  coplanar_cos)
-            break;
+          if (above < params.grow_tolerance && lab[j] > 0) {
+            const PlaneFit& other = faces[static_cast<size_t>(find_root(&parent, lab[j]))].plane;
+            if (std::abs(other.normal.dot(pl.normal)) >= coplanar_cos) break;
+          }
           if (above > kHideStep) {
             ++hidden;
             break;
