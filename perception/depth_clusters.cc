@@ -731,9 +731,11 @@ bool fit_circle(const std::vector<Eigen::Vector2d>& p, Eigen::Vector2d* centre, 
 
 }  // namespace
 
-int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
+int refine_sides(const cv::Mat& image_in, const CameraModel& model, const Eigen::Isometry3d& X_WC,
                  const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W) {
-  if (params.edge_search <= 0.0 || grey.empty() || grey.type() != CV_8UC1) return 0;
+  if (params.edge_search <= 0.0 || image_in.empty() || image_in.depth() != CV_8U ||
+      (image_in.channels() != 1 && image_in.channels() != 3))
+    return 0;
   std::array<Eigen::Vector3d, 4>& c = *corners_W;
   const Eigen::Vector3d o = (c[0] + c[1] + c[2] + c[3]) / 4.0;
   Eigen::Vector3d n = (c[1] - c[0]).cross(c[2] - c[0]) + (c[2] - c[0]).cross(c[3] - c[0]);
@@ -746,11 +748,14 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     std::vector<Eigen::Vector3d> ends;
     const double reach = std::max(inward, outward_max) + 2 * kEdgeSide;
     for (int i = 0; i < 4; ++i) ends.push_back(c[i] + (c[i] - o).normalized() * (1.5 * reach));
-    if (!image.load(grey, ends)) return 0;
+    if (!image.load(image_in, ends)) return 0;
   }
   const std::vector<Eigen::Vector3d> grid = inner_grid(c);
   const float face_grey = image.face_level(0, grid, false);
   if (std::isnan(face_grey)) return 0;
+  // (on a colour image: the face's colour, R - B, the upper quartile: its label and tape are
+  // neutral)
+  const float face_colour = image.channels() > 1 ? image.face_level(1, grid, true) : kNaN;
 
   std::array<double, 4> shift{0, 0, 0, 0};
   std::array<Eigen::Vector3d, 4> out_dir;
@@ -784,8 +789,9 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
     }
     std::vector<cv::Point2d> img;
     if (!image.project(pts, &img)) continue;
-    // at each offset, across-side gradient magnitude where the surface just inside looks like
-    // the face: its grey, and no more texture than cardboard (a label's or a strip of tape's
+    // at each offset, across-side gradient magnitude (grey or colour) where the surface just
+    // inside looks like the face: its grey and colour, and no more texture than cardboard (a
+    // neighbour's face of the face's grey but not its colour, a label's or a strip of tape's
     // edge inside the face, or the far edge of a strip of another surface the face was grown
     // onto, has something else on its inner side; a QR code's modules blur to the face's grey).
     // The texture: the grey's variation beyond its net change over kTextureBand from kEdgeSide
@@ -814,7 +820,11 @@ int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Iso
         const size_t b0 = at - static_cast<size_t>(band0), b1 = at - static_cast<size_t>(band1);
         const float variation = gaps[b0] != gaps[b1] ? 0.0f
                                                      : steps[b0] - steps[b1] - std::abs(line[b0] - line[b1]);
-        const bool face_inside = std::abs(in - face_grey) <= params.edge_face_grey &&
+        const bool face_colour_inside =
+            std::isnan(face_colour) ||
+            std::abs(image.value(1, in_out[2 * j]) - face_colour) <= params.edge_face_colour;
+        const bool face_inside = face_colour_inside &&
+                                 std::abs(in - face_grey) <= params.edge_face_grey &&
                                  !(variation > params.edge_face_texture);
         across[static_cast<size_t>(j)].push_back(face_inside ? g : 0.0f);
       }
@@ -1251,7 +1261,9 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
       round = refine_disc(f_l->bgr, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
     bool moved = round;
     if (!round) {
-      moved = refine_sides(grey_full, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
+      // (in colour too: cardboard and a grey table can have one grey level)
+      const cv::Mat& sides_image = f_l->bgr.type() == CV_8UC3 ? f_l->bgr : grey_full;
+      moved = refine_sides(sides_image, cam_l->model, cam_l->X_WC, params_, &corners) > 0;
       const auto t_tape = std::chrono::steady_clock::now();
       moved = extend_across_tape(f_l->bgr, cam_l->model, cam_l->X_WC, params_.tape, &corners) || moved;
       tape_ms += ms_since(t_tape);

@@ -106,6 +106,10 @@ struct DepthClustersParams {
   double edge_face_grey = 20.0;   // grey levels: the image just inside an edge is within this of
                                   // the face's own grey (the lower quartile over the face: its
                                   // label and tape are lighter); a label's edge is not
+  double edge_face_colour = 20.0;  // colour levels (R - B), on a colour image: nor is its colour
+                                   // further than this from the face's (the upper quartile: label
+                                   // and tape are neutral); a neighbour's face of the face's grey
+                                   // and another colour is not the face
   double edge_face_texture = 25.0; // grey levels: nor does the grey vary, over the 5 mm from
                                    // 1.5 mm inside the edge, by more than this beyond its net
                                    // change (one edge there, a label's near the side, is no
@@ -147,11 +151,13 @@ TablePlane fit_table_plane(const cv::Mat& points_W, double table_z,
 
 // Moves each side of a face's rectangle (corners in W, one plane) in that plane to the intensity
 // edge parallel to it nearest to where it is, between edge_search_inward inside and edge_search
-// outside, measured along the side's middle in `grey` (CV_8U, the camera's raw image; `model`
-// includes its distortion). An edge counts where it runs along edge_quantile of the side with
-// edge_min_contrast and the image just inside it has the face's grey (edge_face_grey) and no
-// more texture than edge_face_texture. Sides without one stay. Returns the number of sides moved.
-int refine_sides(const cv::Mat& grey, const CameraModel& model, const Eigen::Isometry3d& X_WC,
+// outside, measured along the side's middle in `image` (the camera's raw image, CV_8UC1 grey or
+// CV_8UC3 BGR; `model` includes its distortion). On a BGR image an edge is in grey or in colour
+// (R - B), the stronger. An edge counts where it runs along edge_quantile of the side with
+// edge_min_contrast and the image just inside it has the face's grey (edge_face_grey), on a BGR
+// image its colour (edge_face_colour), and no more texture than edge_face_texture. Sides
+// without one stay. Returns the number of sides moved.
+int refine_sides(const cv::Mat& image, const CameraModel& model, const Eigen::Isometry3d& X_WC,
                  const DepthClustersParams& params, std::array<Eigen::Vector3d, 4>* corners_W);
 
 // The same for a face that may be round (corners_W about the square round a disc): its rim is

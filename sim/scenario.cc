@@ -703,6 +703,7 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("edge_quantile", p.edge_quantile, closed(0.0, 1.0));
   v.field("edge_min_contrast", p.edge_min_contrast, closed(0.0, 255.0));
   v.field("edge_face_grey", p.edge_face_grey, closed(0.0, 255.0));
+  v.field("edge_face_colour", p.edge_face_colour, closed(0.0, 255.0));
   v.field("edge_face_texture", p.edge_face_texture, closed(0.0, 1000.0));
   v.field("tape", p.tape);
   v.field("min_mean_grey", p.min_mean_grey, closed(0.0, 255.0));

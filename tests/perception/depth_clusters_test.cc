@@ -321,6 +321,30 @@ cv::Mat face_image(const Box& b, const Paint& paint) {
   return img;
 }
 
+// the same in colour (BGR): the face kraft brown of grey 128 (R - B 100) on a neutral table of
+// that grey; `paint(x, y)` may give another colour for a point of the face's plane, or a
+// negative first value for the default
+template <typename Paint>
+cv::Mat colour_face_image(const Box& b, const Paint& paint) {
+  const testing::DownCamera cam = testing::down_camera(kViewer);
+  cv::Mat img(cam.model.size, CV_8UC3);
+  for (int v = 0; v < img.rows; ++v) {
+    for (int u = 0; u < img.cols; ++u) {
+      const Eigen::Vector3d p = cam.on_plane(u, v, b.h);
+      const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
+      cv::Vec3d c(128, 128, 128);
+      if (std::abs(p.x() - b.x) < b.sx / 2 && std::abs(p.y() - b.y) < b.sy / 2)
+        c = cv::Vec3d(70, 118, 170);
+      const cv::Vec3d other = paint(p.x(), p.y());
+      if (other[0] >= 0) c = other;
+      for (int k = 0; k < 3; ++k)
+        img.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<uchar>(c[k] + texture);
+    }
+  }
+  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.7);
+  return img;
+}
+
 // the face's corners with each side (+x, +y, -x, -y of the box) moved outward by d[k] m
 std::array<Eigen::Vector3d, 4> face_corners(const Box& b, const std::array<double, 4>& d) {
   const double x0 = b.x - b.sx / 2 - d[2], x1 = b.x + b.sx / 2 + d[0];
@@ -400,6 +424,39 @@ TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[d
     c = cloud;
     refine_sides(img, cam, X_WC, any, &c);
     CHECK(worst_corner_error(c, face_corners(small, {0, 0, 0, 0})) > 0.01);
+  }
+  SECTION("on a table of the face's grey, the sides are the face's colour's edges") {
+    const auto none = [](double, double) { return cv::Vec3d(-1, 0, 0); };
+    const cv::Mat bgr = colour_face_image(b, none);
+    cv::Mat grey;
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    const auto cloud = face_corners(b, {0.008, -0.006, 0.005, 0.01});
+    auto c = cloud;
+    CHECK(refine_sides(bgr, cam, X_WC, params, &c) == 4);
+    CHECK(worst_corner_error(c, truth) < 0.001);
+    // the grey image alone has no edge there
+    c = cloud;
+    CHECK(refine_sides(grey, cam, X_WC, params, &c) == 0);
+  }
+  SECTION("a neighbour of the face's grey in another colour is not the face") {
+    // a neutral neighbour of the face's grey (a grey mailer) 40 mm wide touches the +x side, on
+    // a dark table; the cloud put the side 25 mm out on it, 15 mm from its far edge
+    const cv::Mat bgr = colour_face_image(b, [&](double x, double y) {
+      if (std::abs(x - b.x) < b.sx / 2 && std::abs(y - b.y) < b.sy / 2) return cv::Vec3d(-1, 0, 0);
+      if (x > b.x && x < b.x + b.sx / 2 + 0.04 && std::abs(y - b.y) < b.sy / 2)
+        return cv::Vec3d(128, 128, 128);
+      return cv::Vec3d(60, 60, 60);
+    });
+    const auto cloud = face_corners(b, {0.025, 0, 0, 0});
+    auto c = cloud;
+    refine_sides(bgr, cam, X_WC, params, &c);
+    CHECK(worst_corner_error(c, truth) < 0.001);
+    // without the colour test the neighbour's far edge, the nearest, is taken
+    DepthClustersParams any = params;
+    any.edge_face_colour = 255;
+    c = cloud;
+    refine_sides(bgr, cam, X_WC, any, &c);
+    CHECK(worst_corner_error(c, truth) > 0.03);
   }
   SECTION("no edge, or refinement off: the sides stay") {
     const cv::Mat flat(cam.size, CV_8UC1, cv::Scalar(120));

@@ -291,6 +291,7 @@ perception:
     edge_quantile: 0.5
     edge_min_contrast: 3
     edge_face_grey: 20
+    edge_face_colour: 20
     edge_face_texture: 25
     tape:
       extend: true
