@@ -1168,8 +1168,11 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
       const double d = drow[x] / 16.0;
       const double z = fb / d;
       const Eigen::Vector3d p = R * Eigen::Vector3d((x - rig->cx) * z / rig->f, (y - rig->cy) * z / rig->f, z) + o;
-      if (p.x() < params_.roi_x_min || p.x() > params_.roi_x_max || p.y() < params_.roi_y_min ||
-          p.y() > params_.roi_y_max) {
+      // (outside the work area: the floor and its mismatches; but a parcel over the table's
+      // edge stands above the table)
+      const double out = std::max({params_.roi_x_min - p.x(), p.x() - params_.roi_x_max,
+                                   params_.roi_y_min - p.y(), p.y() - params_.roi_y_max});
+      if (out > 0 && (out > params_.roi_margin || p.z() < input.table_z + params_.min_height)) {
         prow[x] = cv::Vec3f(kNaN, kNaN, kNaN);
         ++outside;
         continue;

@@ -30,6 +30,9 @@ struct DepthClustersParams {
   // beyond the table's edge, and what mismatches there, is no parcel and no table)
   double roi_x_min = 0.2, roi_x_max = 1.0;
   double roi_y_min = -0.6, roi_y_max = 0.6;
+  // m: points up to this far outside the work area are kept where they stand min_height or more
+  // above the cell's table height (a parcel hanging over the table's edge; the floor is lower)
+  double roi_margin = 0.05;
 
   // disparity (SGBM on images shrunk by `downscale`; block, speckle sizes are at that scale).
   // At half resolution a face's disparity spreads over the depth steps around it by a block of

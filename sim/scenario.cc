@@ -664,6 +664,7 @@ void visit(V& v, DepthClustersParams& p) {
   v.field("roi_x_max", p.roi_x_max, sim::kCoordinate);
   v.field("roi_y_min", p.roi_y_min, sim::kCoordinate);
   v.field("roi_y_max", p.roi_y_max, sim::kCoordinate);
+  v.field("roi_margin", p.roi_margin, closed(0.0, 0.5));
   v.field("downscale", p.downscale, sim::OneOf<3>{{1, 2, 4}});
   v.field("faces_downscale", p.faces_downscale, sim::OneOf<3>{{1, 2, 4}});
   v.field("max_height", p.max_height, closed(0.0, 2.0));

@@ -301,6 +301,42 @@ TEST_CASE("depth_clusters: camera noise on a sparse table is no calibration mism
   CHECK(sc.correct >= sc.detections - 1);
 }
 
+TEST_CASE("depth_clusters: a parcel hanging over the table's near edge is found whole",
+          "[depth_clusters]") {
+  // a 100 mm square parcel whose centre lies 25 mm inside the table's near edge (x = 0.2, the
+  // work area's edge): 25-46 mm of it hangs over, by its turn, more than a side's refinement
+  // reaches outward (20 mm)
+  Scenario s = default_scenario();
+  s.seed = 5;
+  s.parcels.count = 1;
+  s.parcels.size.x = {0.10, 0.10};
+  s.parcels.size.y = {0.10, 0.10};
+  s.parcels.size.z = {0.06, 0.06};
+  s.parcels.drop.tilt_max_deg = 0.0;
+  s.parcels.drop.height = {0.005, 0.01};
+  s.parcels.drop.region.x = {0.225, 0.225};
+  s.parcels.drop.region.y = {0.0, 0.0};
+  s.parcels.appearance.tape = false;
+  const testing::RenderedScene rs = testing::render_scene(s);
+  REQUIRE(rs.truth.parcels.size() == 1);
+  const ParcelTruth& t = rs.truth.parcels[0];
+  REQUIRE(t.on_table);
+  double x_min = 1.0;
+  for (const auto& c : t.top_corners_W) x_min = std::min(x_min, c.x());
+  REQUIRE(x_min < 0.2 - 0.02);
+  const PerceptionResult r = DepthClustersPipeline().run(rs.input());
+  REQUIRE(r.parcels.size() == 1);
+  CHECK((r.parcels[0].X_WP.translation() - t.top_center_W).norm() < 0.004);
+  CHECK(r.parcels[0].size.x() == Approx(0.10).margin(0.006));
+  CHECK(r.parcels[0].size.y() == Approx(0.10).margin(0.006));
+  // without the margin the cloud stops at the work area's edge, and so does the face (if kept)
+  perception::DepthClustersParams cut;
+  cut.roi_margin = 0.0;
+  const PerceptionResult rc = DepthClustersPipeline(cut).run(rs.input());
+  for (const auto& d : rc.parcels) CHECK(std::min(d.size.x(), d.size.y()) < 0.10 - 0.01);
+  CHECK(rc.parcels.size() <= 1);
+}
+
 TEST_CASE("depth_clusters on a sparse table: parcel tops of one height are not the table, the "
           "floor past its edge is no evidence against the calibration", "[depth_clusters]") {
   // late in an episode: a few flat parcels of one height hold more of the cloud than the plain

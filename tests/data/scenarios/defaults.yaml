@@ -252,6 +252,7 @@ perception:
     roi_x_max: 1
     roi_y_min: -0.6
     roi_y_max: 0.6
+    roi_margin: 0.05
     downscale: 1
     faces_downscale: 2
     max_height: 0.4
