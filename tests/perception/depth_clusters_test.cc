@@ -299,26 +299,41 @@ TEST_CASE("depth_clusters: a stacked parcel and the one under it are two faces",
   CHECK(hi.size.x() == Approx(0.07 - 0.009).margin(0.006));
 }
 
+// what that camera sees of the plane z = h: `colour(x, y, texture)` gives each point's BGR (on
+// one channel, its grey first), `texture` (-4..4, pseudo-random) to add where the surface has
+// some; then the lens's blur
+template <typename Colour>
+cv::Mat plane_image(int channels, double h, const Colour& colour) {
+  const testing::DownCamera cam = testing::down_camera(kViewer);
+  cv::Mat img(cam.model.size, CV_8UC(channels));
+  for (int v = 0; v < img.rows; ++v) {
+    uchar* row = img.ptr<uchar>(v);
+    for (int u = 0; u < img.cols; ++u) {
+      const Eigen::Vector3d p = cam.on_plane(u, v, h);
+      const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
+      const cv::Vec3d c = colour(p.x(), p.y(), texture);
+      for (int k = 0; k < channels; ++k) row[u * channels + k] = cv::saturate_cast<uchar>(c[k]);
+    }
+  }
+  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.7);
+  return img;
+}
+
+bool on_face(const Box& b, double x, double y) {
+  return std::abs(x - b.x) < b.sx / 2 && std::abs(y - b.y) < b.sy / 2;
+}
+
 // what that camera sees of a top face at height `h` (grey 140, a faint texture) on a table
 // (grey 90): `paint(x, y)` may give another grey for a point of the face's plane (a label, a
 // strip of a neighbour at the face's height), or -1 for the default
 template <typename Paint>
 cv::Mat face_image(const Box& b, const Paint& paint) {
-  const testing::DownCamera cam = testing::down_camera(kViewer);
-  cv::Mat img(cam.model.size, CV_8UC1);
-  for (int v = 0; v < img.rows; ++v) {
-    for (int u = 0; u < img.cols; ++u) {
-      const Eigen::Vector3d p = cam.on_plane(u, v, b.h);
-      const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
-      double g = 90;
-      if (std::abs(p.x() - b.x) < b.sx / 2 && std::abs(p.y() - b.y) < b.sy / 2) g = 140 + texture;
-      const double other = paint(p.x(), p.y());
-      if (other >= 0) g = other + texture;
-      img.at<uchar>(v, u) = cv::saturate_cast<uchar>(g);
-    }
-  }
-  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.7);  // the lens's blur
-  return img;
+  return plane_image(1, b.h, [&](double x, double y, int texture) {
+    double g = on_face(b, x, y) ? 140.0 + texture : 90.0;
+    const double other = paint(x, y);
+    if (other >= 0) g = other + texture;
+    return cv::Vec3d(g, 0, 0);
+  });
 }
 
 // the same in colour (BGR): the face kraft brown of grey 128 (R - B 100) on a neutral table of
@@ -326,23 +341,12 @@ cv::Mat face_image(const Box& b, const Paint& paint) {
 // negative first value for the default
 template <typename Paint>
 cv::Mat colour_face_image(const Box& b, const Paint& paint) {
-  const testing::DownCamera cam = testing::down_camera(kViewer);
-  cv::Mat img(cam.model.size, CV_8UC3);
-  for (int v = 0; v < img.rows; ++v) {
-    for (int u = 0; u < img.cols; ++u) {
-      const Eigen::Vector3d p = cam.on_plane(u, v, b.h);
-      const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
-      cv::Vec3d c(128, 128, 128);
-      if (std::abs(p.x() - b.x) < b.sx / 2 && std::abs(p.y() - b.y) < b.sy / 2)
-        c = cv::Vec3d(70, 118, 170);
-      const cv::Vec3d other = paint(p.x(), p.y());
-      if (other[0] >= 0) c = other;
-      for (int k = 0; k < 3; ++k)
-        img.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<uchar>(c[k] + texture);
-    }
-  }
-  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.7);
-  return img;
+  return plane_image(3, b.h, [&](double x, double y, int texture) {
+    cv::Vec3d c = on_face(b, x, y) ? cv::Vec3d(70, 118, 170) : cv::Vec3d(128, 128, 128);
+    const cv::Vec3d other = paint(x, y);
+    if (other[0] >= 0) c = other;
+    return c + cv::Vec3d::all(texture);
+  });
 }
 
 // the face's corners with each side (+x, +y, -x, -y of the box) moved outward by d[k] m
@@ -475,24 +479,17 @@ TEST_CASE("depth_clusters: a face's sides move onto its edges in the image", "[d
 // faint texture) with a white label square turned 45 deg on it, off its centre, on a neutral
 // table of the cardboard's own grey level (BGR)
 cv::Mat disc_image(double x, double y, double r, double h) {
-  const testing::DownCamera cam = testing::down_camera(kViewer);
-  cv::Mat img(cam.model.size, CV_8UC3);
   const double lx = x + 0.004, ly = y - 0.003, half = 0.018;  // the label
-  for (int v = 0; v < img.rows; ++v) {
-    for (int u = 0; u < img.cols; ++u) {
-      const Eigen::Vector3d p = cam.on_plane(u, v, h);
-      const int texture = static_cast<int>((u * 7919u + v * 104729u) % 9u) - 4;
-      cv::Vec3d bgr(149, 149, 149);  // grey 149, as the cardboard's
-      if (std::hypot(p.x() - x, p.y() - y) < r) {
-        bgr = cv::Vec3d(90, 140, 190);
-        const double a = (p.x() - lx + p.y() - ly) / std::sqrt(2.0), b = (p.x() - lx - p.y() + ly) / std::sqrt(2.0);
-        if (std::abs(a) < half && std::abs(b) < half) bgr = cv::Vec3d(235, 235, 235);
-      }
-      for (int k = 0; k < 3; ++k) img.at<cv::Vec3b>(v, u)[k] = cv::saturate_cast<uchar>(bgr[k] + texture);
+  return plane_image(3, h, [&](double px, double py, int texture) {
+    cv::Vec3d bgr(149, 149, 149);  // grey 149, as the cardboard's
+    if (std::hypot(px - x, py - y) < r) {
+      bgr = cv::Vec3d(90, 140, 190);
+      const double a = (px - lx + py - ly) / std::sqrt(2.0);
+      const double b = (px - lx - py + ly) / std::sqrt(2.0);
+      if (std::abs(a) < half && std::abs(b) < half) bgr = cv::Vec3d(235, 235, 235);
     }
-  }
-  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.7);
-  return img;
+    return bgr + cv::Vec3d::all(texture);
+  });
 }
 
 // the square round a disc of radius r at (x, y, h), its sides along W x and y
