@@ -1156,7 +1156,8 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
   const double fb = rig->f * full.baseline;
   // a disparity at the bottom of the search range is a textureless match, not a measurement
   const int invalid_below = (d_min + 1) * 16;
-  int valid = 0, outside = 0;  // points in the work area; matched points outside it
+  int valid = 0, outside = 0;  // points kept; matched points dropped outside the work area
+  const double parcel_z = input.table_z + params_.min_height;  // W z a parcel's points stand over
   for (int y = 0; y < disp.rows; ++y) {
     const short* drow = disp.ptr<short>(y);
     cv::Vec3f* prow = points.ptr<cv::Vec3f>(y);
@@ -1170,9 +1171,9 @@ PerceptionResult DepthClustersPipeline::run(const PerceptionInput& input) const 
       const Eigen::Vector3d p = R * Eigen::Vector3d((x - rig->cx) * z / rig->f, (y - rig->cy) * z / rig->f, z) + o;
       // (outside the work area: the floor and its mismatches; but a parcel over the table's
       // edge stands above the table)
-      const double out = std::max({params_.roi_x_min - p.x(), p.x() - params_.roi_x_max,
-                                   params_.roi_y_min - p.y(), p.y() - params_.roi_y_max});
-      if (out > 0 && (out > params_.roi_margin || p.z() < input.table_z + params_.min_height)) {
+      const double beyond = std::max({params_.roi_x_min - p.x(), p.x() - params_.roi_x_max,
+                                      params_.roi_y_min - p.y(), p.y() - params_.roi_y_max});
+      if (beyond > 0 && (beyond > params_.roi_margin || p.z() < parcel_z)) {
         prow[x] = cv::Vec3f(kNaN, kNaN, kNaN);
         ++outside;
         continue;
