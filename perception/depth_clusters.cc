@@ -820,12 +820,12 @@ int refine_sides(const cv::Mat& image_in, const CameraModel& model, const Eigen:
         const size_t b0 = at - static_cast<size_t>(band0), b1 = at - static_cast<size_t>(band1);
         const float variation = gaps[b0] != gaps[b1] ? 0.0f
                                                      : steps[b0] - steps[b1] - std::abs(line[b0] - line[b1]);
-        const bool face_colour_inside =
-            std::isnan(face_colour) ||
-            std::abs(image.value(1, in_out[2 * j]) - face_colour) <= params.edge_face_colour;
-        const bool face_inside = face_colour_inside &&
-                                 std::abs(in - face_grey) <= params.edge_face_grey &&
-                                 !(variation > params.edge_face_texture);
+        // (the colour, read only where the grey already looks like the face's)
+        const bool face_inside =
+            std::abs(in - face_grey) <= params.edge_face_grey &&
+            !(variation > params.edge_face_texture) &&
+            (std::isnan(face_colour) ||
+             std::abs(image.value(1, in_out[2 * j]) - face_colour) <= params.edge_face_colour);
         across[static_cast<size_t>(j)].push_back(face_inside ? g : 0.0f);
       }
     }
